@@ -1,0 +1,45 @@
+//! The command line (DESIGN §12): argument definitions and the runner.
+//! Each subcommand lives in its own submodule; the binary only parses
+//! arguments and calls [`run`].
+
+use clap::{Parser, Subcommand};
+
+/// dlonet: environment-guided handling of deformable linear objects.
+#[derive(Debug, Parser)]
+#[command(name = "dlonet", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {}
+
+/// Everything a command can fail with; each carries its exit status.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Writing an output file failed.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file that could not be written.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+impl CliError {
+    /// The process exit status: 2 for bad input, 1 for everything else.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Write { .. } => 1,
+        }
+    }
+}
+
+/// Runs one parsed command line, printing its results on stdout.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {}
+}

@@ -1,0 +1,11 @@
+//! dlonet: environment-guided handling of deformable linear objects (DLOs).
+//!
+//! The pipeline, one module per stage (see `DESIGN.md` §2 of the project):
+//! [`scene`] (polyhedral environment and its named features), [`dlo`] (the
+//! immutable cable model), [`sim`] (quasi-static cable simulation with contact
+//! and friction), and [`cli`] (the command line). SI units throughout.
+
+pub mod cli;
+pub mod dlo;
+pub mod io;
+pub mod sim;
