@@ -6,6 +6,7 @@
 //! and friction), and [`cli`] (the command line). SI units throughout.
 
 pub mod cli;
+pub mod contact;
 pub mod dlo;
 pub mod io;
 pub mod sim;
