@@ -8,4 +8,6 @@
 pub mod cli;
 pub mod dlo;
 pub mod io;
+pub mod render;
+pub mod scene;
 pub mod sim;

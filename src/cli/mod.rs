@@ -4,6 +4,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod scene;
+
 /// dlonet: environment-guided handling of deformable linear objects.
 #[derive(Debug, Parser)]
 #[command(name = "dlonet", version, about)]
@@ -15,7 +17,10 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Validate a scene and list its faces, edges and vertices.
+    Scene(scene::SceneArgs),
+}
 
 /// Everything a command can fail with; each carries its exit status.
 #[derive(Debug, thiserror::Error)]
@@ -28,6 +33,9 @@ pub enum CliError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A scene file that cannot be read or is not a valid scene (bad input).
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
 }
 
 impl CliError {
@@ -35,11 +43,14 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Write { .. } => 1,
+            CliError::Scene(_) => 2,
         }
     }
 }
 
 /// Runs one parsed command line, printing its results on stdout.
 pub fn run(cli: Cli) -> Result<(), CliError> {
-    match cli.command {}
+    match cli.command {
+        Command::Scene(args) => scene::run(args),
+    }
 }

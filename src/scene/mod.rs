@@ -1,0 +1,1084 @@
+//! The scene: a polyhedral environment (a union of solids) with the paper's
+//! named features, the cable, the tasks and the uncertainty model.
+//!
+//! [`SceneSpec`] is the file as written (TOML, [`spec`]); [`Scene::build`]
+//! turns it into an immutable [`Scene`] in world coordinates: solids and
+//! their collision shapes ([`collide`], the only module that calls parry),
+//! faces, edges and vertices of the union ([`features`]) named as in the
+//! paper ([`naming`]), holes, goals and tasks.
+
+pub mod collide;
+pub mod features;
+pub mod naming;
+pub mod solid;
+pub mod spec;
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use crate::dlo::{CableEnd, Dlo, Grip};
+pub use solid::{Solid, SolidPolygon, SolidShape};
+pub use spec::{SceneSpec, SolidKind};
+
+/// Radius of the gripper's collision sphere around the grip point, m
+/// (DESIGN §4, as in the paper's PbD system).
+pub const GRIPPER_RADIUS: f64 = 0.015;
+
+/// Why a scene could not be read or built. Every message names the file,
+/// and the field and line where known.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The scene file.
+        file: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or not the expected structure (toml's message
+    /// carries line, column and the offending key).
+    #[error("{file}: {message}")]
+    Syntax {
+        /// The scene file.
+        file: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value out of its range.
+    #[error("{file}: {}{field}: expected {expected}", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    Invalid {
+        /// The scene file.
+        file: String,
+        /// Line of the value, 1-based, where known.
+        line: Option<usize>,
+        /// Dotted path of the field, e.g. `solids[3].half_extents`.
+        field: String,
+        /// What was expected (and what was found).
+        expected: String,
+    },
+    /// A mesh file that is missing or not a closed, manifold, consistently
+    /// oriented, non-degenerate surface.
+    #[error("{file}: line {line}: {field}: mesh {mesh}: {problem}")]
+    Mesh {
+        /// The scene file.
+        file: String,
+        /// Line of the solid's `file` key.
+        line: usize,
+        /// The field, e.g. `solids[0].file`.
+        field: String,
+        /// The mesh file's path.
+        mesh: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// The solids' union could not be decomposed into features.
+    #[error("{file}: geometry: {message}")]
+    Geometry {
+        /// The scene file.
+        file: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Index of a face in [`Scene::faces`].
+pub type FaceId = usize;
+/// Index of an edge in [`Scene::edges`].
+pub type EdgeId = usize;
+/// Index of a vertex in [`Scene::vertices`].
+pub type VertexId = usize;
+
+/// A reference to one named feature of the environment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FeatureRef {
+    /// A face.
+    Face(FaceId),
+    /// An edge.
+    Edge(EdgeId),
+    /// A vertex.
+    Vertex(VertexId),
+}
+
+/// A face: a maximal connected planar region of the union's boundary with
+/// one outward normal.
+#[derive(Clone, Debug)]
+pub struct Face {
+    /// Its name, F<n>.
+    pub name: String,
+    /// n of F<n>.
+    pub number: usize,
+    /// Outward unit normal (into free space).
+    pub normal: Vector3<f64>,
+    /// Area, m^2.
+    pub area: f64,
+    /// Boundary loops, world frame, m: the outer loop (counter-clockwise
+    /// about the normal) then the holes (clockwise).
+    pub outline: Vec<Vec<Point3<f64>>>,
+    /// The edges bounding it.
+    pub edges: Vec<EdgeId>,
+    /// The vertices on its boundary.
+    pub vertices: Vec<VertexId>,
+    raw: features::RawFace,
+}
+
+/// An edge: a straight segment where two faces meet.
+#[derive(Clone, Debug)]
+pub struct Edge {
+    /// Its name, E<i><j>.
+    pub name: String,
+    /// The two faces, lower face number first.
+    pub faces: [FaceId; 2],
+    /// End points, world frame, m.
+    pub ends: [Point3<f64>; 2],
+    /// Vertices at `ends` (none where fewer than three faces meet).
+    pub vertices: [Option<VertexId>; 2],
+    /// Length, m.
+    pub length: f64,
+    /// The angle between the two faces measured through free space,
+    /// degrees: 90 in a floor-wall corner, 270 on a box's top edge.
+    pub free_angle_deg: f64,
+    /// Whether the edge is convex (free-space angle above 180 degrees).
+    pub convex: bool,
+}
+
+/// A vertex: a point where three or more faces meet.
+#[derive(Clone, Debug)]
+pub struct Vertex {
+    /// Its name, V<i><j><k>.
+    pub name: String,
+    /// Position, world frame, m.
+    pub position: Point3<f64>,
+    /// The faces meeting here, by face number.
+    pub faces: Vec<FaceId>,
+    /// The edges ending here.
+    pub edges: Vec<EdgeId>,
+}
+
+/// A named hole: a rectangular opening in the plane of a face and a
+/// prismatic bore behind it, free space.
+#[derive(Clone, Debug)]
+pub struct Hole {
+    /// Its name, as in the file.
+    pub name: String,
+    /// The face whose plane holds the opening.
+    pub face: FaceId,
+    /// Centre of the opening, world frame, m.
+    pub center: Point3<f64>,
+    /// Unit direction into the bore.
+    pub axis: Unit<Vector3<f64>>,
+    /// Unit direction of the opening's first side.
+    pub width_direction: Unit<Vector3<f64>>,
+    /// Opening size along width_direction and along axis x width_direction, m.
+    pub size: [f64; 2],
+    /// Bore depth, m.
+    pub depth: f64,
+}
+
+impl Hole {
+    /// How deep `p` is inside the bore (m along the axis from the opening),
+    /// or None if `p` is not within the bore's cross-section and depth.
+    pub fn depth_of(&self, p: &Point3<f64>) -> Option<f64> {
+        let w = p - self.center;
+        let v = self.axis.cross(&self.width_direction);
+        let depth = w.dot(&self.axis);
+        let inside = w.dot(&self.width_direction).abs() <= self.size[0] / 2.0
+            && w.dot(&v).abs() <= self.size[1] / 2.0
+            && (0.0..=self.depth).contains(&depth);
+        inside.then_some(depth)
+    }
+}
+
+/// What counts as a task done.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Goal {
+    /// A cable end inside a hole, at least `min_depth` deep (m), its
+    /// outward tangent within `max_angle_deg` of the bore axis if given.
+    InHole {
+        /// The cable end.
+        end: CableEnd,
+        /// Index into [`Scene::holes`].
+        hole: usize,
+        /// m
+        min_depth: f64,
+        /// degrees
+        max_angle_deg: Option<f64>,
+    },
+    /// A cable end within `tolerance` (m) of a named feature.
+    AtFeature {
+        /// The cable end.
+        end: CableEnd,
+        /// The feature.
+        feature: FeatureRef,
+        /// m
+        tolerance: f64,
+    },
+}
+
+impl Goal {
+    /// The cable end the goal concerns.
+    pub fn end(&self) -> CableEnd {
+        match self {
+            Goal::InHole { end, .. } | Goal::AtFeature { end, .. } => *end,
+        }
+    }
+
+    /// Whether the goal holds with the concerned cable end at `end_point`
+    /// (m, world frame) and `tangent` the unit tangent there pointing out of
+    /// the cable (the direction the tip moves when pushed).
+    pub fn holds(&self, scene: &Scene, end_point: &Point3<f64>, tangent: &Vector3<f64>) -> bool {
+        match self {
+            Goal::InHole { hole, min_depth, max_angle_deg, .. } => {
+                let h = &scene.holes[*hole];
+                let deep = h.depth_of(end_point).is_some_and(|d| d >= *min_depth);
+                let aligned = max_angle_deg.is_none_or(|a| {
+                    let c = tangent.normalize().dot(&h.axis).clamp(-1.0, 1.0);
+                    c.acos().to_degrees() <= a
+                });
+                deep && aligned
+            }
+            Goal::AtFeature { feature, tolerance, .. } => {
+                scene.distance_to_feature(*feature, end_point) <= *tolerance
+            }
+        }
+    }
+}
+
+/// A task: where the gripper starts, how it holds the cable, the goal.
+#[derive(Clone, Debug)]
+pub struct Task {
+    /// Its name.
+    pub name: String,
+    /// Gripper pose at the start, world frame (m); +x is the cable tangent
+    /// at the grip point, pointing toward the manipulated end.
+    pub start: Isometry3<f64>,
+    /// Where the cable is held.
+    pub grip: Grip,
+    /// What counts as done.
+    pub goal: Goal,
+}
+
+/// Normal noise on a pose: standard deviations per axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseNoise {
+    /// Translation standard deviations along x, y, z, m.
+    pub translation_sd: [f64; 3],
+    /// Rotation standard deviations about x, y, z, degrees.
+    pub rotation_sd_deg: [f64; 3],
+}
+
+/// The uncertainty model of DESIGN §6 at level 1 (sweeps scale it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Uncertainty {
+    /// Pose noise of the whole environment.
+    pub environment: PoseNoise,
+    /// Standard deviation of the rest curvature magnitude, 1/m, in a random
+    /// direction.
+    pub rest_curvature_sd: f64,
+    /// Sigma of the log-normal factor on the bending stiffness.
+    pub bending_stiffness_log_sigma: f64,
+    /// mu is uniform in this range.
+    pub friction_range: [f64; 2],
+    /// Standard deviation of the grip point along the cable, m.
+    pub grip_distance_sd: f64,
+    /// Standard deviation of the grip angle, degrees.
+    pub grip_angle_sd_deg: f64,
+}
+
+impl Default for Uncertainty {
+    fn default() -> Self {
+        Uncertainty {
+            environment: PoseNoise {
+                translation_sd: [0.003, 0.003, 0.001],
+                rotation_sd_deg: [1.0, 1.0, 2.0],
+            },
+            rest_curvature_sd: 2.0,
+            bending_stiffness_log_sigma: 0.2,
+            friction_range: [0.2, 0.5],
+            grip_distance_sd: 0.002,
+            grip_angle_sd_deg: 3.0,
+        }
+    }
+}
+
+/// The environment and everything the file says about the task: immutable
+/// once built. World frame, metres.
+#[derive(Debug)]
+pub struct Scene {
+    name: String,
+    file: String,
+    world: Isometry3<f64>,
+    solids: Vec<Solid>,
+    faces: Vec<Face>,
+    edges: Vec<Edge>,
+    vertices: Vec<Vertex>,
+    holes: Vec<Hole>,
+    cable: Dlo,
+    tasks: Vec<Task>,
+    uncertainty: Uncertainty,
+    tolerance: f64,
+    pub(crate) collision: collide::Collision,
+}
+
+/// Tolerance for a face-name point's distance from its face, m.
+const NAME_TOL: f64 = 1e-6;
+
+impl Scene {
+    /// Reads and builds a scene file with the identity world transform.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        Scene::load_with(path, &Isometry3::identity())
+    }
+
+    /// Reads and builds a scene file, the whole scene moved by `world`.
+    pub fn load_with(path: &Path, world: &Isometry3<f64>) -> Result<Scene, SceneError> {
+        let (spec, text) = SceneSpec::read(path)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Scene::build(&spec, &text, &path.display().to_string(), base, world)
+    }
+
+    /// Builds the scene from its parsed file. `text` is the file's text (for
+    /// line numbers), `file` its name in messages, `base_dir` the folder mesh
+    /// paths are relative to, `world` a rigid motion applied to the whole
+    /// scene (solids, face-name points, holes, task poses).
+    pub fn build(
+        spec: &SceneSpec,
+        text: &str,
+        file: &str,
+        base_dir: &Path,
+        world: &Isometry3<f64>,
+    ) -> Result<Scene, SceneError> {
+        let line = |span: std::ops::Range<usize>| spec::line_of(text, span.start);
+        let invalid = |line: Option<usize>, field: String, expected: String| SceneError::Invalid {
+            file: file.to_string(),
+            line,
+            field,
+            expected,
+        };
+        if spec.solids.is_empty() {
+            return Err(invalid(None, "solids".into(), "at least one [[solids]] table".into()));
+        }
+        let mut solids = Vec::new();
+        for (i, s) in spec.solids.iter().enumerate() {
+            let solid = solid::build_solid(s.get_ref(), i, line(s.span()), base_dir, world)
+                .map_err(|e| e.into_scene_error(file))?;
+            solids.push(solid);
+        }
+        let all: Vec<Point3<f64>> = solids.iter().flat_map(|s| s.vertices.iter().cloned()).collect();
+        let scale = solid::bbox_diagonal(&all).max(1e-3);
+        let tolerance = 1e-8 * scale;
+        let collision = collide::Collision::new(&solids)
+            .map_err(|message| SceneError::Geometry { file: file.to_string(), message })?;
+        let raw = features::extract(&solids, tolerance)
+            .map_err(|message| SceneError::Geometry { file: file.to_string(), message })?;
+
+        // Cable.
+        let c = spec.cable.get_ref();
+        let cable = Dlo {
+            length: c.length,
+            radius: c.radius,
+            bending_stiffness: c.bending_stiffness,
+            mass_per_length: c.mass_per_length,
+            friction: c.friction,
+            segments: c.segments,
+            rest_curvature: c.rest_curvature,
+        };
+        cable.validate().map_err(|e| {
+            invalid(
+                Some(line(spec.cable.span())),
+                format!("cable.{}", e.field),
+                format!("{}, got {}", e.expected, e.value),
+            )
+        })?;
+
+        let mut scene = Scene {
+            name: spec.name.clone().unwrap_or_else(|| {
+                base_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+            }),
+            file: file.to_string(),
+            world: *world,
+            solids,
+            faces: Vec::new(),
+            edges: Vec::new(),
+            vertices: Vec::new(),
+            holes: Vec::new(),
+            cable,
+            tasks: Vec::new(),
+            uncertainty: Uncertainty::default(),
+            tolerance,
+            collision,
+        };
+        scene.name_features(raw, spec, text)?;
+        scene.build_holes(spec, text)?;
+        scene.build_tasks(spec, text)?;
+        scene.uncertainty = uncertainty(&spec.uncertainty).map_err(|(f, e)| invalid(None, f, e))?;
+        Ok(scene)
+    }
+
+    fn invalid(
+        &self,
+        line: Option<usize>,
+        field: impl Into<String>,
+        expected: impl Into<String>,
+    ) -> SceneError {
+        SceneError::Invalid { file: self.file.clone(), line, field: field.into(), expected: expected.into() }
+    }
+
+    fn name_features(
+        &mut self,
+        raw: features::RawFeatures,
+        spec: &SceneSpec,
+        text: &str,
+    ) -> Result<(), SceneError> {
+        let world = self.world;
+        let nf = raw.faces.len();
+        let mut number: Vec<Option<usize>> = vec![None; nf];
+        let mut given: Vec<Option<String>> = vec![None; nf];
+        for (name, point) in &spec.faces {
+            let l = Some(spec::line_of(text, point.span().start));
+            let field = format!("faces.{name}");
+            let n = naming::face_number(name)
+                .ok_or_else(|| self.invalid(l, &field, "a face name F<n> with n a positive integer"))?;
+            let pv = point.get_ref();
+            if !pv.iter().all(|x| x.is_finite()) {
+                return Err(self.invalid(l, &field, format!("a point of three finite numbers, got {pv:?}")));
+            }
+            let p = world * Point3::new(pv[0], pv[1], pv[2]);
+            let hits: Vec<usize> = (0..nf).filter(|&f| face_contains(&raw.faces[f], &p, NAME_TOL)).collect();
+            match hits.as_slice() {
+                [] => {
+                    return Err(self.invalid(
+                        l,
+                        &field,
+                        format!("a point on a face of the scene; {pv:?} lies on no face"),
+                    ))
+                }
+                [f] => {
+                    if let Some(other) = &given[*f] {
+                        return Err(self.invalid(
+                            l,
+                            &field,
+                            format!("a point on a face not yet named; it names the same face as {other}"),
+                        ));
+                    }
+                    if let Some(other) = given.iter().flatten().find(|o| naming::face_number(o) == Some(n)) {
+                        return Err(self.invalid(
+                            l,
+                            &field,
+                            format!("a name not used twice ({other} has number {n})"),
+                        ));
+                    }
+                    number[*f] = Some(n);
+                    given[*f] = Some(name.clone());
+                }
+                _ => {
+                    return Err(self.invalid(
+                        l,
+                        &field,
+                        format!(
+                            "a point inside one face; {pv:?} lies on the boundary of {} faces",
+                            hits.len()
+                        ),
+                    ))
+                }
+            }
+        }
+        let grid = self.tolerance * 10.0;
+        let mut order: Vec<usize> = (0..nf).filter(|&f| number[f].is_none()).collect();
+        let centroid = |f: usize| {
+            let c = &raw.faces[f].contours[0];
+            let s = c.iter().fold([0.0, 0.0], |a, q| [a[0] + q[0], a[1] + q[1]]);
+            naming::scene_key(
+                &world,
+                &raw.faces[f].lift(&[s[0] / c.len() as f64, s[1] / c.len() as f64]),
+                grid,
+            )
+        };
+        order.sort_by_key(|&f| (raw.faces[f].key, centroid(f)));
+        let mut next = 1;
+        for f in order {
+            while number.contains(&Some(next)) {
+                next += 1;
+            }
+            number[f] = Some(next);
+        }
+        let number: Vec<usize> = number.into_iter().map(|n| n.unwrap_or(0)).collect();
+
+        let edge_bases: Vec<String> = raw
+            .edges
+            .iter()
+            .map(|e| {
+                let mut n = [number[e.faces[0]], number[e.faces[1]]];
+                n.sort();
+                naming::compose('E', &n)
+            })
+            .collect();
+        let edge_names = naming::assign_with_suffixes(&edge_bases, |i| {
+            let e = &raw.edges[i];
+            let len = ((e.b - e.a).norm() / grid).round() as i64;
+            (std::cmp::Reverse(len), naming::scene_key(&world, &nalgebra::center(&e.a, &e.b), grid))
+        });
+        let vertex_bases: Vec<String> = raw
+            .vertices
+            .iter()
+            .map(|v| {
+                let mut n: Vec<usize> = v.faces.iter().map(|&f| number[f]).collect();
+                n.sort();
+                naming::compose('V', &n)
+            })
+            .collect();
+        let vertex_names = naming::assign_with_suffixes(&vertex_bases, |i| {
+            naming::scene_key(&world, &raw.vertices[i].position, grid)
+        });
+
+        self.faces = raw
+            .faces
+            .iter()
+            .enumerate()
+            .map(|(i, f)| Face {
+                name: format!("F{}", number[i]),
+                number: number[i],
+                normal: f.normal,
+                area: f.area,
+                outline: f.contours.iter().map(|c| c.iter().map(|q| f.lift(q)).collect()).collect(),
+                edges: Vec::new(),
+                vertices: Vec::new(),
+                raw: f.clone(),
+            })
+            .collect();
+        self.edges = raw
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let swap = number[e.faces[0]] > number[e.faces[1]];
+                let faces = if swap { [e.faces[1], e.faces[0]] } else { e.faces };
+                Edge {
+                    name: edge_names[i].clone(),
+                    faces,
+                    ends: [e.a, e.b],
+                    vertices: raw.edge_vertices[i],
+                    length: (e.b - e.a).norm(),
+                    free_angle_deg: e.free_angle_deg,
+                    convex: e.free_angle_deg > 180.0,
+                }
+            })
+            .collect();
+        self.vertices = raw
+            .vertices
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let mut faces = v.faces.clone();
+                faces.sort_by_key(|&f| number[f]);
+                Vertex { name: vertex_names[i].clone(), position: v.position, faces, edges: v.edges.clone() }
+            })
+            .collect();
+        for (ei, e) in self.edges.iter().enumerate() {
+            for f in e.faces {
+                self.faces[f].edges.push(ei);
+            }
+        }
+        for (vi, v) in self.vertices.iter().enumerate() {
+            for &f in &v.faces {
+                self.faces[f].vertices.push(vi);
+            }
+        }
+        // Present features in name order.
+        self.sort_features();
+        Ok(())
+    }
+
+    /// Reorders faces, edges and vertices by name (number order for faces)
+    /// and remaps every cross reference.
+    fn sort_features(&mut self) {
+        let mut fo: Vec<usize> = (0..self.faces.len()).collect();
+        fo.sort_by_key(|&f| self.faces[f].number);
+        let mut eo: Vec<usize> = (0..self.edges.len()).collect();
+        eo.sort_by(|&a, &b| feature_order(&self.edges[a].name).cmp(&feature_order(&self.edges[b].name)));
+        let mut vo: Vec<usize> = (0..self.vertices.len()).collect();
+        vo.sort_by(|&a, &b| {
+            feature_order(&self.vertices[a].name).cmp(&feature_order(&self.vertices[b].name))
+        });
+        let inv = |o: &[usize]| {
+            let mut m = vec![0; o.len()];
+            for (new, &old) in o.iter().enumerate() {
+                m[old] = new;
+            }
+            m
+        };
+        let (fm, em, vm) = (inv(&fo), inv(&eo), inv(&vo));
+        let mut faces: Vec<Face> = fo.iter().map(|&i| self.faces[i].clone()).collect();
+        for f in &mut faces {
+            f.edges = f.edges.iter().map(|&e| em[e]).collect();
+            f.edges.sort();
+            f.vertices = f.vertices.iter().map(|&v| vm[v]).collect();
+            f.vertices.sort();
+        }
+        let mut edges: Vec<Edge> = eo.iter().map(|&i| self.edges[i].clone()).collect();
+        for e in &mut edges {
+            e.faces = [fm[e.faces[0]], fm[e.faces[1]]];
+            e.vertices = [e.vertices[0].map(|v| vm[v]), e.vertices[1].map(|v| vm[v])];
+        }
+        let mut vertices: Vec<Vertex> = vo.iter().map(|&i| self.vertices[i].clone()).collect();
+        for v in &mut vertices {
+            v.faces = v.faces.iter().map(|&f| fm[f]).collect();
+            v.edges = v.edges.iter().map(|&e| em[e]).collect();
+            v.edges.sort();
+        }
+        self.faces = faces;
+        self.edges = edges;
+        self.vertices = vertices;
+    }
+
+    fn build_holes(&mut self, spec: &SceneSpec, text: &str) -> Result<(), SceneError> {
+        for (name, h) in &spec.holes {
+            let l = Some(spec::line_of(text, h.span().start));
+            let f = format!("holes.{name}");
+            let hs = h.get_ref();
+            let face = self.face_by_name(&hs.face).ok_or_else(|| {
+                self.invalid(l, format!("{f}.face"), format!("the name of a face, got `{}`", hs.face))
+            })?;
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+            if !finite(&hs.center) || !finite(&hs.axis) || !finite(&hs.width_direction) {
+                return Err(self.invalid(l, &f, "finite center, axis and width_direction"));
+            }
+            let axis = self.world.rotation * Vector3::from(hs.axis);
+            let wd = self.world.rotation * Vector3::from(hs.width_direction);
+            if axis.norm() < 1e-9 || wd.norm() < 1e-9 {
+                return Err(self.invalid(l, &f, "non-zero axis and width_direction"));
+            }
+            let axis = Unit::new_normalize(axis);
+            let wd = Unit::new_normalize(wd);
+            if axis.dot(&wd).abs() > 1e-6 {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.width_direction"),
+                    "a direction perpendicular to the axis",
+                ));
+            }
+            if !(hs.depth.is_finite() && hs.depth > 0.0) {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.depth"),
+                    format!("a positive depth (m), got {}", hs.depth),
+                ));
+            }
+            if !hs.size.iter().all(|s| s.is_finite() && *s > 0.0) {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.size"),
+                    format!("two positive sizes (m), got {:?}", hs.size),
+                ));
+            }
+            let diameter = 2.0 * self.cable.radius;
+            let narrow = hs.size[0].min(hs.size[1]);
+            if narrow < diameter {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.size"),
+                    format!("a hole at least as wide as the cable's diameter {diameter} m, got {narrow} m"),
+                ));
+            }
+            let center = self.world * Point3::from(hs.center);
+            let fc = &self.faces[face];
+            if (fc.normal.dot(&center.coords) - fc.raw.offset).abs() > NAME_TOL {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.center"),
+                    format!("a point in the plane of {}", hs.face),
+                ));
+            }
+            if axis.dot(&fc.normal) > -1.0 + 1e-6 {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.axis"),
+                    format!("the direction into {} (opposite its normal)", hs.face),
+                ));
+            }
+            let hole = Hole {
+                name: name.clone(),
+                face,
+                center,
+                axis,
+                width_direction: wd,
+                size: hs.size,
+                depth: hs.depth,
+            };
+            // The bore must be free space: probe a grid inside it.
+            let v = axis.cross(&wd);
+            let shrink = 1.0 - 1e-4;
+            for i in 0..5 {
+                for j in 0..5 {
+                    for k in 0..5 {
+                        let s = |m: usize| (m as f64 / 4.0 - 0.5) * shrink;
+                        let p = center
+                            + wd.into_inner() * (s(i) * hole.size[0])
+                            + v * (s(j) * hole.size[1])
+                            + axis.into_inner() * ((k as f64 / 4.0 * shrink + 0.5e-4) * hole.depth);
+                        if self.collision.contains(&p) {
+                            return Err(self.invalid(
+                                l,
+                                &f,
+                                format!(
+                                    "a bore of free space; the point ({:.4}, {:.4}, {:.4}) inside it is inside a solid",
+                                    p.x, p.y, p.z
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+            self.holes.push(hole);
+        }
+        Ok(())
+    }
+
+    fn build_tasks(&mut self, spec: &SceneSpec, text: &str) -> Result<(), SceneError> {
+        for (name, t) in &spec.tasks {
+            let l = Some(spec::line_of(text, t.span().start));
+            let f = format!("tasks.{name}");
+            let ts = t.get_ref();
+            let grip = Grip { end: ts.grip.end, distance: ts.grip.distance };
+            grip.validate(self.cable.length).map_err(|e| {
+                self.invalid(l, format!("{f}.grip.distance"), format!("{}, got {}", e.expected, e.value))
+            })?;
+            let rot = solid::rotation(ts.start.rpy_deg, ts.start.quaternion, &format!("{f}.start."), l)
+                .map_err(|e| self.invalid(e.line, e.field, e.expected))?;
+            let pv = ts.start.position;
+            if !pv.iter().all(|x| x.is_finite()) {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.start.position"),
+                    format!("three finite numbers, got {pv:?}"),
+                ));
+            }
+            let start = self.world * Isometry3::from_parts(Translation3::new(pv[0], pv[1], pv[2]), rot);
+            let p = Point3::from(start.translation.vector);
+            if self.collision.contains(&p) {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.start.position"),
+                    format!("a gripper position in free space; {pv:?} is inside a solid"),
+                ));
+            }
+            let clearance = self.collision.distance(&p);
+            if clearance < GRIPPER_RADIUS {
+                return Err(self.invalid(
+                    l,
+                    format!("{f}.start.position"),
+                    format!(
+                        "a gripper position at least {GRIPPER_RADIUS} m (the gripper sphere) from the environment; it is {clearance:.4} m away"
+                    ),
+                ));
+            }
+            let g = &ts.goal;
+            let goal = match (&g.hole, &g.feature) {
+                (Some(h), None) => {
+                    let hole = self.holes.iter().position(|x| &x.name == h).ok_or_else(|| {
+                        self.invalid(
+                            l,
+                            format!("{f}.goal.hole"),
+                            format!("the name of a declared hole, got `{h}`"),
+                        )
+                    })?;
+                    let min_depth = g.min_depth.unwrap_or(0.0);
+                    if !(min_depth.is_finite() && min_depth >= 0.0 && min_depth <= self.holes[hole].depth) {
+                        return Err(self.invalid(
+                            l,
+                            format!("{f}.goal.min_depth"),
+                            "a depth (m) within the bore's depth",
+                        ));
+                    }
+                    if let Some(a) = g.max_angle_deg {
+                        if !(a.is_finite() && a > 0.0) {
+                            return Err(self.invalid(
+                                l,
+                                format!("{f}.goal.max_angle_deg"),
+                                "a positive angle (degrees)",
+                            ));
+                        }
+                    }
+                    if g.tolerance.is_some() {
+                        return Err(self.invalid(
+                            l,
+                            format!("{f}.goal.tolerance"),
+                            "no tolerance with a hole goal (use min_depth)",
+                        ));
+                    }
+                    Goal::InHole { end: g.end, hole, min_depth, max_angle_deg: g.max_angle_deg }
+                }
+                (None, Some(name)) => {
+                    let feature = self.feature_by_name(name).ok_or_else(|| {
+                        self.invalid(
+                            l,
+                            format!("{f}.goal.feature"),
+                            format!("the name of a face, edge or vertex of the scene, got `{name}`"),
+                        )
+                    })?;
+                    let tolerance = g.tolerance.unwrap_or(1.5 * self.cable.radius);
+                    if !(tolerance.is_finite() && tolerance > 0.0) {
+                        return Err(self.invalid(
+                            l,
+                            format!("{f}.goal.tolerance"),
+                            "a positive distance (m)",
+                        ));
+                    }
+                    if g.min_depth.is_some() || g.max_angle_deg.is_some() {
+                        return Err(self.invalid(
+                            l,
+                            format!("{f}.goal"),
+                            "min_depth and max_angle_deg only with `hole`",
+                        ));
+                    }
+                    Goal::AtFeature { end: g.end, feature, tolerance }
+                }
+                _ => return Err(self.invalid(l, format!("{f}.goal"), "exactly one of `hole` or `feature`")),
+            };
+            self.tasks.push(Task { name: name.clone(), start, grip, goal });
+        }
+        Ok(())
+    }
+
+    /// The scene's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// The file it was read from (as given).
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+    /// The world transform it was built with.
+    pub fn world(&self) -> &Isometry3<f64> {
+        &self.world
+    }
+    /// The solids, world frame.
+    pub fn solids(&self) -> &[Solid] {
+        &self.solids
+    }
+    /// The faces, in number order.
+    pub fn faces(&self) -> &[Face] {
+        &self.faces
+    }
+    /// The edges, in name order.
+    pub fn edges(&self) -> &[Edge] {
+        &self.edges
+    }
+    /// The vertices, in name order.
+    pub fn vertices(&self) -> &[Vertex] {
+        &self.vertices
+    }
+    /// The declared holes.
+    pub fn holes(&self) -> &[Hole] {
+        &self.holes
+    }
+    /// The cable model.
+    pub fn cable(&self) -> &Dlo {
+        &self.cable
+    }
+    /// The tasks, by name order.
+    pub fn tasks(&self) -> &[Task] {
+        &self.tasks
+    }
+    /// A task by name.
+    pub fn task(&self, name: &str) -> Option<&Task> {
+        self.tasks.iter().find(|t| t.name == name)
+    }
+    /// The uncertainty model.
+    pub fn uncertainty(&self) -> &Uncertainty {
+        &self.uncertainty
+    }
+    /// Geometric tolerance used in feature extraction, m.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// A face by name.
+    pub fn face_by_name(&self, name: &str) -> Option<FaceId> {
+        self.faces.iter().position(|f| f.name == name)
+    }
+    /// An edge by name.
+    pub fn edge_by_name(&self, name: &str) -> Option<EdgeId> {
+        self.edges.iter().position(|e| e.name == name)
+    }
+    /// A vertex by name.
+    pub fn vertex_by_name(&self, name: &str) -> Option<VertexId> {
+        self.vertices.iter().position(|v| v.name == name)
+    }
+    /// Any feature by name.
+    pub fn feature_by_name(&self, name: &str) -> Option<FeatureRef> {
+        self.face_by_name(name)
+            .map(FeatureRef::Face)
+            .or_else(|| self.edge_by_name(name).map(FeatureRef::Edge))
+            .or_else(|| self.vertex_by_name(name).map(FeatureRef::Vertex))
+    }
+    /// The name of a feature.
+    pub fn feature_name(&self, f: FeatureRef) -> &str {
+        match f {
+            FeatureRef::Face(i) => &self.faces[i].name,
+            FeatureRef::Edge(i) => &self.edges[i].name,
+            FeatureRef::Vertex(i) => &self.vertices[i].name,
+        }
+    }
+
+    /// Distance (m) from `p` to a feature (the face region, the edge
+    /// segment, the vertex point).
+    pub fn distance_to_feature(&self, f: FeatureRef, p: &Point3<f64>) -> f64 {
+        match f {
+            FeatureRef::Vertex(i) => (p - self.vertices[i].position).norm(),
+            FeatureRef::Edge(i) => segment_distance(&self.edges[i].ends, p),
+            FeatureRef::Face(i) => {
+                let face = &self.faces[i];
+                let h = face.normal.dot(&p.coords) - face.raw.offset;
+                let q = p - face.normal * h;
+                let in_plane = if face_contains(&face.raw, &q, 0.0) {
+                    0.0
+                } else {
+                    face.outline
+                        .iter()
+                        .flat_map(|l| (0..l.len()).map(move |k| [l[k], l[(k + 1) % l.len()]]))
+                        .map(|s| segment_distance(&s, &q))
+                        .fold(f64::INFINITY, f64::min)
+                };
+                (h * h + in_plane * in_plane).sqrt()
+            }
+        }
+    }
+
+    /// Which feature a surface point lies on within `tol` (m): a vertex if
+    /// within tol of one, else an edge, else a face; None if it is farther
+    /// than tol from every face.
+    pub fn locate(&self, p: &Point3<f64>, tol: f64) -> Option<FeatureRef> {
+        let nearest = |it: Vec<(FeatureRef, f64)>| {
+            it.into_iter().filter(|x| x.1 <= tol).min_by(|a, b| a.1.total_cmp(&b.1)).map(|x| x.0)
+        };
+        nearest(
+            (0..self.vertices.len())
+                .map(|i| (FeatureRef::Vertex(i), self.distance_to_feature(FeatureRef::Vertex(i), p)))
+                .collect(),
+        )
+        .or_else(|| {
+            nearest(
+                (0..self.edges.len())
+                    .map(|i| (FeatureRef::Edge(i), self.distance_to_feature(FeatureRef::Edge(i), p)))
+                    .collect(),
+            )
+        })
+        .or_else(|| {
+            nearest(
+                (0..self.faces.len())
+                    .map(|i| (FeatureRef::Face(i), self.distance_to_feature(FeatureRef::Face(i), p)))
+                    .collect(),
+            )
+        })
+    }
+}
+
+/// Sort key for feature names: base letters and numbers, then suffix.
+fn feature_order(name: &str) -> (Vec<usize>, String) {
+    let body = &name[1..];
+    let (nums, suffix): (String, String) = if body.contains('_') {
+        let mut parts: Vec<&str> = body.split('_').collect();
+        let last = parts.pop().unwrap_or("");
+        let digits: String = last.chars().take_while(|c| c.is_ascii_digit()).collect();
+        let rest: String = last.chars().skip_while(|c| c.is_ascii_digit()).collect();
+        parts.push(&last[..digits.len()]);
+        (parts.join(","), rest)
+    } else {
+        let digits: String = body.chars().take_while(|c| c.is_ascii_digit()).collect();
+        let rest: String = body.chars().skip_while(|c| c.is_ascii_digit()).collect();
+        (digits.chars().map(|c| c.to_string()).collect::<Vec<_>>().join(","), rest)
+    };
+    (nums.split(',').filter_map(|s| s.parse().ok()).collect(), suffix)
+}
+
+fn segment_distance(s: &[Point3<f64>; 2], p: &Point3<f64>) -> f64 {
+    let d = s[1] - s[0];
+    let t =
+        if d.norm_squared() > 0.0 { ((p - s[0]).dot(&d) / d.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (s[0] + d * t)).norm()
+}
+
+/// Whether `p` lies on the face region within `tol` (m): near its plane and
+/// inside its outer loop and outside its holes, or within tol of its boundary.
+fn face_contains(f: &features::RawFace, p: &Point3<f64>, tol: f64) -> bool {
+    if (f.normal.dot(&p.coords) - f.offset).abs() > tol.max(1e-12) {
+        return false;
+    }
+    let q = f.project(p);
+    let near_boundary = f.contours.iter().any(|c| {
+        (0..c.len()).any(|k| {
+            let (a, b) = (c[k], c[(k + 1) % c.len()]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let l2 = dx * dx + dy * dy;
+            let t =
+                if l2 > 0.0 { (((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            ((q[0] - a[0] - t * dx).powi(2) + (q[1] - a[1] - t * dy).powi(2)).sqrt() <= tol
+        })
+    });
+    if near_boundary {
+        return true;
+    }
+    let winding_inside = |c: &[[f64; 2]]| {
+        let mut inside = false;
+        for k in 0..c.len() {
+            let (a, b) = (c[k], c[(k + 1) % c.len()]);
+            if (a[1] > q[1]) != (b[1] > q[1]) && q[0] < a[0] + (q[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]) {
+                inside = !inside;
+            }
+        }
+        inside
+    };
+    winding_inside(&f.contours[0]) && !f.contours[1..].iter().any(|c| winding_inside(c))
+}
+
+fn uncertainty(u: &spec::UncertaintySpec) -> Result<Uncertainty, (String, String)> {
+    let d = Uncertainty::default();
+    let nonneg = |field: &str, v: f64| {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err((format!("uncertainty.{field}"), format!("a finite number >= 0, got {v}")))
+        }
+    };
+    let env = match &u.environment {
+        None => d.environment.clone(),
+        Some(e) => PoseNoise {
+            translation_sd: e.translation_sd.unwrap_or(d.environment.translation_sd),
+            rotation_sd_deg: e.rotation_sd_deg.unwrap_or(d.environment.rotation_sd_deg),
+        },
+    };
+    for v in env.translation_sd {
+        nonneg("environment.translation_sd", v)?;
+    }
+    for v in env.rotation_sd_deg {
+        nonneg("environment.rotation_sd_deg", v)?;
+    }
+    let fr = u.friction_range.unwrap_or(d.friction_range);
+    if !(fr[0].is_finite() && fr[1].is_finite() && 0.0 <= fr[0] && fr[0] <= fr[1]) {
+        return Err((
+            "uncertainty.friction_range".into(),
+            format!("[low, high] with 0 <= low <= high, got {fr:?}"),
+        ));
+    }
+    Ok(Uncertainty {
+        environment: env,
+        rest_curvature_sd: nonneg("rest_curvature_sd", u.rest_curvature_sd.unwrap_or(d.rest_curvature_sd))?,
+        bending_stiffness_log_sigma: nonneg(
+            "bending_stiffness_log_sigma",
+            u.bending_stiffness_log_sigma.unwrap_or(d.bending_stiffness_log_sigma),
+        )?,
+        friction_range: fr,
+        grip_distance_sd: nonneg("grip_distance_sd", u.grip_distance_sd.unwrap_or(d.grip_distance_sd))?,
+        grip_angle_sd_deg: nonneg("grip_angle_sd_deg", u.grip_angle_sd_deg.unwrap_or(d.grip_angle_sd_deg))?,
+    })
+}
+
+/// A rotation about z by `deg` degrees followed by a translation: handy for
+/// moving a whole scene.
+pub fn world_transform(yaw_deg: f64, shift: Vector3<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(shift),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
+    )
+}
