@@ -86,7 +86,10 @@ fn seams_between_solids_leave_no_face_or_edge() {
     // three other walls of bore B, and the six outer sides of the block.
     assert_eq!(s.faces().len(), 18);
     let on_plane = |n: Vector3<f64>, d: f64| {
-        s.faces().iter().filter(|f| (f.normal - n).norm() < 1e-9 && (f.outline[0][0].coords.dot(&n) - d).abs() < 1e-9).count()
+        s.faces()
+            .iter()
+            .filter(|f| (f.normal - n).norm() < 1e-9 && (f.outline[0][0].coords.dot(&n) - d).abs() < 1e-9)
+            .count()
     };
     assert_eq!(on_plane(Vector3::z(), 0.0), 1, "floor slab, ramp and plateau seams");
     assert_eq!(on_plane(-Vector3::y(), -0.05), 1, "the four wall boxes make one F4");

@@ -360,7 +360,7 @@ impl Scene {
         }
         let mut solids = Vec::new();
         for (i, s) in spec.solids.iter().enumerate() {
-            let solid = solid::build_solid(s.get_ref(), i, line(s.span()), base_dir, world)
+            let solid = solid::build_solid(s.get_ref(), i, line(s.span()), &line, base_dir, world)
                 .map_err(|e| e.into_scene_error(file))?;
             solids.push(solid);
         }

@@ -138,11 +138,14 @@ pub(crate) fn build_solid(
     spec: &SolidSpec,
     index: usize,
     line: usize,
+    line_of: &dyn Fn(std::ops::Range<usize>) -> usize,
     base_dir: &Path,
     world: &Isometry3<f64>,
 ) -> Result<Solid, SolidBuildError> {
     let f = format!("solids[{index}].");
     let l = Some(line);
+    // The line of a value where it is given, else the solid's.
+    let at = |span: std::ops::Range<usize>| Some(line_of(span));
     let kind = *spec.kind.get_ref();
     let not_for = |present: bool, key: &str| -> Res<()> {
         if present {
@@ -151,13 +154,12 @@ pub(crate) fn build_solid(
             Ok(())
         }
     };
-    let span_line = |s: Option<std::ops::Range<usize>>| s.map(|_| line);
-    let _ = span_line;
+    let rot_line = spec.rpy_deg.as_ref().map(|s| s.span()).or(spec.quaternion.as_ref().map(|s| s.span()));
     let rot = rotation(
         spec.rpy_deg.as_ref().map(|s| *s.get_ref()),
         spec.quaternion.as_ref().map(|s| *s.get_ref()),
         &f,
-        l,
+        rot_line.map_or(l, at),
     )?;
     let name = spec.name.clone().unwrap_or_else(|| format!("solids[{index}]"));
     match kind {
@@ -169,17 +171,18 @@ pub(crate) fn build_solid(
             let c = spec
                 .center
                 .as_ref()
-                .ok_or_else(|| ferr(&format!("{f}center"), l, "the box centre [x, y, z]"))?;
+                .ok_or_else(|| ferr(&format!("{f}center"), l, "the box centre [x, y, z] (missing)"))?;
             let h = spec
                 .half_extents
                 .as_ref()
-                .ok_or_else(|| ferr(&format!("{f}half_extents"), l, "three positive numbers"))?;
-            let c = finite3(c.get_ref(), &format!("{f}center"), l)?;
+                .ok_or_else(|| ferr(&format!("{f}half_extents"), l, "three positive numbers (missing)"))?;
+            let c = finite3(c.get_ref(), &format!("{f}center"), at(c.span()))?;
+            let hl = at(h.span());
             let h = *h.get_ref();
             if !h.iter().all(|x| x.is_finite() && *x > 0.0) {
                 return Err(ferr(
                     &format!("{f}half_extents"),
-                    l,
+                    hl,
                     format!("three positive numbers, got {h:?}"),
                 )
                 .into());
@@ -215,17 +218,19 @@ pub(crate) fn build_solid(
             let pts = spec
                 .points
                 .as_ref()
-                .ok_or_else(|| ferr(&format!("{f}points"), l, "a list of [x, y, z] points"))?;
+                .ok_or_else(|| ferr(&format!("{f}points"), l, "a list of [x, y, z] points (missing)"))?;
+            let pl = at(pts.span());
             let mut local = Vec::new();
             for (k, p) in pts.get_ref().iter().enumerate() {
-                local.push(Point3::from(finite3(p, &format!("{f}points[{k}]"), l)?));
+                local.push(Point3::from(finite3(p, &format!("{f}points[{k}]"), pl)?));
             }
             let t = match &spec.translation {
-                Some(t) => finite3(t.get_ref(), &format!("{f}translation"), l)?,
+                Some(t) => finite3(t.get_ref(), &format!("{f}translation"), at(t.span()))?,
                 None => Vector3::zeros(),
             };
             let pose = world * Isometry3::from_parts(Translation3::from(t), rot);
-            let (hull_pts, polys) = convex_polygons(&local).map_err(|e| ferr(&format!("{f}points"), l, e))?;
+            let (hull_pts, polys) =
+                convex_polygons(&local).map_err(|e| ferr(&format!("{f}points"), pl, e))?;
             let vertices: Vec<Point3<f64>> = hull_pts.iter().map(|p| pose * p).collect();
             let polygons = polys
                 .into_iter()
@@ -240,13 +245,13 @@ pub(crate) fn build_solid(
             let file = spec
                 .file
                 .as_ref()
-                .ok_or_else(|| ferr(&format!("{f}file"), l, "the path of an OBJ or STL file"))?;
+                .ok_or_else(|| ferr(&format!("{f}file"), l, "the path of an OBJ or STL file (missing)"))?;
             let scale = match &spec.scale {
                 Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => *s.get_ref(),
                 Some(s) => {
                     return Err(ferr(
                         &format!("{f}scale"),
-                        l,
+                        at(s.span()),
                         format!("a positive number, got {}", s.get_ref()),
                     )
                     .into())
@@ -254,14 +259,15 @@ pub(crate) fn build_solid(
                 None => 1.0,
             };
             let t = match &spec.translation {
-                Some(t) => finite3(t.get_ref(), &format!("{f}translation"), l)?,
+                Some(t) => finite3(t.get_ref(), &format!("{f}translation"), at(t.span()))?,
                 None => Vector3::zeros(),
             };
             let pose = world * Isometry3::from_parts(Translation3::from(t), rot);
             let path = base_dir.join(file.get_ref());
+            let file_line = line_of(file.span());
             let mesh_err = |problem: String| SolidBuildError::Mesh {
                 field: format!("{f}file"),
-                line,
+                line: file_line,
                 mesh: path.display().to_string(),
                 problem,
             };
