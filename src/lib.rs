@@ -9,4 +9,6 @@ pub mod cli;
 pub mod contact;
 pub mod dlo;
 pub mod io;
+pub mod render;
+pub mod scene;
 pub mod sim;
