@@ -1,0 +1,697 @@
+//! The rod's potential energy, its gradient and its banded Hessian.
+//!
+//! Terms: discrete-elastic-rod bending (Bergou et al. 2008, isotropic and
+//! twist-free) relative to a rest curvature, the gripper clamp as two
+//! boundary half-cells, an axial penalty for inextensibility, gravity, an
+//! optional end force, and the linearised contacts (a normal penalty against
+//! a plane and a Huber-regularised Coulomb friction potential about an
+//! anchor, with the normal force lagged by one Newton iteration).
+//!
+//! Bending at an interior node i with edges a = x_i - x_{i-1}, b = x_{i+1} - x_i:
+//! the curvature binormal kb = 2 a x b / (|a||b| + a.b), |kb| = 2 tan(phi/2),
+//! and E_i = EI / (2 lbar) |kb - kb_rest|^2 with lbar = (l_{i-1} + l_i) / 2.
+//! For small angles |kb| ~ phi = kappa lbar, so E_i ~ EI/2 kappa^2 lbar: the
+//! continuum energy of the node's Voronoi cell. The clamp imposes the tangent
+//! t at the grip node g: the half-cell between the clamp and the first free
+//! edge on each side is the same term with one edge replaced by t and
+//! lbar = l/2 (the cell from the grip point to the middle of the edge).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::banded::BandedMatrix;
+use super::model::RodModel;
+use crate::dlo::{CableEnd, GRAVITY};
+
+/// Energy, gradient and Hessian of one bending term with respect to its two
+/// edge vectors a and b.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BendTerm {
+    pub energy: f64,
+    pub ga: Vector3<f64>,
+    pub gb: Vector3<f64>,
+    pub haa: Matrix3<f64>,
+    pub hab: Matrix3<f64>,
+    pub hbb: Matrix3<f64>,
+}
+
+/// Bending term k |kb(a, b) - r|^2 with k = EI / (2 lbar). `None` when an
+/// edge has zero length or the edges fold back onto each other.
+pub(crate) fn bend_term(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    k: f64,
+    r: &Vector3<f64>,
+    hessian: bool,
+) -> Option<BendTerm> {
+    let la = a.norm();
+    let lb = b.norm();
+    if !(la > 0.0 && lb > 0.0) {
+        return None;
+    }
+    let u = a / la;
+    let v = b / lb;
+    let c = u.dot(&v);
+    let opc = 1.0 + c;
+    if !(opc > 1e-10) {
+        return None;
+    }
+    // |kb|^2 = 4 (1 - c) / (1 + c): a function of the cosine only.
+    let mut energy = 4.0 * k * (1.0 - c) / opc;
+    let fp = -8.0 * k / (opc * opc);
+    let fpp = 16.0 * k / (opc * opc * opc);
+    let wa = v - u * c;
+    let wb = u - v * c;
+    let ca = wa / la;
+    let cb = wb / lb;
+    let mut ga = ca * fp;
+    let mut gb = cb * fp;
+    let mut haa = Matrix3::zeros();
+    let mut hab = Matrix3::zeros();
+    let mut hbb = Matrix3::zeros();
+    let id = Matrix3::identity();
+    if hessian {
+        let pu = id - u * u.transpose();
+        let pv = id - v * v.transpose();
+        let caa = -(u * wa.transpose() + wa * u.transpose() + pu * c) / (la * la);
+        let cbb = -(v * wb.transpose() + wb * v.transpose() + pv * c) / (lb * lb);
+        let cab = pu * pv / (la * lb);
+        haa = caa * fp + ca * ca.transpose() * fpp;
+        hbb = cbb * fp + cb * cb.transpose() * fpp;
+        hab = cab * fp + ca * cb.transpose() * fpp;
+    }
+    let r2 = r.norm_squared();
+    if r2 > 0.0 {
+        // Cross term -2 k kb.r = -4 k m / D, m = (a x b).r, D = |a||b|(1 + c).
+        let m = a.dot(&b.cross(r));
+        let d = la * lb * opc;
+        let ma = b.cross(r);
+        let mb = r.cross(a);
+        let da = u * lb + b;
+        let db = v * la + a;
+        let qa = ma / d - da * (m / (d * d));
+        let qb = mb / d - db * (m / (d * d));
+        energy += -4.0 * k * m / d + k * r2;
+        ga -= qa * (4.0 * k);
+        gb -= qb * (4.0 * k);
+        if hessian {
+            let d2 = d * d;
+            let d3 = d2 * d;
+            let pu = id - u * u.transpose();
+            let pv = id - v * v.transpose();
+            let daa = pu * (lb / la);
+            let dbb = pv * (la / lb);
+            let dab = u * v.transpose() + id;
+            let mab = -r.cross_matrix();
+            let qaa = -(ma * da.transpose() + da * ma.transpose()) / d2 - daa * (m / d2)
+                + da * da.transpose() * (2.0 * m / d3);
+            let qbb = -(mb * db.transpose() + db * mb.transpose()) / d2 - dbb * (m / d2)
+                + db * db.transpose() * (2.0 * m / d3);
+            let qab = mab / d - (ma * db.transpose() + da * mb.transpose()) / d2 - dab * (m / d2)
+                + da * db.transpose() * (2.0 * m / d3);
+            haa -= qaa * (4.0 * k);
+            hbb -= qbb * (4.0 * k);
+            hab -= qab * (4.0 * k);
+        }
+    }
+    Some(BendTerm { energy, ga, gb, haa, hab, hbb })
+}
+
+/// A contact linearised as a plane, as the solver tracks it during one
+/// increment.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ContactPlane {
+    /// Segment (between nodes `segment` and `segment + 1`).
+    pub segment: usize,
+    /// Parameter of the cable's contact point along the segment, in [0, 1].
+    pub t: f64,
+    /// A point of the plane (the environment's surface point), m.
+    pub point: Vector3<f64>,
+    /// Unit normal into free space.
+    pub normal: Vector3<f64>,
+    /// The environment's convex piece.
+    pub piece: usize,
+    /// Normal and tangential penalty stiffness, N/m.
+    pub stiffness: f64,
+    /// Friction anchor: where the contact point would sit with no
+    /// tangential force, m (world). Fixed during an increment.
+    pub anchor: Vector3<f64>,
+    /// Tangential spring vector inherited at the start of the increment, m.
+    pub spring0: Vector3<f64>,
+    /// The normal force the friction cap uses in the current iteration, N.
+    pub lagged_normal: f64,
+    /// Whether this contact was stuck at the end of the previous increment
+    /// (`None`: a new contact).
+    pub was_stick: Option<bool>,
+}
+
+impl ContactPlane {
+    /// Position of the cable's contact point.
+    #[inline]
+    pub fn material_point(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        x[self.segment] * (1.0 - self.t) + x[self.segment + 1] * self.t
+    }
+
+    /// Gap between the capsule surface and the plane, m (negative: penetration).
+    #[inline]
+    pub fn gap(&self, x: &[Vector3<f64>], radius: f64) -> f64 {
+        self.normal.dot(&(self.material_point(x) - self.point)) - radius
+    }
+
+    /// Tangential displacement of the contact point from its anchor, m.
+    #[inline]
+    pub fn slip_vector(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        let d = self.material_point(x) - self.anchor;
+        d - self.normal * self.normal.dot(&d)
+    }
+}
+
+/// Friction potential about the anchor for a normal force `n` (Huber form:
+/// a stiff spring up to the Coulomb limit, then constant force mu n).
+/// Returns (energy, force magnitude along the slip direction, sticking).
+#[inline]
+pub(crate) fn friction_potential(slip: f64, k: f64, mu_n: f64) -> (f64, f64, bool) {
+    if k * slip <= mu_n {
+        (0.5 * k * slip * slip, k * slip, true)
+    } else {
+        (mu_n * slip - mu_n * mu_n / (2.0 * k), mu_n, false)
+    }
+}
+
+/// Everything the energy needs besides node positions, for one gripper pose.
+pub(crate) struct Context<'a> {
+    pub model: &'a RodModel,
+    /// Unit cable tangent at the grip, in the direction of increasing node index.
+    pub tangent: Vector3<f64>,
+    /// Rest curvature binormal per node (interior nodes; unused at the grip node).
+    pub rest_kb: &'a [Vector3<f64>],
+    /// Rest binormals of the clamp half-cells: [before the grip, after it].
+    pub rest_kb_clamp: [Vector3<f64>; 2],
+    /// Linearised contacts.
+    pub contacts: &'a [ContactPlane],
+}
+
+/// The parts of the energy, J.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// Bending (with the clamp half-cells), J.
+    pub bending: f64,
+    /// Axial penalty, J.
+    pub stretching: f64,
+    /// Gravity, J (zero at z = 0).
+    pub gravity: f64,
+    /// Potential of the end force, J.
+    pub external: f64,
+    /// Contact penalty, J.
+    pub contact: f64,
+    /// Friction potential, J.
+    pub friction: f64,
+}
+
+impl Energies {
+    /// Sum of all parts, J.
+    pub fn total(&self) -> f64 {
+        self.bending + self.stretching + self.gravity + self.external + self.contact + self.friction
+    }
+}
+
+/// Where derivatives go. `grad` has one entry per node (the grip node's entry
+/// is the force the clamp must apply), `clamp_tangent_grad` is dE/dt at the
+/// clamp, `hessian` (if any) the banded Hessian in node-major order.
+pub(crate) struct Derivatives<'a> {
+    pub grad: &'a mut [Vector3<f64>],
+    pub clamp_tangent_grad: Vector3<f64>,
+    pub hessian: Option<&'a mut BandedMatrix>,
+}
+
+fn add_pair_blocks(h: &mut BandedMatrix, i: usize, j: usize, wi: f64, wj: f64, m: &Matrix3<f64>) {
+    // Adds (w w^T) (x) m over nodes i < j with weights wi, wj.
+    h.add_block(i, i, &(m * (wi * wi)));
+    h.add_block(j, j, &(m * (wj * wj)));
+    h.add_block(j, i, &(m * (wi * wj)));
+}
+
+/// Energy of `x` and, when `der` is given, its gradient and Hessian.
+/// Returns `None` for a degenerate configuration (a zero-length or folded
+/// edge). Compressed edges contribute no negative geometric stiffness, so the
+/// Hessian of the elastic part stays positive semi-definite after the bending
+/// terms (whose Hessian is exact and may be indefinite: the solver shifts).
+pub(crate) fn evaluate(
+    ctx: &Context,
+    x: &[Vector3<f64>],
+    mut der: Option<&mut Derivatives>,
+) -> Option<Energies> {
+    let model = ctx.model;
+    let dlo = &model.dlo;
+    let n = model.segments();
+    let g = model.grip_node;
+    let ei = dlo.bending_stiffness;
+    let mut en = Energies::default();
+    let want_h = der.as_ref().is_some_and(|d| d.hessian.is_some());
+    if let Some(d) = der.as_deref_mut() {
+        for v in d.grad.iter_mut() {
+            *v = Vector3::zeros();
+        }
+        d.clamp_tangent_grad = Vector3::zeros();
+        if let Some(h) = d.hessian.as_deref_mut() {
+            h.reset(3 * (n + 1), 8);
+        }
+    }
+
+    // Interior bending terms.
+    for i in 1..n {
+        if i == g {
+            continue;
+        }
+        let a = x[i] - x[i - 1];
+        let b = x[i + 1] - x[i];
+        let lbar = 0.5 * (model.rest_lengths[i - 1] + model.rest_lengths[i]);
+        let t = bend_term(&a, &b, ei / (2.0 * lbar), &ctx.rest_kb[i], want_h)?;
+        en.bending += t.energy;
+        if let Some(d) = der.as_deref_mut() {
+            d.grad[i - 1] -= t.ga;
+            d.grad[i] += t.ga - t.gb;
+            d.grad[i + 1] += t.gb;
+            if let Some(h) = d.hessian.as_deref_mut() {
+                let hba = t.hab.transpose();
+                h.add_block(i - 1, i - 1, &t.haa);
+                h.add_block(i, i - 1, &(hba - t.haa));
+                h.add_block(i + 1, i - 1, &(-hba));
+                h.add_block(i, i, &(t.haa - t.hab - hba + t.hbb));
+                h.add_block(i + 1, i, &(hba - t.hbb));
+                h.add_block(i + 1, i + 1, &t.hbb);
+            }
+        }
+    }
+    // Clamp half-cells: the clamp tangent is a fixed edge direction.
+    if g < n {
+        let b = x[g + 1] - x[g];
+        let lbar = 0.5 * model.rest_lengths[g];
+        let t = bend_term(&ctx.tangent, &b, ei / (2.0 * lbar), &ctx.rest_kb_clamp[1], want_h)?;
+        en.bending += t.energy;
+        if let Some(d) = der.as_deref_mut() {
+            d.grad[g] -= t.gb;
+            d.grad[g + 1] += t.gb;
+            d.clamp_tangent_grad += t.ga;
+            if let Some(h) = d.hessian.as_deref_mut() {
+                // The grip node's blocks are pinned by the solver; kept so the
+                // Hessian is the true one.
+                h.add_block(g + 1, g + 1, &t.hbb);
+                h.add_block(g + 1, g, &(-t.hbb));
+                h.add_block(g, g, &t.hbb);
+            }
+        }
+    }
+    if g > 0 {
+        let a = x[g] - x[g - 1];
+        let lbar = 0.5 * model.rest_lengths[g - 1];
+        let t = bend_term(&a, &ctx.tangent, ei / (2.0 * lbar), &ctx.rest_kb_clamp[0], want_h)?;
+        en.bending += t.energy;
+        if let Some(d) = der.as_deref_mut() {
+            d.grad[g - 1] -= t.ga;
+            d.grad[g] += t.ga;
+            d.clamp_tangent_grad += t.gb;
+            if let Some(h) = d.hessian.as_deref_mut() {
+                h.add_block(g - 1, g - 1, &t.haa);
+                h.add_block(g, g - 1, &(-t.haa));
+                h.add_block(g, g, &t.haa);
+            }
+        }
+    }
+
+    // Axial penalty EA/(2 l) (|e| - l)^2.
+    let ks = model.axial_stiffness;
+    for (j, &l) in model.rest_lengths.iter().enumerate() {
+        let e = x[j + 1] - x[j];
+        let len = e.norm();
+        if !(len > 0.0) {
+            return None;
+        }
+        let strain = (len - l) / l;
+        en.stretching += 0.5 * ks * l * strain * strain;
+        if let Some(d) = der.as_deref_mut() {
+            let u = e / len;
+            let f = u * (ks * strain);
+            d.grad[j] -= f;
+            d.grad[j + 1] += f;
+            if let Some(h) = d.hessian.as_deref_mut() {
+                let uu = u * u.transpose();
+                let mut hee = uu * (ks / l);
+                if strain > 0.0 {
+                    hee += (Matrix3::identity() - uu) * (ks * strain / len);
+                }
+                h.add_block(j, j, &hee);
+                h.add_block(j + 1, j + 1, &hee);
+                h.add_block(j + 1, j, &(-hee));
+            }
+        }
+    }
+
+    // Gravity and the end force: linear.
+    for (i, m) in model.node_masses.iter().enumerate() {
+        en.gravity += m * GRAVITY * x[i].z;
+        if let Some(d) = der.as_deref_mut() {
+            d.grad[i].z += m * GRAVITY;
+        }
+    }
+    if let Some((end, f)) = model.end_force {
+        let k = match end {
+            CableEnd::Start => 0,
+            CableEnd::End => n,
+        };
+        en.external -= f.dot(&x[k]);
+        if let Some(d) = der.as_deref_mut() {
+            d.grad[k] -= f;
+        }
+    }
+
+    // Contacts.
+    let r = dlo.radius;
+    let mu = dlo.friction;
+    for c in ctx.contacts {
+        let j = c.segment;
+        let (w0, w1) = (1.0 - c.t, c.t);
+        let gap = c.gap(x, r);
+        if gap < 0.0 {
+            en.contact += 0.5 * c.stiffness * gap * gap;
+            if let Some(d) = der.as_deref_mut() {
+                let f = c.normal * (c.stiffness * gap);
+                d.grad[j] += f * w0;
+                d.grad[j + 1] += f * w1;
+                if let Some(h) = d.hessian.as_deref_mut() {
+                    let nn = c.normal * c.normal.transpose() * c.stiffness;
+                    add_pair_blocks(h, j, j + 1, w0, w1, &nn);
+                }
+            }
+        }
+        let mu_n = mu * c.lagged_normal;
+        if mu_n > 0.0 {
+            let s = c.slip_vector(x);
+            let slip = s.norm();
+            let (e, fmag, stick) = friction_potential(slip, c.stiffness, mu_n);
+            en.friction += e;
+            if slip > 0.0 {
+                if let Some(d) = der.as_deref_mut() {
+                    let dir = s / slip;
+                    let f = dir * fmag;
+                    d.grad[j] += f * w0;
+                    d.grad[j + 1] += f * w1;
+                    if let Some(h) = d.hessian.as_deref_mut() {
+                        let p = Matrix3::identity() - c.normal * c.normal.transpose();
+                        let hf =
+                            if stick { p * c.stiffness } else { (p - dir * dir.transpose()) * (mu_n / slip) };
+                        add_pair_blocks(h, j, j + 1, w0, w1, &hf);
+                    }
+                }
+            } else if let Some(h) = der.as_deref_mut().and_then(|d| d.hessian.as_deref_mut()) {
+                let p = Matrix3::identity() - c.normal * c.normal.transpose();
+                add_pair_blocks(h, j, j + 1, w0, w1, &(p * c.stiffness));
+            }
+        }
+    }
+    let total = en.total();
+    if total.is_finite() {
+        Some(en)
+    } else {
+        None
+    }
+}
+
+/// Minimal rotation of `d` that takes unit vector `from` onto unit vector `to`.
+pub(crate) fn transport(d: &Vector3<f64>, from: &Vector3<f64>, to: &Vector3<f64>) -> Vector3<f64> {
+    let c = from.dot(to);
+    if c <= -1.0 + 1e-12 {
+        return *d;
+    }
+    let k = from.cross(to);
+    d * c + k.cross(d) + k * (k.dot(d) / (1.0 + c))
+}
+
+/// Rest curvature binormals for configuration `x`.
+///
+/// Frame convention: `Dlo::rest_curvature = [k1, k2]` is the rest curvature
+/// vector d^2x/ds^2 (1/m) expressed on (d1, d2), the gripper frame's y and z
+/// axes at the grip point, carried along the current centreline by parallel
+/// transport (the twist-free Bishop frame) from the grip outwards. The
+/// binormal of each term uses the frame of its edge nearer the grip. The
+/// frame follows the configuration, so the solver refreshes these binormals
+/// at every iteration (a lagged, fixed-point treatment: the converged state
+/// is in equilibrium with the binormals of its own frame).
+pub(crate) fn rest_binormals(
+    model: &RodModel,
+    x: &[Vector3<f64>],
+    tangent: &Vector3<f64>,
+    d1: &Vector3<f64>,
+    d2: &Vector3<f64>,
+    out: &mut [Vector3<f64>],
+) -> [Vector3<f64>; 2] {
+    let [k1, k2] = model.dlo.rest_curvature;
+    let kappa = (k1 * k1 + k2 * k2).sqrt();
+    for v in out.iter_mut() {
+        *v = Vector3::zeros();
+    }
+    if kappa == 0.0 {
+        return [Vector3::zeros(); 2];
+    }
+    let n = model.segments();
+    let g = model.grip_node;
+    let binormal = |t: &Vector3<f64>, e1: &Vector3<f64>, e2: &Vector3<f64>, lbar: f64| {
+        let kv = e1 * k1 + e2 * k2;
+        let b = t.cross(&kv);
+        let bn = b.norm();
+        if bn > 0.0 {
+            b * (2.0 * (0.5 * kappa * lbar).tan() / bn)
+        } else {
+            Vector3::zeros()
+        }
+    };
+    let mut clamp = [Vector3::zeros(); 2];
+    if g < n {
+        clamp[1] = binormal(tangent, d1, d2, 0.5 * model.rest_lengths[g]);
+    }
+    if g > 0 {
+        clamp[0] = binormal(tangent, d1, d2, 0.5 * model.rest_lengths[g - 1]);
+    }
+    // Walk outwards on each side, carrying (d1, d2) edge by edge.
+    for side in [1i64, -1] {
+        let (mut f1, mut f2, mut t_prev) = (*d1, *d2, *tangent);
+        let mut j = if side > 0 { g as i64 } else { g as i64 - 1 };
+        while j >= 0 && (j as usize) < n {
+            let ju = j as usize;
+            let e = x[ju + 1] - x[ju];
+            let t = e.normalize();
+            f1 = transport(&f1, &t_prev, &t);
+            f2 = transport(&f2, &t_prev, &t);
+            t_prev = t;
+            // The node beyond this edge, seen from the grip.
+            let node = if side > 0 { ju + 1 } else { ju };
+            if node > 0 && node < n && node != g {
+                let lbar = 0.5 * (model.rest_lengths[node - 1] + model.rest_lengths[node]);
+                out[node] = binormal(&t, &f1, &f2, lbar);
+            }
+            j += side;
+        }
+    }
+    clamp
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fd_check(a: Vector3<f64>, b: Vector3<f64>, r: Vector3<f64>) {
+        let k = 0.37;
+        let t = bend_term(&a, &b, k, &r, true).expect("regular");
+        let h = 1e-6;
+        let y = [a, b];
+        for blk in 0..2 {
+            for comp in 0..3 {
+                let mut yp = y;
+                let mut ym = y;
+                yp[blk][comp] += h;
+                ym[blk][comp] -= h;
+                let tp = bend_term(&yp[0], &yp[1], k, &r, true).expect("regular");
+                let tm = bend_term(&ym[0], &ym[1], k, &r, true).expect("regular");
+                let fd = (tp.energy - tm.energy) / (2.0 * h);
+                let an = if blk == 0 { t.ga[comp] } else { t.gb[comp] };
+                assert!((fd - an).abs() < 1e-6 * (1.0 + an.abs()), "grad {blk}/{comp}: {fd} vs {an}");
+                // Hessian columns from gradient differences.
+                let dga = (tp.ga - tm.ga) / (2.0 * h);
+                let dgb = (tp.gb - tm.gb) / (2.0 * h);
+                for row in 0..3 {
+                    let (an_a, an_b) = if blk == 0 {
+                        (t.haa[(row, comp)], t.hab.transpose()[(row, comp)])
+                    } else {
+                        (t.hab[(row, comp)], t.hbb[(row, comp)])
+                    };
+                    assert!((dga[row] - an_a).abs() < 1e-5 * (1.0 + an_a.abs()), "H a{row} {blk}{comp}");
+                    assert!((dgb[row] - an_b).abs() < 1e-5 * (1.0 + an_b.abs()), "H b{row} {blk}{comp}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bending_derivatives_match_finite_differences() {
+        let a = Vector3::new(1.0, 0.2, -0.1);
+        let b = Vector3::new(0.8, 0.5, 0.3);
+        fd_check(a, b, Vector3::zeros());
+        fd_check(a, b, Vector3::new(0.1, -0.3, 0.2));
+        fd_check(Vector3::new(0.01, 0.0, 0.0), Vector3::new(0.005, 0.0, -0.008), Vector3::new(0.0, 0.4, 0.0));
+    }
+
+    #[test]
+    fn bending_energy_is_curvature_binormal_squared() {
+        // Independent of the cosine form: 2 a x b / (|a||b| + a.b) directly.
+        let a = Vector3::new(0.3, -0.1, 0.2);
+        let b = Vector3::new(0.1, 0.4, 0.25);
+        let r = Vector3::new(0.2, 0.1, -0.3);
+        let kb = a.cross(&b) * 2.0 / (a.norm() * b.norm() + a.dot(&b));
+        let t = bend_term(&a, &b, 1.7, &r, false).expect("regular");
+        assert!((t.energy - 1.7 * (kb - r).norm_squared()).abs() < 1e-12);
+        // |kb| = 2 tan(phi / 2).
+        let phi = (a.dot(&b) / (a.norm() * b.norm())).acos();
+        assert!((kb.norm() - 2.0 * (phi / 2.0).tan()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn transport_is_a_rotation_onto_the_new_tangent() {
+        let from = Vector3::new(1.0, 0.0, 0.0);
+        let to = Vector3::new(0.6, 0.8, 0.0);
+        let d = Vector3::new(0.0, 0.0, 1.0);
+        let e = Vector3::new(0.0, 1.0, 0.0);
+        assert!((transport(&from, &from, &to) - to).norm() < 1e-14);
+        assert!((transport(&d, &from, &to) - d).norm() < 1e-14);
+        let te = transport(&e, &from, &to);
+        assert!(te.dot(&to).abs() < 1e-14 && (te.norm() - 1.0).abs() < 1e-14);
+    }
+
+    fn test_model(grip_distance: f64) -> RodModel {
+        let dlo = crate::dlo::Dlo {
+            length: 0.1,
+            radius: 0.002,
+            bending_stiffness: 0.003,
+            mass_per_length: 0.05,
+            friction: 0.4,
+            segments: 6,
+            rest_curvature: [3.0, -2.0],
+        };
+        let grip = crate::dlo::Grip { end: CableEnd::Start, distance: grip_distance };
+        RodModel::new(&dlo, grip)
+            .expect("valid")
+            .with_end_force(CableEnd::End, Vector3::new(0.01, -0.02, 0.03))
+            .expect("finite")
+    }
+
+    /// A bent, slightly stretched configuration (so that every edge has its
+    /// exact Hessian) with three contacts: stuck, sliding and penetrating.
+    fn test_config(model: &RodModel) -> (Vec<Vector3<f64>>, Vec<ContactPlane>) {
+        let mut x = vec![Vector3::zeros()];
+        for (j, l) in model.rest_lengths.iter().enumerate() {
+            let a = 0.3 * j as f64;
+            let dir = Vector3::new(a.cos(), 0.2 * a.sin(), a.sin() * 0.5).normalize();
+            let p = x[j] + dir * (l * 1.0003);
+            x.push(p);
+        }
+        let plane = |segment: usize,
+                     t: f64,
+                     normal: Vector3<f64>,
+                     depth: f64,
+                     anchor_off: Vector3<f64>,
+                     n_lag: f64| {
+            let normal = normal.normalize();
+            let xc = x[segment] * (1.0 - t) + x[segment + 1] * t;
+            ContactPlane {
+                segment,
+                t,
+                point: xc - normal * (model.dlo.radius - depth),
+                normal,
+                piece: 0,
+                stiffness: 500.0,
+                anchor: xc + anchor_off,
+                spring0: Vector3::zeros(),
+                lagged_normal: n_lag,
+                was_stick: None,
+            }
+        };
+        let planes = vec![
+            plane(1, 0.3, Vector3::new(0.1, 0.2, 1.0), 1e-4, Vector3::new(1e-5, -2e-5, 0.0), 0.05),
+            plane(3, 0.0, Vector3::new(-0.3, 0.1, 1.0), 2e-4, Vector3::new(1e-3, 2e-3, 0.0), 0.1),
+            plane(5, 1.0, Vector3::new(0.0, 1.0, 0.2), 3e-4, Vector3::new(0.0, 0.0, 0.0), 0.0),
+        ];
+        (x, planes)
+    }
+
+    #[test]
+    fn full_energy_derivatives_match_finite_differences() {
+        for grip_distance in [0.05, 0.0, 0.1] {
+            let model = test_model(grip_distance);
+            let n1 = model.nodes();
+            let (x, planes) = test_config(&model);
+            let rest_kb: Vec<Vector3<f64>> =
+                (0..n1).map(|i| Vector3::new(0.01 * i as f64, -0.02, 0.015 * (i % 2) as f64)).collect();
+            let tangent = Vector3::new(1.0, 0.1, -0.2).normalize();
+            let ctx = Context {
+                model: &model,
+                tangent,
+                rest_kb: &rest_kb,
+                rest_kb_clamp: [Vector3::new(0.0, 0.02, 0.01), Vector3::new(-0.01, 0.0, 0.03)],
+                contacts: &planes,
+            };
+            let mut grad = vec![Vector3::zeros(); n1];
+            let mut h = BandedMatrix::default();
+            let mut der =
+                Derivatives { grad: &mut grad, clamp_tangent_grad: Vector3::zeros(), hessian: Some(&mut h) };
+            evaluate(&ctx, &x, Some(&mut der)).expect("regular");
+            let tgrad = der.clamp_tangent_grad;
+            let eps = 1e-7;
+            let mut gp = vec![Vector3::zeros(); n1];
+            let mut gm = vec![Vector3::zeros(); n1];
+            for i in 0..n1 {
+                for k in 0..3 {
+                    let mut xp = x.clone();
+                    let mut xm = x.clone();
+                    xp[i][k] += eps;
+                    xm[i][k] -= eps;
+                    let ep = evaluate(&ctx, &xp, None).expect("regular").total();
+                    let em = evaluate(&ctx, &xm, None).expect("regular").total();
+                    let fd = (ep - em) / (2.0 * eps);
+                    assert!(
+                        (fd - grad[i][k]).abs() < 1e-6 * (1.0 + grad[i][k].abs()),
+                        "grad {i}.{k}: {fd} vs {}",
+                        grad[i][k]
+                    );
+                    let mut dp =
+                        Derivatives { grad: &mut gp, clamp_tangent_grad: Vector3::zeros(), hessian: None };
+                    evaluate(&ctx, &xp, Some(&mut dp)).expect("regular");
+                    let mut dm =
+                        Derivatives { grad: &mut gm, clamp_tangent_grad: Vector3::zeros(), hessian: None };
+                    evaluate(&ctx, &xm, Some(&mut dm)).expect("regular");
+                    for r in 0..n1 {
+                        for kk in 0..3 {
+                            let fd = (gp[r][kk] - gm[r][kk]) / (2.0 * eps);
+                            let an = h.get(3 * r + kk, 3 * i + k);
+                            let scale = 1.0 + an.abs() + fd.abs();
+                            assert!((fd - an).abs() < 2e-5 * scale, "H ({r}.{kk}, {i}.{k}): {fd} vs {an}");
+                        }
+                    }
+                }
+            }
+            // dE/dt at the clamp (the energy depends on t's direction only).
+            for k in 0..3 {
+                let mut tp = tangent;
+                let mut tm = tangent;
+                tp[k] += eps;
+                tm[k] -= eps;
+                let e = |t: Vector3<f64>| {
+                    evaluate(&Context { tangent: t, ..ctx }, &x, None).expect("regular").total()
+                };
+                let fd = (e(tp) - e(tm)) / (2.0 * eps);
+                assert!(
+                    (fd - tgrad[k]).abs() < 1e-6 * (1.0 + tgrad[k].abs()),
+                    "dE/dt {k}: {fd} vs {}",
+                    tgrad[k]
+                );
+            }
+        }
+    }
+}

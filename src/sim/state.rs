@@ -1,0 +1,228 @@
+//! The mutable simulation state and the scratch workspace.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::banded::BandedMatrix;
+use super::energy::ContactPlane;
+use super::model::{RodModel, SimError};
+use super::{step, Environment, FreeSpace, StepOptions, StepReport};
+
+/// Whether a contact's friction holds it in place or lets it slide.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionState {
+    /// The tangential force is below mu N: the contact point does not slide.
+    Stick,
+    /// The tangential force is at mu N: the contact point slides.
+    Slip,
+}
+
+/// One contact between a cable capsule and the environment, at equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Segment index (between nodes `segment` and `segment + 1`).
+    pub segment: usize,
+    /// Parameter of the contact point along the segment, in [0, 1].
+    pub t: f64,
+    /// The environment's convex piece touched (`Proximity::piece`).
+    pub piece: usize,
+    /// Closest point of the environment's surface, m (world).
+    pub surface_point: Point3<f64>,
+    /// Unit surface normal into free space (world).
+    pub normal: Vector3<f64>,
+    /// Normal force on the cable, N (>= 0).
+    pub normal_force: f64,
+    /// Friction force on the cable, N (world, tangent to the surface).
+    pub friction_force: Vector3<f64>,
+    /// Stick or slip.
+    pub friction: FrictionState,
+    /// Depth of the capsule inside the surface, m (>= 0).
+    pub penetration: f64,
+    /// Friction memory: the stretch of the tangential stick spring (contact
+    /// point minus anchor, tangent to the surface), m.
+    pub spring: Vector3<f64>,
+    /// Normal and tangential penalty stiffness of this contact, N/m.
+    pub stiffness: f64,
+}
+
+/// What the contact search remembers per segment to skip segments that
+/// cannot have reached the surface: a lower bound on the distance from the
+/// segment's axis to the surface at the last query, and the segment's end
+/// points then.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct QueryCache {
+    pub clearance: f64,
+    pub a: Vector3<f64>,
+    pub b: Vector3<f64>,
+}
+
+impl QueryCache {
+    pub(crate) const UNKNOWN: QueryCache = QueryCache {
+        clearance: f64::NEG_INFINITY,
+        a: Vector3::new(0.0, 0.0, 0.0),
+        b: Vector3::new(0.0, 0.0, 0.0),
+    };
+}
+
+/// Everything about a simulated cable that changes (MuJoCo's mjData): node
+/// positions, the gripper pose, the contacts with their friction memory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RodState {
+    /// Node positions x_0..x_n, m (world).
+    pub nodes: Vec<Vector3<f64>>,
+    /// The gripper pose: translation = grip point (m), +x axis = cable
+    /// tangent toward the manipulated end.
+    pub pose: Isometry3<f64>,
+    /// Contacts at the last equilibrium, with their friction memory.
+    pub contacts: Vec<Contact>,
+    pub(crate) cache: Vec<QueryCache>,
+}
+
+fn check_pose(pose: &Isometry3<f64>) -> Result<(), SimError> {
+    let q = pose.rotation.quaternion();
+    if pose.translation.vector.iter().chain(q.coords.iter()).all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::Input { field: "gripper_pose", expected: "finite position and orientation" })
+    }
+}
+
+pub(crate) fn validate_pose(pose: &Isometry3<f64>) -> Result<(), SimError> {
+    check_pose(pose)
+}
+
+impl RodState {
+    /// The cable straight along the gripper's x axis through the grip point.
+    pub fn new_straight(model: &RodModel, pose: &Isometry3<f64>) -> Result<Self, SimError> {
+        check_pose(pose)?;
+        let dir = pose.rotation * Vector3::x() * model.index_sign;
+        let p = pose.translation.vector;
+        let s_grip = model.arc_length(model.grip_node);
+        let nodes = (0..model.nodes()).map(|i| p + dir * (model.arc_length(i) - s_grip)).collect();
+        Ok(RodState {
+            nodes,
+            pose: *pose,
+            contacts: Vec::new(),
+            cache: vec![QueryCache::UNKNOWN; model.segments()],
+        })
+    }
+
+    /// The cable at static equilibrium in free space, hanging from the
+    /// gripper at `pose` (solved from straight). The report says whether the
+    /// solve converged.
+    pub fn new_hanging(
+        model: &RodModel,
+        pose: &Isometry3<f64>,
+        ws: &mut Workspace,
+        opts: &StepOptions,
+    ) -> Result<(Self, StepReport), SimError> {
+        let mut state = Self::new_straight(model, pose)?;
+        let report = step(&FreeSpace, model, &mut state, ws, pose, opts)?;
+        Ok((state, report))
+    }
+
+    /// Forgets what the contact search knows about the environment; call it
+    /// before using this state with a different environment.
+    pub fn forget_environment(&mut self) {
+        for c in &mut self.cache {
+            *c = QueryCache::UNKNOWN;
+        }
+        self.contacts.clear();
+    }
+
+    /// Checks that the state fits `model` and holds finite numbers.
+    pub fn validate(&self, model: &RodModel) -> Result<(), SimError> {
+        if self.nodes.len() != model.nodes() || self.cache.len() != model.segments() {
+            return Err(SimError::StateMismatch { expected: model.nodes(), found: self.nodes.len() });
+        }
+        if !self.nodes.iter().all(|v| v.iter().all(|c| c.is_finite())) {
+            return Err(SimError::Input { field: "nodes", expected: "finite node positions" });
+        }
+        check_pose(&self.pose)
+    }
+
+    /// Position of a cable end, m.
+    pub fn end_position(&self, model: &RodModel, end: crate::dlo::CableEnd) -> Vector3<f64> {
+        self.nodes[model.end_node(end)]
+    }
+
+    /// Largest relative deviation of a segment length from its rest length.
+    pub fn max_strain(&self, model: &RodModel) -> f64 {
+        model
+            .rest_lengths
+            .iter()
+            .enumerate()
+            .map(|(j, l)| ((self.nodes[j + 1] - self.nodes[j]).norm() / l - 1.0).abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Reused buffers of the solver (no allocation in the Newton loop once they
+/// have grown to the rod's size). One per thread.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    pub(crate) x: Vec<Vector3<f64>>,
+    pub(crate) x_start: Vec<Vector3<f64>>,
+    pub(crate) x_trial: Vec<Vector3<f64>>,
+    pub(crate) delta: Vec<Vector3<f64>>,
+    pub(crate) grad: Vec<Vector3<f64>>,
+    pub(crate) rhs: Vec<f64>,
+    pub(crate) hessian: BandedMatrix,
+    pub(crate) spare: BandedMatrix,
+    pub(crate) contacts: Vec<Contact>,
+    pub(crate) rest_kb: Vec<Vector3<f64>>,
+    pub(crate) planes: Vec<ContactPlane>,
+    pub(crate) old_planes: Vec<ContactPlane>,
+    pub(crate) used: Vec<bool>,
+    pub(crate) proximities: Vec<super::Proximity>,
+}
+
+impl Workspace {
+    /// An empty workspace; buffers grow on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub(crate) fn resize(&mut self, nodes: usize) {
+        for v in [
+            &mut self.x,
+            &mut self.x_start,
+            &mut self.x_trial,
+            &mut self.delta,
+            &mut self.grad,
+            &mut self.rest_kb,
+        ] {
+            v.resize(nodes, Vector3::zeros());
+        }
+        self.rhs.resize(3 * nodes, 0.0);
+    }
+}
+
+/// Runs `step` on a world that owns its environment, model, state and
+/// workspace: the convenience wrapper for callers that simulate one cable.
+pub struct World<E: Environment> {
+    /// The environment.
+    pub env: E,
+    /// The discretised cable.
+    pub model: RodModel,
+    /// The cable's state.
+    pub state: RodState,
+    /// Scratch buffers.
+    pub workspace: Workspace,
+    /// Solver options.
+    pub options: StepOptions,
+}
+
+impl<E: Environment> World<E> {
+    /// A world with the cable straight at `pose`.
+    pub fn new(env: E, model: RodModel, pose: &Isometry3<f64>) -> Result<Self, SimError> {
+        let state = RodState::new_straight(&model, pose)?;
+        Ok(World { env, model, state, workspace: Workspace::new(), options: StepOptions::default() })
+    }
+
+    /// Moves the gripper to `target` (see [`step`]).
+    pub fn move_to(&mut self, target: &Isometry3<f64>) -> Result<StepReport, SimError> {
+        step(&self.env, &self.model, &mut self.state, &mut self.workspace, target, &self.options)
+    }
+}
