@@ -4,6 +4,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod rod;
+
 /// dlonet: environment-guided handling of deformable linear objects.
 #[derive(Debug, Parser)]
 #[command(name = "dlonet", version, about)]
@@ -15,7 +17,10 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// The cable on its own: cantilever equilibrium, EI calibration.
+    Rod(rod::RodArgs),
+}
 
 /// Everything a command can fail with; each carries its exit status.
 #[derive(Debug, thiserror::Error)]
@@ -28,18 +33,33 @@ pub enum CliError {
         /// The cause.
         source: std::io::Error,
     },
+    /// Invalid cable or simulator input.
+    #[error("invalid rod input")]
+    Rod {
+        /// What was wrong.
+        source: crate::sim::SimError,
+    },
+    /// The solver did not reach an answer.
+    #[error("solver failed: {what}")]
+    Solver {
+        /// What did not converge.
+        what: String,
+    },
 }
 
 impl CliError {
     /// The process exit status: 2 for bad input, 1 for everything else.
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::Write { .. } => 1,
+            CliError::Write { .. } | CliError::Solver { .. } => 1,
+            CliError::Rod { .. } => 2,
         }
     }
 }
 
 /// Runs one parsed command line, printing its results on stdout.
 pub fn run(cli: Cli) -> Result<(), CliError> {
-    match cli.command {}
+    match cli.command {
+        Command::Rod(args) => rod::run(args),
+    }
 }

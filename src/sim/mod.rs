@@ -19,6 +19,7 @@
 //! mu N (return mapping after each increment, so results depend on the path).
 
 pub mod banded;
+pub mod cantilever;
 pub(crate) mod energy;
 pub mod env;
 pub mod model;
