@@ -5,6 +5,10 @@
 //! immutable cable model), [`sim`] (quasi-static cable simulation with contact
 //! and friction), and [`cli`] (the command line). SI units throughout.
 
+// `!(x > 0.0)` is how input checks here reject NaN along with the bad
+// values; clippy's rewrite to partial_cmp would hide that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod cli;
 pub mod contact;
 pub mod dlo;
@@ -12,3 +16,4 @@ pub mod io;
 pub mod render;
 pub mod scene;
 pub mod sim;
+pub mod skills;

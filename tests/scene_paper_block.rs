@@ -164,11 +164,18 @@ fn cli_json_lists_the_paper_features() {
     let e = v["edges"].as_array().unwrap().iter().find(|e| e["name"] == "E12").unwrap();
     assert!((e["free_angle_deg"].as_f64().unwrap() - 165.0).abs() < 1e-6);
     assert_eq!(e["convex"], false);
-    assert!(e["stability"].is_null());
+    // The paper's classes (§3): E12 transient, E23 in-stable, the wall's
+    // 90 degree edges stable, V148 in-stable.
+    assert_eq!(e["stability"], "T");
+    for (name, class) in [("E23", "I"), ("E14", "S"), ("E24", "S"), ("E34", "S")] {
+        let e = v["edges"].as_array().unwrap().iter().find(|e| e["name"] == name).unwrap();
+        assert_eq!(e["stability"], class, "{name}");
+    }
     let e = v["edges"].as_array().unwrap().iter().find(|e| e["name"] == "E23").unwrap();
     assert!((e["free_angle_deg"].as_f64().unwrap() - 195.0).abs() < 1e-6);
     assert_eq!(e["convex"], true);
     let vx = v["vertices"].as_array().unwrap().iter().find(|x| x["name"] == "V148").unwrap();
     let p: Vec<f64> = vx["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
     assert!((p[0] + 0.105).abs() < 1e-6 && (p[1] - 0.05).abs() < 1e-6 && p[2].abs() < 1e-6);
+    assert_eq!(vx["stability"], "I");
 }

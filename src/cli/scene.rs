@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use serde_json::{json, Value};
 
 use super::CliError;
-use crate::scene::Scene;
+use crate::scene::{FeatureRef, Scene};
 
 /// Arguments of `dlonet scene`.
 #[derive(Debug, clap::Args)]
@@ -35,8 +35,17 @@ fn v3(v: &[f64]) -> Value {
     json!([round(v[0]), round(v[1]), round(v[2])])
 }
 
+/// Stability parameters for listing a scene: the cable gripped at the first
+/// task's grip distance (the paper's 6 cm when the scene has no task).
+pub fn stability_params(s: &Scene) -> crate::contact::StabilityParams {
+    let free_length = s.tasks().first().map_or(0.06, |t| t.grip.distance);
+    crate::contact::StabilityParams::nominal(s.cable(), free_length)
+}
+
 /// The scene's features as the JSON document of DESIGN §12.
 pub fn scene_json(s: &Scene) -> Value {
+    let params = stability_params(s);
+    let class = |f: FeatureRef| crate::contact::feature_stability(s, f, &params).letter().to_string();
     let faces: Vec<Value> = s
         .faces()
         .iter()
@@ -53,13 +62,14 @@ pub fn scene_json(s: &Scene) -> Value {
     let edges: Vec<Value> = s
         .edges()
         .iter()
-        .map(|e| {
+        .enumerate()
+        .map(|(i, e)| {
             json!({
                 "name": e.name,
                 "faces": [s.faces()[e.faces[0]].name.clone(), s.faces()[e.faces[1]].name.clone()],
                 "free_angle_deg": round(e.free_angle_deg),
                 "convex": e.convex,
-                "stability": Value::Null,
+                "stability": class(FeatureRef::Edge(i)),
                 "length": round(e.length),
                 "ends": [v3(e.ends[0].coords.as_slice()), v3(e.ends[1].coords.as_slice())],
                 "vertices": e.vertices.iter().map(|v| v.map(|v| s.vertices()[v].name.clone())).collect::<Vec<_>>(),
@@ -69,10 +79,12 @@ pub fn scene_json(s: &Scene) -> Value {
     let vertices: Vec<Value> = s
         .vertices()
         .iter()
-        .map(|v| {
+        .enumerate()
+        .map(|(i, v)| {
             json!({
                 "name": v.name,
                 "position": v3(v.position.coords.as_slice()),
+                "stability": class(FeatureRef::Vertex(i)),
                 "faces": v.faces.iter().map(|&f| s.faces()[f].name.clone()).collect::<Vec<_>>(),
                 "edges": v.edges.iter().map(|&e| s.edges()[e].name.clone()).collect::<Vec<_>>(),
             })
@@ -97,6 +109,7 @@ pub fn scene_json(s: &Scene) -> Value {
         "scene": s.name(),
         "file": s.file(),
         "solids": s.solids().len(),
+        "critical_free_angle_deg": round(crate::contact::critical_free_angle_deg(&params)),
         "faces": faces,
         "edges": edges,
         "vertices": vertices,

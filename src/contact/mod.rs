@@ -1,10 +1,12 @@
 //! The paper's contact formalism (§2, Fig. 2): contact states, stability
 //! classes, contact situations and transition classes.
 
+pub mod classify;
 pub mod stability;
 pub mod state;
 pub mod transition;
 
+pub use classify::{classify, classify_with, feature_stability, locate, Tolerances};
 pub use stability::{critical_free_angle_deg, edge_stability, StabilityParams};
 pub use state::{
     face_numbers, CablePrimitive, ContactSituation, ContactState, Dimension, EnvPrimitive, NotationError,

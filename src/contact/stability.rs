@@ -54,7 +54,24 @@ pub struct StabilityParams {
     pub press_depth: f64,
 }
 
+/// The paper's grip angle to the contacted face, degrees (its Fig. 3/4 setup).
+pub const NOMINAL_GRIP_ANGLE_DEG: f64 = 45.0;
+/// The paper's transfer after establishing a contact, m (Fig. 7: 1 cm).
+pub const NOMINAL_PRESS_DEPTH: f64 = 0.01;
+
 impl StabilityParams {
+    /// The parameters for a cable gripped `free_length` (m) from its
+    /// manipulated end at the paper's grip angle and transfer depth.
+    pub fn nominal(dlo: &crate::dlo::Dlo, free_length: f64) -> Self {
+        StabilityParams {
+            friction: dlo.friction,
+            bending_stiffness: dlo.bending_stiffness,
+            free_length,
+            grip_angle_deg: NOMINAL_GRIP_ANGLE_DEG,
+            press_depth: NOMINAL_PRESS_DEPTH,
+        }
+    }
+
     /// The tangent's inclination β at the end, degrees (see the module docs).
     pub fn end_inclination_deg(&self) -> f64 {
         let turn = 1.5 * self.press_depth / self.free_length.max(1e-9);

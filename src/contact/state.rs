@@ -42,6 +42,17 @@ pub enum Stability {
     Instable,
 }
 
+impl Stability {
+    /// The paper's letter: S, T or I.
+    pub fn letter(self) -> char {
+        match self {
+            Stability::Stable => 'S',
+            Stability::Transient => 'T',
+            Stability::Instable => 'I',
+        }
+    }
+}
+
 /// Dimension of a contact state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Dimension {
@@ -155,11 +166,7 @@ impl ContactState {
     /// edge and vertex contacts, with `P` or `L` in front for the body on an
     /// edge (E/E^PS, E/E^LT); none for faces, N and G.
     fn superscript(&self) -> Option<String> {
-        let s = match self.stability {
-            Stability::Stable => 'S',
-            Stability::Transient => 'T',
-            Stability::Instable => 'I',
-        };
+        let s = self.stability.letter();
         match (&self.env, self.cable) {
             (EnvPrimitive::Edge(_), CablePrimitive::Edge) => {
                 let d = if self.dimension == Dimension::Line { 'L' } else { 'P' };

@@ -146,6 +146,19 @@ impl Piece {
         Hit { t: 0.0, surface: q, normal, distance: d }
     }
 
+    /// Whether a hit's normal is not a face normal: the closest point is on
+    /// an edge or a vertex of the piece.
+    fn is_rounded(&self, h: &Hit) -> bool {
+        if h.distance <= 0.0 {
+            return false;
+        }
+        let face_normal = match &self.shape {
+            PieceShape::Mesh(_) => self.mesh_normal_at(&h.surface),
+            _ => self.planes[self.plane_distance(&(h.surface + h.normal * 1e-9)).1].0,
+        };
+        face_normal.dot(&h.normal) < 1.0 - 1e-9
+    }
+
     fn mesh_normal_at(&self, q: &Point3<f64>) -> Vector3<f64> {
         // Rare path: a query exactly on the surface. The triangle whose
         // plane passes nearest the point gives the normal.
@@ -325,6 +338,7 @@ impl Environment for super::Scene {
                     normal: h.normal,
                     distance: h.distance,
                     piece: i,
+                    rounded: pc.is_rounded(&h),
                 });
             }
         }
@@ -343,6 +357,7 @@ impl Environment for super::Scene {
                     normal: h.normal,
                     distance: h.distance,
                     piece: i,
+                    rounded: pc.is_rounded(&h),
                 });
             }
         }

@@ -201,6 +201,8 @@ impl BandedMatrix {
 }
 
 #[cfg(test)]
+// Index loops read as the matrix algebra they check.
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

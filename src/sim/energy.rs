@@ -126,8 +126,12 @@ pub(crate) struct ContactPlane {
     pub t: f64,
     /// A point of the plane (the environment's surface point), m.
     pub point: Vector3<f64>,
-    /// Unit normal into free space.
+    /// Unit normal into free space (at linearisation; see [`Self::normal_at`]).
     pub normal: Vector3<f64>,
+    /// The environment's point is on an edge or a vertex: the contact is with
+    /// that point (normal along the line to the cable), not with a plane, so
+    /// that the normal turns as the cable slides round the edge.
+    pub rounded: bool,
     /// The environment's convex piece.
     pub piece: usize,
     /// Normal and tangential penalty stiffness, N/m.
@@ -154,12 +158,32 @@ impl ContactPlane {
     /// Gap between the capsule surface and the plane, m (negative: penetration).
     #[inline]
     pub fn gap(&self, x: &[Vector3<f64>], radius: f64) -> f64 {
-        self.normal.dot(&(self.material_point(x) - self.point)) - radius
+        let d = self.material_point(x) - self.point;
+        if self.rounded {
+            d.norm() - radius
+        } else {
+            self.normal.dot(&d) - radius
+        }
+    }
+
+    /// Unit normal into free space at configuration `x`.
+    #[inline]
+    pub fn normal_at(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        if self.rounded {
+            let d = self.material_point(x) - self.point;
+            let l = d.norm();
+            if l > 1e-12 {
+                return d / l;
+            }
+        }
+        self.normal
     }
 
     /// Tangential displacement of the contact point from its anchor, m.
     #[inline]
     pub fn slip_vector(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        // In the plane of the linearisation, also for a rounded contact: the
+        // friction spring then has a fixed potential within a refresh round.
         let d = self.material_point(x) - self.anchor;
         d - self.normal * self.normal.dot(&d)
     }
@@ -371,14 +395,18 @@ pub(crate) fn evaluate(
         let j = c.segment;
         let (w0, w1) = (1.0 - c.t, c.t);
         let gap = c.gap(x, r);
+        let normal = c.normal_at(x);
         if gap < 0.0 {
             en.contact += 0.5 * c.stiffness * gap * gap;
             if let Some(d) = der.as_deref_mut() {
-                let f = c.normal * (c.stiffness * gap);
+                let f = normal * (c.stiffness * gap);
                 d.grad[j] += f * w0;
                 d.grad[j + 1] += f * w1;
                 if let Some(h) = d.hessian.as_deref_mut() {
-                    let nn = c.normal * c.normal.transpose() * c.stiffness;
+                    // For a rounded contact the exact Hessian adds
+                    // k gap / |d| (I - n n^T), negative in contact: left out
+                    // to keep the system positive definite.
+                    let nn = normal * normal.transpose() * c.stiffness;
                     add_pair_blocks(h, j, j + 1, w0, w1, &nn);
                 }
             }
@@ -605,6 +633,7 @@ mod tests {
                 t,
                 point: xc - normal * (model.dlo.radius - depth),
                 normal,
+                rounded: false,
                 piece: 0,
                 stiffness: 500.0,
                 anchor: xc + anchor_off,

@@ -22,6 +22,10 @@ pub struct Proximity {
     pub distance: f64,
     /// Index of the convex piece touched (stable for a given environment).
     pub piece: usize,
+    /// Whether the closest surface point lies on an edge or a vertex of the
+    /// piece, where the normal turns as the query moves (the simulator then
+    /// models the contact as one with that point, not with a plane).
+    pub rounded: bool,
 }
 
 /// The environment as the simulator sees it: a union of solids with a

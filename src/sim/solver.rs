@@ -13,6 +13,9 @@ use super::model::{RodModel, SimError, GRIPPER_RADIUS};
 use super::state::{validate_pose, Contact, FrictionState, QueryCache, RodState, Workspace};
 use super::{Environment, Proximity};
 
+/// How many times the usual iteration and refresh budgets a snap-through may use.
+const SNAP_BUDGET: usize = 8;
+
 /// Solver settings for [`step`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepOptions {
@@ -132,6 +135,9 @@ pub struct StepReport {
     pub max_penetration: f64,
     /// Largest relative segment-length error at any accepted increment.
     pub max_strain: f64,
+    /// Increments that found no equilibrium near the last one and were
+    /// solved as a snap-through (without friction, see [`step`]).
+    pub snaps: usize,
 }
 
 /// Moves the gripper from `state.pose` to `target` and brings the cable to
@@ -189,6 +195,7 @@ pub fn step<E: Environment + ?Sized>(
         gravitational_energy: 0.0,
         max_penetration: 0.0,
         max_strain: 0.0,
+        snaps: 0,
     };
     let mut last: Option<Increment> = None;
     loop {
@@ -199,8 +206,9 @@ pub fn step<E: Environment + ?Sized>(
             report.status = StepStatus::GripperCollision;
             break;
         }
-        let inc = solve_increment(env, model, state, ws, &pose, opts);
+        let mut inc = solve_increment(env, model, state, ws, &pose, opts);
         report.iterations += inc.iterations;
+        let mut snapped = false;
         match inc.status {
             StepStatus::Converged => {}
             status => {
@@ -208,12 +216,38 @@ pub fn step<E: Environment + ?Sized>(
                     h = h_try / 2.0;
                     continue;
                 }
-                report.status = status;
-                report.residual = inc.residual;
-                break;
+                // No equilibrium near the last one even for the smallest
+                // increment: a snap-through (the end springing round a corner).
+                // The jump is dynamic, so the stick memory means nothing; the
+                // new rest state is sought without friction. It is an
+                // equilibrium with friction too (no tangential force is needed).
+                let retry = (model.dlo.friction > 0.0).then(|| {
+                    let mut frictionless = model.clone();
+                    frictionless.dlo.friction = 0.0;
+                    // The jump is long: give Newton and the contact refresh room.
+                    let jump = StepOptions {
+                        max_iterations: opts.max_iterations * SNAP_BUDGET,
+                        max_refresh_rounds: opts.max_refresh_rounds * SNAP_BUDGET,
+                        ..opts.clone()
+                    };
+                    solve_increment(env, &frictionless, state, ws, &pose, &jump)
+                });
+                match retry {
+                    Some(r) if r.status == StepStatus::Converged => {
+                        report.iterations += r.iterations;
+                        inc = r;
+                        snapped = true;
+                    }
+                    _ => {
+                        report.status = status;
+                        report.residual = inc.residual;
+                        break;
+                    }
+                }
             }
         }
-        if inc.event && h_try > min_event * (1.0 + 1e-9) {
+        report.snaps += usize::from(snapped);
+        if !snapped && inc.event && h_try > min_event * (1.0 + 1e-9) {
             h = h_try / 2.0;
             continue;
         }
@@ -325,6 +359,7 @@ fn solve_increment<E: Environment + ?Sized>(
             t: c.t,
             point: c.surface_point.coords,
             normal: c.normal,
+            rounded: c.rounded,
             piece: c.piece,
             stiffness: c.stiffness,
             anchor: Vector3::zeros(),
@@ -345,6 +380,13 @@ fn solve_increment<E: Environment + ?Sized>(
         result = newton(model, &frames, ws, tol, opts.max_iterations.saturating_sub(iterations));
         iterations += result.iterations;
         if result.status != StepStatus::Converged || rounds >= opts.max_refresh_rounds {
+            break;
+        }
+        // The planes of the last refresh already hold the cable in
+        // equilibrium: the linearisation is consistent. (Around a convex edge
+        // the normal turns with every refresh, so exact plane equality would
+        // never come.)
+        if rounds > 0 && result.iterations == 0 {
             break;
         }
         rounds += 1;
@@ -398,7 +440,8 @@ fn solve_increment<E: Environment + ?Sized>(
             t: p.t,
             piece: p.piece,
             surface_point: Point3::from(p.point),
-            normal: p.normal,
+            normal: p.normal_at(&ws.x),
+            rounded: p.rounded,
             normal_force,
             friction_force: -dir * fmag,
             friction,
@@ -444,8 +487,13 @@ fn same_plane(a: &ContactPlane, b: &ContactPlane) -> bool {
         && a.piece == b.piece
         && a.t == b.t
         && a.stiffness == b.stiffness
-        && (a.normal - b.normal).norm() < 1e-12
-        && a.normal.dot(&(a.point - b.point)).abs() < 1e-12
+        && a.rounded == b.rounded
+        && if a.rounded {
+            // A point contact: its normal follows the cable; only the point matters.
+            (a.point - b.point).norm() < 1e-12
+        } else {
+            (a.normal - b.normal).norm() < 1e-12 && a.normal.dot(&(a.point - b.point)).abs() < 1e-12
+        }
 }
 
 /// Queries the environment for every segment that may be within the margin
@@ -518,6 +566,7 @@ fn collect_planes<E: Environment + ?Sized>(
                 t,
                 point: p.surface_point.coords,
                 normal: p.normal / nn,
+                rounded: p.rounded,
                 piece: p.piece,
                 stiffness: model.contact_stiffness,
                 anchor: Vector3::zeros(),

@@ -31,6 +31,8 @@ pub struct Contact {
     pub surface_point: Point3<f64>,
     /// Unit surface normal into free space (world).
     pub normal: Vector3<f64>,
+    /// The surface point is on an edge or a vertex (a point contact).
+    pub rounded: bool,
     /// Normal force on the cable, N (>= 0).
     pub normal_force: f64,
     /// Friction force on the cable, N (world, tangent to the surface).

@@ -213,7 +213,14 @@ impl Environment for Solids {
         for (piece, c) in self.pieces.iter().enumerate() {
             let (t, cp, d, n) = segment_to_convex(c, &a.coords, &b.coords);
             if d <= max_dist {
-                out.push(Proximity { t, surface_point: Point3::from(cp), normal: n, distance: d, piece });
+                out.push(Proximity {
+                    t,
+                    surface_point: Point3::from(cp),
+                    normal: n,
+                    distance: d,
+                    piece,
+                    rounded: false,
+                });
             }
         }
     }
@@ -228,6 +235,7 @@ impl Environment for Solids {
                     normal: n,
                     distance: d,
                     piece,
+                    rounded: false,
                 });
             }
         }

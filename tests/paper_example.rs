@@ -1,0 +1,171 @@
+//! The paper's example (§3, Fig. 7) reproduced in simulation on paper_block:
+//! scripted guarded moves, the contact situation asserted after every step
+//! against the paper's own sequence.
+
+use dlonet::contact::classify;
+use dlonet::dlo::CableEnd;
+use dlonet::scene::{world_transform, Scene};
+use dlonet::sim::{RodModel, StepStatus, World};
+use dlonet::skills::{guarded_move, GuardSettings, MotionPrimitive, MoveOutcome, MoveStatus, Slope};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use std::path::Path;
+
+/// paper_block moved rigidly by `frame`, with task `task`'s cable at its
+/// start pose in equilibrium.
+fn world(task: &str, frame: &Isometry3<f64>) -> World<Scene> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
+    let scene = Scene::load_with(&path, frame).expect("paper_block loads");
+    let t = scene.task(task).expect("task").clone();
+    let model = RodModel::new(scene.cable(), t.grip).expect("cable");
+    let mut w = World::new(scene, model, &t.start).expect("world");
+    let r = w.move_to(&t.start).expect("settle");
+    assert_eq!(r.status, StepStatus::Converged);
+    w
+}
+
+/// The manipulated part of the situation (gripper to manipulated end), ASCII.
+fn part(w: &World<Scene>) -> String {
+    let s = classify(&w.env, &w.model, &w.state);
+    s.manipulated_part(w.model.grip.end).iter().map(ToString::to_string).collect::<Vec<_>>().join(" & ")
+}
+
+fn names(o: &MoveOutcome) -> Vec<String> {
+    o.passed.iter().map(ToString::to_string).collect()
+}
+
+/// Runs a move and checks the simulator's invariants along it.
+fn run(w: &mut World<Scene>, p: MotionPrimitive) -> MoveOutcome {
+    let o = guarded_move(w, &p, &GuardSettings::default()).expect("valid primitive");
+    assert_ne!(o.status, MoveStatus::SimulationFailed, "{:?} at {} m: {}", o.sim_status, o.distance, part(w));
+    let r = w.model.dlo.radius;
+    for c in &w.state.contacts {
+        assert!(c.penetration <= 0.02 * r, "penetration {} m", c.penetration);
+    }
+    assert!(w.state.max_strain(&w.model) <= 1e-3);
+    o
+}
+
+fn goal_holds(w: &World<Scene>, task: &str) -> bool {
+    let goal = &w.env.task(task).expect("task").goal;
+    let end = goal.end();
+    let n = w.model.segments();
+    let (tip, next) = match end {
+        CableEnd::Start => (w.state.nodes[0], w.state.nodes[1]),
+        CableEnd::End => (w.state.nodes[n], w.state.nodes[n - 1]),
+    };
+    goal.holds(&w.env, &Point3::from(tip), &(tip - next).normalize())
+}
+
+/// Sub-task A as the paper's Fig. 7 first table, in a world moved by `frame`;
+/// returns the situation after every step.
+fn sub_task_a(frame: &Isometry3<f64>) -> Vec<String> {
+    let mut w = world("A", frame);
+    let d = |v: [f64; 3]| frame.rotation * Vector3::from(v);
+    let mut seen = vec![part(&w)];
+    let o = run(&mut w, MotionPrimitive::guarded(d([0.0, 0.0, -1.0]), 0.0, 0.05));
+    assert_eq!(o.status, MoveStatus::SituationChanged);
+    seen.push(part(&w));
+    run(&mut w, MotionPrimitive::transfer(d([0.0, 0.0, -1.0]), 0.01));
+    seen.push(part(&w));
+    let o = run(&mut w, MotionPrimitive::guarded(d([0.0, 1.0, 0.0]), 0.0, 0.05));
+    assert_eq!(o.status, MoveStatus::SituationChanged);
+    seen.push(part(&w));
+    run(&mut w, MotionPrimitive::transfer(d([0.0, 1.0, 0.0]), 0.01));
+    seen.push(part(&w));
+    // Along E14 toward hole A: the end passes V148 and snaps into the bore.
+    let o = run(&mut w, MotionPrimitive::guarded(d([-1.0, 0.0, 0.0]), 0.0, 0.08));
+    assert_eq!(o.status, MoveStatus::SituationChanged);
+    seen.push(format!("passed {}", names(&o).join(", ")));
+    seen.push(part(&w));
+    let hole = &w.env.holes()[0];
+    let tip = Point3::from(w.state.nodes[0]);
+    assert!(hole.depth_of(&tip).is_some(), "V_S is not in bore A after the snap: {tip}");
+    // Push in (Fig. 7: +y 2 cm; a little down, under the bore's 12 mm lintel).
+    run(&mut w, MotionPrimitive::transfer(d([0.0, 1.0, -0.3]), 0.02));
+    assert!(goal_holds(&w, "A"), "goal A: V_S at {:?}", w.state.nodes[0]);
+    seen
+}
+
+/// Sub-task B as the paper's Fig. 7 second table.
+fn sub_task_b(frame: &Isometry3<f64>) -> Vec<String> {
+    let mut w = world("B", frame);
+    let d = |v: [f64; 3]| frame.rotation * Vector3::from(v);
+    let mut seen = vec![part(&w)];
+    run(&mut w, MotionPrimitive::guarded(d([0.0, 0.0, -1.0]), 0.0, 0.05));
+    seen.push(part(&w));
+    run(&mut w, MotionPrimitive::transfer(d([0.0, 0.0, -1.0]), 0.01));
+    seen.push(part(&w));
+    // +x up the ramp: through the transient E12.
+    let o = run(&mut w, MotionPrimitive::guarded(d([1.0, 0.0, 0.0]), 0.0, 0.10));
+    seen.push(format!("passed {}", names(&o).join(", ")));
+    seen.push(part(&w));
+    // Sloped along F2: over the in-stable E23 onto the plateau.
+    let o =
+        run(&mut w, MotionPrimitive::guarded(d([1.0, 0.0, 0.0]), 0.0, 0.10).with_slope(Slope::FollowFace));
+    seen.push(format!("passed {}", names(&o).join(", ")));
+    seen.push(part(&w));
+    // +y into the corner of F3 and F4.
+    run(&mut w, MotionPrimitive::guarded(d([0.0, 1.0, 0.0]), 0.0, 0.06));
+    seen.push(part(&w));
+    run(&mut w, MotionPrimitive::transfer(d([0.0, 1.0, 0.0]), 0.01));
+    seen.push(part(&w));
+    // Turn the cable toward E34 about its end (the gripper keeps 15 mm from
+    // the walls), then +x into bore B.
+    let tip = w.state.end_position(&w.model, CableEnd::End);
+    let q = frame.rotation * UnitQuaternion::from_euler_angles(0.0, 20f64.to_radians(), 18f64.to_radians());
+    let grip = tip - (q * Vector3::x()) * 0.06 + d([0.0, 0.003, -0.003]);
+    let shift = grip - w.state.pose.translation.vector;
+    let mut turn = MotionPrimitive::transfer(shift, shift.norm());
+    turn.orientation = Some(q);
+    run(&mut w, turn);
+    seen.push(part(&w));
+    run(&mut w, MotionPrimitive::transfer(d([1.0, 0.0, 0.0]), 0.10));
+    seen.push(part(&w));
+    assert!(goal_holds(&w, "B"), "goal B: V_E at {:?}", w.state.nodes[w.model.segments()]);
+    seen
+}
+
+fn expect(seen: &[String], expected: &[&str]) {
+    assert_eq!(seen, expected, "\n got: {seen:#?}");
+}
+
+const A: &[&str] = &[
+    "V_S/N & E/N & E/G",
+    "V_S/F1 & E/N & E/G",
+    "V_S/F1 & E/N & E/G",
+    "V_S/E14^S & E/N & E/G",
+    "V_S/E14^S & E/N & E/G",
+    "passed V_S/V148^I",
+    "V_S/F1 & E/N & E/E4_12^PS & E/N & E/G",
+];
+
+const B: &[&str] = &[
+    "E/G & E/N & V_E/N",
+    "E/G & E/N & V_E/F1",
+    "E/G & E/N & V_E/F1",
+    "passed V_E/E12^T",
+    "E/G & E/N & V_E/F2",
+    "passed V_E/E23^I",
+    "E/G & E/N & V_E/F3",
+    "E/G & E/N & V_E/E34^S",
+    "E/G & E/N & V_E/E34^S",
+    "E/G & E/N & V_E/E34^S",
+    "E/G & E/N & V_E/E34^S",
+];
+
+#[test]
+fn sub_task_a_follows_the_papers_situations() {
+    expect(&sub_task_a(&Isometry3::identity()), A);
+}
+
+#[test]
+fn sub_task_b_follows_the_papers_situations() {
+    expect(&sub_task_b(&Isometry3::identity()), B);
+}
+
+#[test]
+fn a_rigidly_moved_scene_gives_the_same_situations() {
+    let frame = world_transform(30.0, Vector3::new(0.4, -0.25, 0.1));
+    expect(&sub_task_a(&frame), A);
+    expect(&sub_task_b(&frame), B);
+}
