@@ -22,6 +22,7 @@ import shlex
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,12 +36,19 @@ RHO_L = 0.05  # kg/m
 GRAVITY = 9.81  # m/s^2, acting along -z
 SEGMENTS = (25, 50, 100)
 
-# Settling: the tip speed must stay below SETTLE_SPEED over SETTLE_CHECKS
-# consecutive checks (each CHECK_INTERVAL of simulated time apart).
-SETTLE_SPEED = 1e-6  # m/s
+# Settling. A speed criterion v is met once the tip speed stays below v over
+# SETTLE_CHECKS consecutive checks CHECK_INTERVAL of simulated time apart. Each
+# run goes on to the tightest of SETTLE_SPEEDS, noting the wall time at which
+# each looser one was met, and then (untimed) DRIFT_SIM_TIME further to find
+# where it comes to rest. The table charges a peer with the loosest criterion
+# whose tip is already within DRIFT_FRACTION of the reported tip error of that
+# rest position: no more settling than the comparison needs, and no less.
+SETTLE_SPEEDS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)  # m/s, loosest first
 CHECK_INTERVAL = 0.01  # s of simulated time
 SETTLE_CHECKS = 3
 MIN_SIM_TIME = 0.2  # s: the rod starts at rest, so a zero speed at t = 0 means nothing
+DRIFT_SIM_TIME = 1.0  # s
+DRIFT_FRACTION = 0.01
 
 # Mass-proportional damping rate shared by both dynamic peers, 1/s. The first
 # bending mode of this cantilever has omega_1 = 1.875^2 sqrt(EI / (rho_l L^4))
@@ -129,23 +137,69 @@ def check_reference() -> str:
 
 
 # --------------------------------------------------------------------------
-# Results
+# Dynamic settling, shared by both peers
 # --------------------------------------------------------------------------
 
 
 @dataclass
+class Stepper:
+    """A dynamic peer ready to run: advance(k) takes k steps of h seconds; points() gives the (n + 1, 3) nodes, m."""
+
+    name: str
+    n: int
+    h: float  # s
+    advance: Callable[[int], None]
+    points: Callable[[], np.ndarray]
+
+
+@dataclass
+class Milestone:
+    """The moment a dynamic run first met one settle criterion."""
+
+    speed: float  # the criterion, m/s
+    seconds: float  # wall time since stepping began, s
+    steps: int
+    tip: np.ndarray  # m
+    stretch: float  # largest relative segment stretch then
+
+
+@dataclass
+class Trace:
+    """One dynamic run from straight: the milestones met, and where the tip finally came to rest."""
+
+    name: str
+    n: int
+    h: float  # time step, s
+    milestones: list[Milestone] = field(default_factory=list)
+    rest_tip: np.ndarray | None = None  # m, DRIFT_SIM_TIME after the tightest criterion (drift runs only)
+    max_stretch: float = 0.0  # largest relative segment stretch at any check
+    last_tip: np.ndarray | None = None  # m, where the timed stepping stopped
+    seconds: float = 0.0  # wall time of the whole timed stepping, s
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def settled(self) -> bool:
+        return len(self.milestones) == len(SETTLE_SPEEDS)
+
+
+@dataclass
 class Run:
-    """One simulator's equilibrium for one n."""
+    """One simulator's equilibrium for one n, as the table shows it."""
 
     simulator: str
     n: int
     tip: np.ndarray | None = None  # m
-    seconds: float | None = None  # wall time to settle (or the solve's wall time), s
+    seconds: float | None = None  # wall time to settle (dlonet: the solve's own wall time), s
     settled: bool = False
+    criterion: float | None = None  # the settle speed charged, m/s (dynamic peers)
     sim_time: float | None = None  # simulated time to settle, s (dynamic peers)
     steps: int | None = None
+    h: float | None = None  # time step, s (dynamic peers)
     stretch: float | None = None  # largest relative segment stretch at rest
+    max_stretch: float | None = None  # largest relative segment stretch seen at any check during the run
+    drift: float | None = None  # distance from the tip charged to the rest tip, m
     process_seconds: float | None = None  # dlonet: wall time of the whole process, s
+    traces: list[Trace] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
 
@@ -154,19 +208,107 @@ def blown_up(tip: np.ndarray) -> bool:
     return not np.all(np.isfinite(tip)) or np.linalg.norm(tip) > 1.5 * LENGTH
 
 
-class Settler:
-    """Decides when a dynamic run is at rest, from the tip position sampled every CHECK_INTERVAL."""
+def edge_stretch(points: np.ndarray, n: int) -> float:
+    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return float(np.max(np.abs(lengths / (LENGTH / n) - 1.0)))
 
-    def __init__(self) -> None:
-        self.last_tip: np.ndarray | None = None
-        self.quiet = 0
 
-    def update(self, t: float, tip: np.ndarray) -> bool:
-        if self.last_tip is not None:
-            speed = np.linalg.norm(tip - self.last_tip) / CHECK_INTERVAL
-            self.quiet = self.quiet + 1 if speed < SETTLE_SPEED else 0
-        self.last_tip = tip.copy()
-        return t >= MIN_SIM_TIME and self.quiet >= SETTLE_CHECKS
+def settle(sim: Stepper, max_wall: float, drift_check: bool) -> Trace:
+    """Steps from rest until the tightest settle criterion is met; the wall times cover stepping only.
+
+    With drift_check, the run then goes on untimed for DRIFT_SIM_TIME to find its rest position.
+    """
+    trace = Trace(sim.name, sim.n, sim.h)
+    steps_per_check = max(1, round(CHECK_INTERVAL / sim.h))
+    interval = steps_per_check * sim.h
+    last_tip = None
+    quiet = [0] * len(SETTLE_SPEEDS)
+    steps = 0
+    start = time.perf_counter()
+    while True:
+        sim.advance(steps_per_check)
+        steps += steps_per_check
+        pts = sim.points()
+        tip = pts[-1]
+        if blown_up(tip):
+            trace.notes.append(f"n = {sim.n}: {sim.name} blew up at t = {steps * sim.h:.3f} s")
+            break
+        stretch = edge_stretch(pts, sim.n)
+        trace.max_stretch = max(trace.max_stretch, stretch)
+        if last_tip is not None:
+            speed = np.linalg.norm(tip - last_tip) / interval
+            quiet = [q + 1 if speed < v else 0 for q, v in zip(quiet, SETTLE_SPEEDS)]
+        last_tip = tip.copy()
+        while not trace.settled and steps * sim.h >= MIN_SIM_TIME and quiet[len(trace.milestones)] >= SETTLE_CHECKS:
+            v = SETTLE_SPEEDS[len(trace.milestones)]
+            trace.milestones.append(Milestone(v, time.perf_counter() - start, steps, tip.copy(), stretch))
+        if trace.settled:
+            break
+        if time.perf_counter() - start > max_wall:
+            trace.notes.append(f"n = {sim.n}: {sim.name} did not settle within the cap of {max_wall:g} s of wall time")
+            break
+    trace.seconds = time.perf_counter() - start
+    trace.last_tip = sim.points()[-1].copy()
+    if drift_check and trace.settled:
+        sim.advance(max(1, round(DRIFT_SIM_TIME / sim.h)))
+        trace.rest_tip = sim.points()[-1].copy()
+    return trace
+
+
+def charge(traces: list[Trace], ref: np.ndarray) -> Run:
+    """The table's entry from repeated runs: the loosest criterion whose tip is close enough to rest.
+
+    The runs are deterministic (same tips), so the first one, which has the rest position, decides the
+    criterion; the wall time is the median over the runs at that criterion.
+    """
+    first = traces[0]
+    run = Run(first.name, first.n, h=first.h, traces=traces, max_stretch=first.max_stretch)
+    for tr in traces:
+        run.notes.extend(tr.notes)
+    if not all(tr.settled for tr in traces) or first.rest_tip is None:
+        run.tip = first.last_tip
+        run.seconds = float(np.median([tr.seconds for tr in traces]))
+        return run
+    chosen = None
+    for k, m in enumerate(first.milestones):
+        drift = float(np.linalg.norm(m.tip - first.rest_tip))
+        if drift <= DRIFT_FRACTION * abs(m.tip[2] - ref[2]):
+            chosen = k
+            break
+    if chosen is None:
+        chosen = len(first.milestones) - 1
+        run.notes.append(
+            f"n = {first.n}: {first.name} has not come within {DRIFT_FRACTION:g} of its error of the rest "
+            f"position even at {SETTLE_SPEEDS[-1]:g} m/s"
+        )
+    else:
+        run.settled = True
+    m = first.milestones[chosen]
+    run.criterion = m.speed
+    run.tip = m.tip
+    run.stretch = m.stretch
+    run.steps = m.steps
+    run.sim_time = m.steps * first.h
+    run.drift = float(np.linalg.norm(m.tip - first.rest_tip))
+    run.seconds = float(np.median([tr.milestones[chosen].seconds for tr in traces]))
+    return run
+
+
+def describe(run: Run) -> str:
+    """A one-line account of a charged dynamic run, for the notes."""
+    times = ", ".join(f"{tr.seconds:.3g}" for tr in run.traces)
+    if not run.settled:
+        return f"NOT settled (stepping took {times} s); " + "; ".join(run.notes)
+    return (
+        f"settled by the {run.criterion:g} m/s criterion in {run.seconds:.3g} s (median of {len(run.traces)}; "
+        f"dt = {run.h:.3g} s, {run.steps} steps, {run.sim_time:.3g} s simulated; the runs to "
+        f"{SETTLE_SPEEDS[-1]:g} m/s took {times} s)"
+    )
+
+
+def repeat_settle(make: Callable[[], Stepper], repeats: int, max_wall: float, ref: np.ndarray) -> Run:
+    """Builds and settles the model `repeats` times (building is not timed); the first run also finds rest."""
+    return charge([settle(make(), max_wall, drift_check=(k == 0)) for k in range(repeats)], ref)
 
 
 # --------------------------------------------------------------------------
@@ -175,30 +317,37 @@ class Settler:
 
 # Cross-section radius of the Cosserat rod. Only E I matters for the static
 # answer, but the radius also sets the stretch and shear stiffness
-# (E A = 4 E I / r^2) and the explicit time step (which shrinks with r): 5 mm
-# keeps stretch and shear strains near 3e-4 under the rod's whole weight.
+# (E A = 4 E I / r^2) and the explicit time step (which shrinks with r): at
+# 5 mm, stretch and shear strains stay near 1e-4 under the rod's whole weight,
+# which moves the tip by about 0.02 %, a small fraction of the errors below.
 ELASTICA_RADIUS = 0.005  # m
-# Shear modulus as a multiple of E: above the isotropic E / 3 so that shear is
-# negligible (near-unshearable), at the price of a shorter time step.
-ELASTICA_SHEAR_FACTOR = 1.0
-# Time step as a fraction of the explicit stability estimate below: 0.6 is
-# stable at n = 25, 50, 100; 0.7 blew up at n = 100 and 0.9 at n = 50.
+# Shear modulus G = E / (2 (1 + nu)) with nu = 0, as MuJoCo's poisson = 0 below.
+# A stiffer G buys nothing visible in the statics and shortens the step.
+ELASTICA_SHEAR_FACTOR = 0.5
+# Time step as a fraction of the explicit stability estimate below; the
+# blow-up check in settle() catches a step that is too long.
 ELASTICA_CFL = 0.6
-ELASTICA_MAX_WALL = 240.0  # s per run
+ELASTICA_MAX_WALL = 300.0  # s per run, the default cap
 
 
-def _elastica_damper_kwargs(elastica, rate: float, dt: float) -> dict:
-    """The damping keywords of the installed AnalyticalLinearDamper (the API changed across versions)."""
-    import inspect
+class _EndCouple:
+    """Builds a PyElastica forcing that puts +F z on the last node and -F z on the one before: an end couple."""
 
-    src = inspect.getsource(elastica.AnalyticalLinearDamper.__init__)
-    if "uniform_damping_constant" in src:
-        return {"uniform_damping_constant": rate, "time_step": dt}
-    # Older releases: one damping constant with the same meaning (a rate, 1/s).
-    return {"damping_constant": rate, "time_step": dt}
+    @staticmethod
+    def forcing(elastica):
+        class EndCouple(elastica.NoForces):
+            def __init__(self, force: float) -> None:
+                super().__init__()
+                self.force = force
+
+            def apply_forces(self, system, time: float = 0.0) -> None:
+                system.external_forces[2, -1] += self.force
+                system.external_forces[2, -2] -= self.force
+
+        return EndCouple
 
 
-def _elastica_setup(n: int):
+def elastica_stepper(n: int, gravity: bool = True, couple: float = 0.0) -> Stepper:
     import elastica
 
     class Simulator(elastica.BaseSystemCollection, elastica.Constraints, elastica.Forcing, elastica.Damping):
@@ -232,54 +381,30 @@ def _elastica_setup(n: int):
     sim = Simulator()
     sim.append(rod)
     sim.constrain(rod).using(elastica.OneEndFixedBC, constrained_position_idx=(0,), constrained_director_idx=(0,))
-    sim.add_forcing_to(rod).using(elastica.GravityForces, acc_gravity=np.array([0.0, 0.0, -GRAVITY]))
-    sim.dampen(rod).using(elastica.AnalyticalLinearDamper, **_elastica_damper_kwargs(elastica, DAMPING_RATE, dt))
+    if gravity:
+        sim.add_forcing_to(rod).using(elastica.GravityForces, acc_gravity=np.array([0.0, 0.0, -GRAVITY]))
+    if couple:
+        sim.add_forcing_to(rod).using(_EndCouple.forcing(elastica), force=couple)
+    # uniform_damping_constant is a rate (1/s): v <- v exp(-rate dt) each step.
+    sim.dampen(rod).using(elastica.AnalyticalLinearDamper, uniform_damping_constant=DAMPING_RATE, time_step=dt)
     sim.finalize()
     stepper = elastica.PositionVerlet()
-    return sim, rod, stepper, dt
+    clock = [0.0]
 
-
-def run_elastica(n: int, max_wall: float = ELASTICA_MAX_WALL) -> Run:
-    sim, rod, stepper, dt = _elastica_setup(n)
-    run = Run("PyElastica", n)
-    steps_per_check = max(1, round(CHECK_INTERVAL / dt))
-    settler = Settler()
-    t = 0.0
-    steps = 0
-    start = time.perf_counter()
-    while True:
-        for _ in range(steps_per_check):
+    def advance(k: int) -> None:
+        t = clock[0]
+        for _ in range(k):
             t = stepper.step(sim, t, dt)
-        steps += steps_per_check
-        tip = rod.position_collection[:, -1]
-        if blown_up(tip):
-            run.notes.append(f"n = {n}: PyElastica blew up at t = {t:.3f} s")
-            break
-        if settler.update(steps * dt, tip):
-            run.settled = True
-            break
-        if time.perf_counter() - start > max_wall:
-            run.notes.append(f"n = {n}: PyElastica did not settle within {max_wall:.0f} s of wall time")
-            break
-    run.seconds = time.perf_counter() - start
-    run.tip = rod.position_collection[:, -1].copy()
-    run.sim_time = steps * dt
-    run.steps = steps
-    run.stretch = float(np.max(np.abs(rod.lengths / rod.rest_lengths - 1.0)))
-    run.notes.append(
-        f"n = {n}: PyElastica dt = {dt:.3e} s, {steps} steps, {steps * dt:.2f} s simulated, "
-        f"element stretch at rest {run.stretch:.2e}"
-    )
-    return run
+        clock[0] = t
+
+    return Stepper("PyElastica", n, dt, advance, lambda: rod.position_collection.T.copy())
 
 
 def warm_up_elastica() -> float:
     """Numba compiles PyElastica's kernels on first use; do that outside the timed runs."""
     start = time.perf_counter()
-    sim, _rod, stepper, dt = _elastica_setup(4)
-    t = 0.0
-    for _ in range(10):
-        t = stepper.step(sim, t, dt)
+    elastica_stepper(4).advance(10)
+    elastica_stepper(4, gravity=False, couple=1e-3).advance(10)
     return time.perf_counter() - start
 
 
@@ -291,26 +416,29 @@ def warm_up_elastica() -> float:
 # below half the point spacing (2.5 mm at n = 100).
 MUJOCO_RADIUS = 0.002  # m
 # Step of the discrete integrator: the top of the 1-4 ms the MuJoCo docs call
-# typical. Longer steps settle in less wall time but soften the edge rows
-# (stretch grows roughly with h^2 n^2): see the h = 10 ms note in RESULTS.md.
+# typical. Longer steps settle in less wall time but soften the edge rows:
+# the h = 10 ms notes in RESULTS.md measure that.
 MUJOCO_TIMESTEP = 0.004  # s
-MUJOCO_FAST_TIMESTEP = 0.01  # s, for that note
+MUJOCO_FAST_TIMESTEP = 0.01  # s, for those notes
 # Edge (inextensibility) equality rows: a time constant far below the step and
 # the maximal impedance make them close to rigid. With MuJoCo's defaults
-# (solref 0.02 1, solimp 0.9 0.95) the edges of this cantilever stretch by up
-# to ~40 % and the tip is ~40 % off.
+# (solref 0.02 1, solimp 0.9 0.95) the edges of this cantilever stretch by tens
+# of percent: the notes in RESULTS.md measure that too.
 MUJOCO_EDGE_SOLREF = "0.0001 1"
 MUJOCO_EDGE_SOLIMP = "0.9999 0.9999 0.001"
-MUJOCO_MAX_WALL = 120.0  # s per run
+MUJOCO_DEFAULT_SOLREF = "0.02 1"  # MuJoCo's defaults for equality rows
+MUJOCO_DEFAULT_SOLIMP = "0.9 0.95 0.001"
+MUJOCO_MAX_WALL = 120.0  # s per run, the default cap
 
 
-def mujoco_xml(n: int, solref: str, solimp: str, timestep: float) -> str:
+def mujoco_xml(n: int, solref: str, solimp: str, timestep: float, gravity: bool) -> str:
     dx = LENGTH / n
     young = EI / (math.pi * MUJOCO_RADIUS**4 / 4.0)
+    g = -GRAVITY if gravity else 0.0
     # A 1-D grid flexcomp is centred on pos: shift it so that point 0 is the origin.
     return f"""<mujoco model="cantilever">
   <option timestep="{timestep}" integrator="discrete" solver="Newton" tolerance="1e-10"
-          iterations="200" gravity="0 0 {-GRAVITY}"/>
+          iterations="200" gravity="0 0 {g}"/>
   <worldbody>
     <flexcomp name="rod" type="grid" dim="1" count="{n + 1} 1 1" spacing="{dx} {dx} {dx}"
               pos="{LENGTH / 2} 0 0" radius="{MUJOCO_RADIUS}" mass="{RHO_L * LENGTH}">
@@ -323,10 +451,17 @@ def mujoco_xml(n: int, solref: str, solimp: str, timestep: float) -> str:
 </mujoco>"""
 
 
-def _mujoco_setup(n: int, solref: str, solimp: str, timestep: float):
+def mujoco_stepper(
+    n: int,
+    solref: str = MUJOCO_EDGE_SOLREF,
+    solimp: str = MUJOCO_EDGE_SOLIMP,
+    timestep: float = MUJOCO_TIMESTEP,
+    gravity: bool = True,
+    couple: float = 0.0,
+) -> Stepper:
     import mujoco
 
-    model = mujoco.MjModel.from_xml_string(mujoco_xml(n, solref, solimp, timestep))
+    model = mujoco.MjModel.from_xml_string(mujoco_xml(n, solref, solimp, timestep, gravity))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     if np.linalg.norm(data.flexvert_xpos[0]) > 1e-12 or abs(data.flexvert_xpos[n][0] - LENGTH) > 1e-12:
@@ -342,7 +477,15 @@ def _mujoco_setup(n: int, solref: str, solimp: str, timestep: float):
         for j in range(model.body_jntnum[body]):
             joint = model.body_jntadr[body] + j
             model.dof_damping[model.jnt_dofadr[joint]] = DAMPING_RATE * model.body_mass[body]
-    return mujoco, model, data
+    if couple:
+        data.xfrc_applied[model.flex_vertbodyid[n], 2] = couple
+        data.xfrc_applied[model.flex_vertbodyid[n - 1], 2] = -couple
+
+    def advance(k: int) -> None:
+        for _ in range(k):
+            mujoco.mj_step(model, data)
+
+    return Stepper("MuJoCo", n, model.opt.timestep, advance, lambda: data.flexvert_xpos.copy())
 
 
 def mujoco_has_cable_composite() -> str:
@@ -356,60 +499,68 @@ def mujoco_has_cable_composite() -> str:
     try:
         mujoco.MjModel.from_xml_string(xml)
     except ValueError as err:
-        return f"the cable composite is absent (loading one fails: {str(err).splitlines()[0]}); the 1-D flexcomp is used"
+        return (
+            f"the cable composite is absent (loading one fails: {str(err).splitlines()[0]}); the 1-D flexcomp is used"
+        )
     return "the cable composite still loads in this version; the 1-D flexcomp is used all the same"
 
 
-def edge_stretch(points: np.ndarray, n: int) -> float:
-    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return float(np.max(np.abs(lengths / (LENGTH / n) - 1.0)))
+# --------------------------------------------------------------------------
+# Stiffness sanity check: does each peer's bending stiffness come out as EI?
+# --------------------------------------------------------------------------
+#
+# Gravity off, and a couple at the free end (+F z on the last node, -F z on the
+# one before). Every interior section then carries the same bending moment
+# M = F (x_n - x_{n-1}), exact at any deflection for forces of fixed direction,
+# so the rod bends into an arc of curvature M / EI whatever the clamp does. The
+# curvature is measured from the turning angles of the edges; the vertex next
+# to the clamp and the last one (whose element carries the couple's shear) are
+# left out. This isolates the stiffness from the clamp's O(dx) error, which the
+# self-weight case mixes in.
+
+SANITY_SEGMENTS = 25
+SANITY_ANGLE = 0.1  # rad: the arc's total turning, M L / EI, a small deflection
 
 
-def run_mujoco(
-    n: int,
-    solref: str = MUJOCO_EDGE_SOLREF,
-    solimp: str = MUJOCO_EDGE_SOLIMP,
-    timestep: float = MUJOCO_TIMESTEP,
-    max_wall: float = MUJOCO_MAX_WALL,
-) -> Run:
-    mujoco, model, data = _mujoco_setup(n, solref, solimp, timestep)
-    run = Run("MuJoCo", n)
-    h = model.opt.timestep
-    steps_per_check = max(1, round(CHECK_INTERVAL / h))
-    settler = Settler()
-    steps = 0
-    max_stretch = 0.0
-    start = time.perf_counter()
-    while True:
-        for _ in range(steps_per_check):
-            mujoco.mj_step(model, data)
-        steps += steps_per_check
-        tip = data.flexvert_xpos[n]
-        max_stretch = max(max_stretch, edge_stretch(data.flexvert_xpos, n))
-        if blown_up(tip):
-            run.notes.append(f"n = {n}: MuJoCo blew up at t = {data.time:.3f} s")
-            break
-        if settler.update(steps * h, tip):
-            run.settled = True
-            break
-        if time.perf_counter() - start > max_wall:
-            run.notes.append(f"n = {n}: MuJoCo did not settle within {max_wall:.0f} s of wall time")
-            break
-    run.seconds = time.perf_counter() - start
-    run.tip = data.flexvert_xpos[n].copy()
-    run.sim_time = steps * h
-    run.steps = steps
-    final_stretch = edge_stretch(data.flexvert_xpos, n)
-    run.notes.append(
-        f"n = {n}: MuJoCo h = {h:.3g} s, {steps} steps, {steps * h:.2f} s simulated, "
-        f"edge stretch at rest {final_stretch:.2e}, max over the run {max_stretch:.2e}"
+def couple_stiffness(points: np.ndarray, force: float) -> tuple[float, float]:
+    """(EI implied by the settled arc, N m^2; the relative spread of the per-vertex values)."""
+    n = len(points) - 1
+    edges = np.diff(points, axis=0)
+    theta = np.arctan2(edges[:, 2], edges[:, 0])
+    turning = np.abs(np.diff(theta))[1:-1]  # vertices 2 .. n-2
+    moment = abs(force * (points[-1, 0] - points[-2, 0]))
+    per_vertex = moment / (turning / (LENGTH / n))
+    return float(per_vertex.mean()), float((per_vertex.max() - per_vertex.min()) / per_vertex.mean())
+
+
+def stiffness_check(make: Callable[..., Stepper], max_wall: float) -> str:
+    n = SANITY_SEGMENTS
+    force = SANITY_ANGLE * EI / (LENGTH * (LENGTH / n))
+    sim = make(n, gravity=False, couple=force)
+    trace = settle(sim, max_wall, drift_check=False)
+    if not trace.settled:
+        return f"{sim.name}: the end-couple case did not settle ({'; '.join(trace.notes)})"
+    ei, spread = couple_stiffness(sim.points(), force)
+    return (
+        f"stiffness check, {sim.name} (n = {n}, no gravity, end couple turning the rod by "
+        f"{SANITY_ANGLE} rad): EI from the settled arc = {ei:.6g} N m^2 against the {EI} set, "
+        f"ratio {ei / EI:.5f} (spread over the vertices {spread:.1e})"
     )
-    run.stretch = final_stretch
-    return run
 
 
-MUJOCO_DEFAULT_SOLREF = "0.02 1"  # MuJoCo's defaults for equality rows
-MUJOCO_DEFAULT_SOLIMP = "0.9 0.95 0.001"
+def dlonet_stiffness_check(binary: str) -> str:
+    """dlonet has no end couple on its command line: a small tip load against P L^3 / (3 EI) instead."""
+    load = 0.01 * EI / LENGTH**2  # P L^2 / EI = 0.01
+    rho = 1e-9  # kg/m: the CLI needs a mass; its weight adds q L^4 / (8 EI) below
+    linear = load * LENGTH**3 / (3.0 * EI) + rho * GRAVITY * LENGTH**4 / (8.0 * EI)
+    parts = []
+    for n in (50, 200):
+        deflection = -dlonet_json(binary, n, rho, load)["tip"][2]
+        parts.append(f"n = {n}: tip deflection {deflection:.6e} m, implied EI ratio {linear / deflection:.5f}")
+    return (
+        f"stiffness check, dlonet (P L^2 / EI = 0.01 at the tip, mass per length {rho:g} kg/m, against "
+        f"P L^3 / (3 EI) + q L^4 / (8 EI) = {linear:.6e} m): " + "; ".join(parts)
+    )
 
 
 # --------------------------------------------------------------------------
@@ -417,33 +568,44 @@ MUJOCO_DEFAULT_SOLIMP = "0.9 0.95 0.001"
 # --------------------------------------------------------------------------
 
 
-def run_dlonet(binary: str, n: int, repeats: int) -> Run:
-    """`dlonet rod cantilever ... --json`, repeated; keeps the run with the median solve time."""
+def dlonet_command(binary: str, n: int, rho_l: float = RHO_L, tip_load: float = 0.0) -> list[str]:
     cmd = [
         binary, "rod", "cantilever", "--length", repr(LENGTH), "--ei", repr(EI),
-        "--mass-per-length", repr(RHO_L), "--segments", str(n), "--json",
+        "--mass-per-length", repr(rho_l), "--segments", str(n), "--json",
     ]  # fmt: skip
-    outcomes = []
+    if tip_load:
+        cmd += ["--tip-load", repr(tip_load)]
+    return cmd
+
+
+def dlonet_json(binary: str, n: int, rho_l: float = RHO_L, tip_load: float = 0.0) -> dict:
+    cmd = dlonet_command(binary, n, rho_l, tip_load)
+    proc = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=300)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{shlex.join(cmd)} exited with {proc.returncode}: {proc.stderr.strip()}")
+    out = json.loads(proc.stdout)
+    if out.get("status", "converged") != "converged":
+        raise RuntimeError(f"{shlex.join(cmd)} reports status {out.get('status')}")
+    return out
+
+
+def run_dlonet(binary: str, n: int, repeats: int) -> Run:
+    """`dlonet rod cantilever ... --json`, repeated: the median solve time and the median whole-process time."""
+    dlonet_json(binary, n)  # untimed: page the binary in
+    solves, walls = [], []
     for _ in range(repeats):
         start = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        wall = time.perf_counter() - start
-        if proc.returncode != 0:
-            raise RuntimeError(f"{shlex.join(cmd)} exited with {proc.returncode}: {proc.stderr.strip()}")
-        out = json.loads(proc.stdout)
-        outcomes.append((float(out["seconds"]), wall, out))
-    outcomes.sort(key=lambda o: o[0])
-    solve, _, out = outcomes[len(outcomes) // 2]
-    walls = sorted(o[1] for o in outcomes)
-    run = Run("dlonet", n, tip=np.array(out["tip"], dtype=float), seconds=solve, settled=True)
-    run.process_seconds = walls[len(walls) // 2]
+        out = dlonet_json(binary, n)
+        walls.append(time.perf_counter() - start)
+        solves.append(float(out["seconds"]))
+    run = Run("dlonet", n, tip=np.array(out["tip"], dtype=float), settled=True)
+    run.seconds = float(np.median(solves))
+    run.process_seconds = float(np.median(walls))
     run.notes.append(
-        f"n = {n}: dlonet {out.get('iterations')} iterations, residual {out.get('residual')}, "
-        f"solve {solve:.3e} s (median of {repeats}), whole process {run.process_seconds:.3e} s"
+        f"n = {n}: dlonet {out.get('iterations')} Newton iterations, residual {out.get('residual'):.2e}, solve "
+        f"{run.seconds:.3e} s (median of {repeats}; min {min(solves):.3e}, max {max(solves):.3e}), whole process "
+        f"{run.process_seconds:.3e} s (median; fork, exec, parse, solve, print)"
     )
-    pts = out.get("nodes") or out.get("positions")
-    if isinstance(pts, list) and len(pts) == n + 1:
-        run.stretch = edge_stretch(np.array(pts, dtype=float), n)
     return run
 
 
@@ -452,13 +614,10 @@ def run_dlonet(binary: str, n: int, repeats: int) -> Run:
 # --------------------------------------------------------------------------
 
 
-def median_run(runs: list[Run]) -> Run:
-    ordered = sorted(runs, key=lambda r: r.seconds)
-    return ordered[len(ordered) // 2]
-
-
 def tip_error(run: Run, ref: np.ndarray) -> float:
     """Relative tip deflection error, |z - z_ref| / |z_ref|."""
+    if run.tip is None:
+        return float("nan")
     return abs(run.tip[2] - ref[2]) / abs(ref[2])
 
 
@@ -476,28 +635,56 @@ def versions() -> dict[str, str]:
 
 def machine() -> str:
     try:
-        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        lscpu = subprocess.run(["lscpu"], check=False, capture_output=True, text=True).stdout
         model = next((ln.split(":", 1)[1].strip() for ln in lscpu.splitlines() if "Model name" in ln), "?")
     except OSError:
         model = platform.processor() or "?"
     return f"{model}, {os.cpu_count()} logical CPUs (shared with other jobs), {platform.system()} {platform.release()}"
 
 
-def fmt_ratio(value: float | None) -> str:
+def g6(tip: np.ndarray | None) -> str:
+    return "-" if tip is None else f"{tip[2]:.6f}"
+
+
+def g3(value: float | None) -> str:
     if value is None or not math.isfinite(value):
         return "-"
     return f"{value:.3g}"
 
 
-def report(ref: np.ndarray, results: dict[int, dict[str, Run]], header: list[str], notes: list[str]) -> str:
+def goal_line(label: str, peer: Run, base: Run, ref: np.ndarray) -> str:
+    """One n's verdict on the goal of issue 3 against one peer run."""
+    speed_solve = peer.seconds / base.seconds
+    speed_proc = peer.seconds / base.process_seconds
+    err_ratio = tip_error(base, ref) / tip_error(peer, ref)
+
+    def verdict(speedup: float) -> str:
+        return "met" if speedup >= 300 and err_ratio <= 0.1 else "NOT met"
+
+    return (
+        f"- n = {base.n}: {label} ({peer.seconds:.3g} s). dlonet's tip error is {err_ratio:.3g} of its error; "
+        f"dlonet is {speed_solve:.3g} times faster counting the solve (goal {verdict(speed_solve)}) and "
+        f"{speed_proc:.3g} times faster counting the whole process (goal {verdict(speed_proc)})."
+    )
+
+
+def report(
+    ref: np.ndarray, results: dict[int, dict[str, Run]], header: list[str], notes: list[str], extra_goal: list[str]
+) -> str:
     lines = list(header)
     lines += [
         "",
-        f"Reference tip (planar elastica, collocation checked by shooting): x = {ref[0]:.6f} m, z = {ref[2]:.6f} m.",
+        (
+            f"Reference tip (planar elastica, collocation checked by shooting): x = {ref[0]:.6f} m, z = {ref[2]:.6f} m "
+            f"(deflection {-ref[2]:.6f} m)."
+        ),
         "",
-        "| n | simulator | tip x (m) | tip z (m) | tip error (%) | wall time to settle (s) "
-        "| time ratio peer/dlonet | error ratio peer/dlonet | settled | max segment stretch |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        (
+            "| n | simulator | tip z (m) | tip error (%) | wall time to settle (s) | dlonet whole process (s) "
+            "| time ratio peer / dlonet solve | time ratio peer / dlonet process | error ratio peer / dlonet "
+            "| settled | max segment stretch at rest |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     summary = []
     for n, by_sim in results.items():
@@ -507,29 +694,61 @@ def report(ref: np.ndarray, results: dict[int, dict[str, Run]], header: list[str
             if run is None:
                 continue
             err = tip_error(run, ref)
-            t_ratio = e_ratio = None
+            t_solve = t_proc = e_ratio = None
             if base is not None and name != "dlonet":
-                t_ratio = run.seconds / base.seconds if base.seconds > 0 else float("inf")
-                base_err = tip_error(base, ref)
-                e_ratio = err / base_err if base_err > 0 else float("inf")
-            stretch = "-" if run.stretch is None else f"{run.stretch:.1e}"
+                t_solve = run.seconds / base.seconds
+                t_proc = run.seconds / base.process_seconds
+                e_ratio = err / tip_error(base, ref)
             lines.append(
-                f"| {n} | {name} | {run.tip[0]:.6f} | {run.tip[2]:.6f} | {err * 100:.3f} | {run.seconds:.3g} "
-                f"| {fmt_ratio(t_ratio)} | {fmt_ratio(e_ratio)} | {'yes' if run.settled else 'NO'} | {stretch} |"
+                f"| {n} | {name} | {g6(run.tip)} | {err * 100:.4f} | {run.seconds:.3g} "
+                f"| {g3(run.process_seconds)} | {g3(t_solve)} | {g3(t_proc)} | {g3(e_ratio)} "
+                f"| {'yes' if run.settled else 'NO'} | {'-' if run.stretch is None else f'{run.stretch:.1e}'} |"
             )
-        peers = [by_sim[s] for s in ("PyElastica", "MuJoCo") if s in by_sim]
+        peers = [by_sim[s] for s in ("PyElastica", "MuJoCo") if s in by_sim and by_sim[s].settled]
         if base is not None and peers:
             fastest = min(peers, key=lambda r: r.seconds)
-            speedup = fastest.seconds / base.seconds if base.seconds > 0 else float("inf")
-            err_ratio = tip_error(base, ref) / tip_error(fastest, ref)
-            met = speedup >= 300 and err_ratio <= 0.1
-            summary.append(
-                f"- n = {n}: the faster peer is {fastest.simulator}; dlonet is {speedup:.3g} times faster "
-                f"at {err_ratio:.3g} of its tip error: goal (>= 300x faster at <= 1/10 of the error) "
-                f"{'met' if met else 'NOT met'}."
-            )
+            summary.append(goal_line(f"the faster peer is {fastest.simulator}", fastest, base, ref))
+    lines += [
+        "",
+        (
+            "Settling of the dynamic peers: each settle criterion (tip speed below v over "
+            f"{SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s apart), when it was met, and how far the tip then still was "
+            f"from where it rests ({DRIFT_SIM_TIME:g} s of simulated time after the tightest). The table above charges "
+            f"the loosest criterion whose distance to rest is at most {DRIFT_FRACTION:g} of its tip error (marked *)."
+        ),
+        "",
+        (
+            "| n | simulator | time step (s) | v (m/s) | wall time (s, median) | steps | simulated time (s) "
+            "| tip error (%) | distance to rest (m) | distance / tip error | max segment stretch during the run |"
+        ),
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for n, by_sim in results.items():
+        for name in ("PyElastica", "MuJoCo"):
+            run = by_sim.get(name)
+            if run is None or not run.traces:
+                continue
+            first = run.traces[0]
+            for k, m in enumerate(first.milestones):
+                wall = float(np.median([tr.milestones[k].seconds for tr in run.traces if len(tr.milestones) > k]))
+                err_m = abs(m.tip[2] - ref[2])
+                dist = None if first.rest_tip is None else float(np.linalg.norm(m.tip - first.rest_tip))
+                mark = " *" if run.criterion == m.speed else ""
+                lines.append(
+                    f"| {n} | {name} | {first.h:.3g} | {m.speed:g}{mark} | {wall:.3g} | {m.steps} "
+                    f"| {m.steps * first.h:.3g} | {err_m / abs(ref[2]) * 100:.4f} | {g3(dist)} "
+                    f"| {g3(None if dist is None else dist / err_m)} | {first.max_stretch:.1e} |"
+                )
+    summary += extra_goal
     if summary:
-        lines += ["", "Against the goal of issue 3:", ""] + summary
+        lines += [
+            "",
+            (
+                "Against the goal of issue 3 (at least 300 times faster than the faster peer at a tenth of its "
+                "error or better):"
+            ),
+            "",
+        ] + summary
     lines += ["", "Notes:", ""] + [f"- {x}" for x in notes]
     return "\n".join(lines) + "\n"
 
@@ -538,12 +757,21 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dlonet", help="path to the dlonet binary (omit to skip dlonet)")
     parser.add_argument("--segments", type=int, nargs="+", default=list(SEGMENTS))
-    parser.add_argument("--repeats", type=int, default=3, help="timed runs per simulator and n (median kept)")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per peer and n (the median is kept)")
+    parser.add_argument(
+        "--elastica-repeats", type=int, default=None, help="timed PyElastica runs per n (default: --repeats)"
+    )
     parser.add_argument("--dlonet-repeats", type=int, default=21)
+    parser.add_argument("--elastica-max-wall", type=float, default=ELASTICA_MAX_WALL, help="cap per PyElastica run, s")
+    parser.add_argument("--mujoco-max-wall", type=float, default=MUJOCO_MAX_WALL, help="cap per MuJoCo run, s")
     parser.add_argument("--skip-elastica", action="store_true")
+    parser.add_argument("--skip-extras", action="store_true", help="leave out the MuJoCo default-solref and h notes")
     parser.add_argument("--output", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "RESULTS.md"))
     parser.add_argument("--command", default=None, help="the command line to record in the report")
     args = parser.parse_args()
+    el_repeats = args.elastica_repeats or args.repeats
+    load_start = os.getloadavg()
+    started = time.perf_counter()
 
     notes = [check_reference()]
     print(notes[0], flush=True)
@@ -553,71 +781,111 @@ def main() -> int:
         warm = warm_up_elastica()
         notes.append(f"PyElastica's numba kernels were compiled (or loaded from cache) before timing: {warm:.1f} s")
 
+    checks = [stiffness_check(mujoco_stepper, args.mujoco_max_wall)]
+    if not args.skip_elastica:
+        checks.append(stiffness_check(elastica_stepper, args.elastica_max_wall))
+    if args.dlonet:
+        checks.append(dlonet_stiffness_check(args.dlonet))
+    for line in checks:
+        print(line, flush=True)
+
     results: dict[int, dict[str, Run]] = {}
     for n in args.segments:
         by_sim: dict[str, Run] = {}
         if not args.skip_elastica:
-            runs = [run_elastica(n) for _ in range(args.repeats)]
-            by_sim["PyElastica"] = median_run(runs)
-            print(f"n = {n}: PyElastica settle times {[round(r.seconds, 2) for r in runs]} s", flush=True)
-        runs = [run_mujoco(n) for _ in range(args.repeats)]
-        by_sim["MuJoCo"] = median_run(runs)
-        print(f"n = {n}: MuJoCo settle times {[round(r.seconds, 3) for r in runs]} s", flush=True)
+            by_sim["PyElastica"] = run = repeat_settle(
+                lambda n=n: elastica_stepper(n), el_repeats, args.elastica_max_wall, ref
+            )
+            run.notes.append(f"n = {n}: PyElastica {describe(run)}")
+            print(run.notes[-1], flush=True)
+        by_sim["MuJoCo"] = run = repeat_settle(lambda n=n: mujoco_stepper(n), args.repeats, args.mujoco_max_wall, ref)
+        run.notes.append(f"n = {n}: MuJoCo {describe(run)}")
+        print(run.notes[-1], flush=True)
         if args.dlonet:
             by_sim["dlonet"] = run_dlonet(args.dlonet, n, args.dlonet_repeats)
-            print(f"n = {n}: dlonet solve {by_sim['dlonet'].seconds:.3e} s", flush=True)
+            print(by_sim["dlonet"].notes[-1], flush=True)
         results[n] = by_sim
         for run in by_sim.values():
             notes.extend(run.notes)
 
     notes.append(f"MuJoCo {versions()['mujoco']}: {mujoco_has_cable_composite()}.")
-    default = run_mujoco(50, MUJOCO_DEFAULT_SOLREF, MUJOCO_DEFAULT_SOLIMP)
-    notes.append(
-        f"MuJoCo with its default edge solref/solimp ({MUJOCO_DEFAULT_SOLREF} / {MUJOCO_DEFAULT_SOLIMP}) at n = 50: "
-        f"edges stretch by up to {default.stretch * 100:.1f} % at rest and the tip error is "
-        f"{tip_error(default, ref) * 100:.1f} %; the table uses {MUJOCO_EDGE_SOLREF} / {MUJOCO_EDGE_SOLIMP}."
-    )
-
-    for n in args.segments:
-        runs = [run_mujoco(n, timestep=MUJOCO_FAST_TIMESTEP) for _ in range(args.repeats)]
-        fast = median_run(runs)
-        line = (
-            f"MuJoCo at h = {MUJOCO_FAST_TIMESTEP * 1e3:g} ms instead, n = {n}: settles in {fast.seconds:.3g} s "
-            f"(median of {args.repeats}), tip error {tip_error(fast, ref) * 100:.3f} %, edge stretch {fast.stretch:.1e}"
+    extra_goal: list[str] = []
+    if not args.skip_extras:
+        default = settle(
+            mujoco_stepper(50, MUJOCO_DEFAULT_SOLREF, MUJOCO_DEFAULT_SOLIMP), args.mujoco_max_wall, drift_check=False
         )
-        base = results[n].get("dlonet")
-        if base is not None:
-            line += f", {fast.seconds / base.seconds:.3g} times dlonet's time"
+        tip = default.milestones[-1].tip if default.milestones else None
+        stretch = default.milestones[-1].stretch if default.milestones else float("nan")
+        err = abs(tip[2] - ref[2]) / abs(ref[2]) if tip is not None else float("nan")
+        line = (
+            f"MuJoCo with its default edge solref / solimp ({MUJOCO_DEFAULT_SOLREF} / {MUJOCO_DEFAULT_SOLIMP}) at "
+            f"n = 50: edges stretch by up to {stretch * 100:.1f} % at rest and the tip error is "
+            f"{err * 100:.1f} %; the table uses {MUJOCO_EDGE_SOLREF} / {MUJOCO_EDGE_SOLIMP}."
+        )
         notes.append(line)
         print(line, flush=True)
+        for n in args.segments:
+            fast = repeat_settle(
+                lambda n=n: mujoco_stepper(n, timestep=MUJOCO_FAST_TIMESTEP), args.repeats, args.mujoco_max_wall, ref
+            )
+            line = (
+                f"MuJoCo at h = {MUJOCO_FAST_TIMESTEP * 1e3:g} ms instead of {MUJOCO_TIMESTEP * 1e3:g} ms, n = {n}: "
+                f"{describe(fast)}, tip error {tip_error(fast, ref) * 100:.3f} %, edge stretch {fast.stretch:.1e} at "
+                f"rest, {fast.max_stretch:.1e} at most during the run"
+            )
+            base = results[n].get("dlonet")
+            if base is not None and fast.settled:
+                extra_goal.append(
+                    goal_line(f"against MuJoCo at h = {MUJOCO_FAST_TIMESTEP * 1e3:g} ms", fast, base, ref)
+                )
+            notes.append(line)
+            print(line, flush=True)
 
     ver = versions()
     command = args.command or shlex.join([sys.executable] + sys.argv)
+    load_end = os.getloadavg()
     header = [
         "# Peers side by side: static cantilever from straight",
         "",
-        f"Cantilever: L = {LENGTH} m, EI = {EI} N m^2, mass per length {RHO_L} kg/m, g = {GRAVITY} m/s^2 (-z), "
-        "clamped at the origin pointing +x, started straight, brought to static equilibrium.",
+        (
+            f"Cantilever: L = {LENGTH} m, EI = {EI} N m^2, mass per length {RHO_L} kg/m, g = {GRAVITY} m/s^2 (-z), "
+            "clamped at the origin pointing +x, started straight, brought to static equilibrium. Written by "
+            "benches/peers/compare.py through run.sh."
+        ),
         "",
-        f"- date (UTC): {datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M')}",
-        f"- machine: {machine()}",
+        f"- date (UTC): {datetime.datetime.now(datetime.UTC).strftime('%Y-%m-%d %H:%M')}",
+        f"- machine: {machine()}; load average {load_start[0]:.2f} at the start, {load_end[0]:.2f} at the end",
         "- versions: " + ", ".join(f"{k} {v}" for k, v in ver.items()),
-        f"- dlonet binary: {args.dlonet or 'not run'}" + (f" ({os.environ['DLONET_REV']})" if "DLONET_REV" in os.environ else ""),
+        f"- dlonet binary: {args.dlonet or 'not run'}"
+        + (f" ({os.environ['DLONET_REV']})" if "DLONET_REV" in os.environ else ""),
         f"- command: `{command}`",
+        f"- whole script: {time.perf_counter() - started:.0f} s",
         "",
-        "Method. Tip error = |z - z_ref| / |z_ref|. Wall time to settle: PyElastica and MuJoCo step from straight "
-        f"until the tip speed stays below {SETTLE_SPEED:g} m/s over {SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s "
-        "of simulated time apart (model construction and JIT compilation excluded; the median of "
-        f"{args.repeats} runs); dlonet: the solve's own wall time, the JSON `seconds` (median of "
-        f"{args.dlonet_repeats} runs; the whole process time is in the notes). Both peers clamp the whole first "
-        f"element (PyElastica: position of node 0 and director of element 0; MuJoCo: `pin id=\"0 1\"`) and use "
-        f"mass-proportional damping at {DAMPING_RATE:g} 1/s. PyElastica: CosseratRod, r = {ELASTICA_RADIUS} m, "
-        f"E = EI / (pi r^4 / 4), G = {ELASTICA_SHEAR_FACTOR:g} x E, AnalyticalLinearDamper, PositionVerlet. "
-        f"MuJoCo: 1-D flexcomp (discrete elastic rod elasticity), r = {MUJOCO_RADIUS} m, edge equality with "
-        f"solref {MUJOCO_EDGE_SOLREF} and solimp {MUJOCO_EDGE_SOLIMP}, discrete integrator, h = "
-        f"{MUJOCO_TIMESTEP} s, Newton solver, point masses re-lumped to q dx (q dx / 2 at the tip).",
-    ]
-    text = report(ref, results, header, notes)
+        (
+            "Method. Tip error = |z - z_ref| / |z_ref|. Wall time to settle: PyElastica and MuJoCo step from straight "
+            "and are charged the wall time of stepping (model construction, imports and JIT compilation excluded) up "
+            f"to the loosest settle criterion among {', '.join(f'{v:g}' for v in SETTLE_SPEEDS)} m/s (tip speed below "
+            f"it over {SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s of simulated time apart) whose tip is within "
+            f"{DRIFT_FRACTION:g} of the reported tip error of where the rod finally rests (found by going on, untimed, "
+            f"{DRIFT_SIM_TIME:g} s of simulated time past the tightest); the second table shows every criterion. "
+            f"Medians of {el_repeats} PyElastica and {args.repeats} MuJoCo runs. dlonet: the solve's own wall time "
+            "(the JSON `seconds`) and the whole process as Python's subprocess.run sees it (fork, exec, argument "
+            f"parsing, solve, JSON out), medians of {args.dlonet_repeats} runs after one untimed run; note that the "
+            "whole-process figure includes start-up costs that the peers' figures leave out. Both peers clamp the "
+            'whole first element (PyElastica: position of node 0 and director of element 0; MuJoCo: `pin id="0 1"`) '
+            f"and use the same mass-proportional damping rate {DAMPING_RATE:g} 1/s. PyElastica: CosseratRod, "
+            f"r = {ELASTICA_RADIUS} m, E = EI / (pi r^4 / 4), G = {ELASTICA_SHEAR_FACTOR:g} E, AnalyticalLinearDamper "
+            f"(uniform rate), PositionVerlet, dt = {ELASTICA_CFL:g} of the explicit stability estimate. MuJoCo: 1-D "
+            f"flexcomp (discrete elastic rod elasticity, young = EI / (pi r^4 / 4), poisson 0), r = {MUJOCO_RADIUS} m, "
+            f"edge equality with solref {MUJOCO_EDGE_SOLREF} and solimp {MUJOCO_EDGE_SOLIMP}, discrete integrator, "
+            f"h = {MUJOCO_TIMESTEP} s, "
+            "Newton solver, point masses re-lumped to q dx (q dx / 2 at the tip)."
+        ),
+        "",
+        "Stiffness sanity checks (each simulator's stiffness parameter maps to the EI set):",
+        "",
+    ] + [f"- {c}" for c in checks]
+    text = report(ref, results, header, notes, extra_goal)
     print(text)
     tmp = args.output + ".tmp"
     with open(tmp, "w") as fh:
