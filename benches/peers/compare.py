@@ -36,13 +36,16 @@ RHO_L = 0.05  # kg/m
 GRAVITY = 9.81  # m/s^2, acting along -z
 SEGMENTS = (25, 50, 100)
 
-# Settling. A speed criterion v is met once the tip speed stays below v over
-# SETTLE_CHECKS consecutive checks CHECK_INTERVAL of simulated time apart. Each
-# run goes on to the tightest of SETTLE_SPEEDS, noting the wall time at which
-# each looser one was met, and then (untimed) DRIFT_SIM_TIME further to find
-# where it comes to rest. The table charges a peer with the loosest criterion
-# whose tip is already within DRIFT_FRACTION of the reported tip error of that
-# rest position: no more settling than the comparison needs, and no less.
+# Settling. Each dynamic run is checked every CHECK_INTERVAL of simulated time
+# and steps until the tip speed has stayed below the tightest of SETTLE_SPEEDS
+# over SETTLE_CHECKS consecutive checks, noting when each looser speed
+# criterion was met; it then goes on (untimed) DRIFT_SIM_TIME further to find
+# where it rests. The table charges the wall time up to the first check after
+# which the tip stays within DRIFT_FRACTION of the peer's tip error of that rest
+# position: the earliest moment any stopping rule could have stopped without
+# changing the reported error by more than 1 % of itself, so a lower bound on
+# the peer's time. The speed criteria are reported beside it, for what a
+# stopping rule that does not know the answer costs.
 SETTLE_SPEEDS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)  # m/s, loosest first
 CHECK_INTERVAL = 0.01  # s of simulated time
 SETTLE_CHECKS = 3
@@ -53,9 +56,13 @@ DRIFT_FRACTION = 0.01
 # Mass-proportional damping rate shared by both dynamic peers, 1/s. The first
 # bending mode of this cantilever has omega_1 = 1.875^2 sqrt(EI / (rho_l L^4))
 # = 6.3 rad/s in the small-deflection limit, so a rate near 2 omega_1 is about
-# critical for it. A scan with MuJoCo at n = 50 settled in 4.4, 3.0, 2.5, 2.5
-# and 4.9 s of simulated time for rates 6, 9, 12, 16 and 24 1/s.
-DAMPING_RATE = 12.0
+# critical for it. Scanned with the charged stop below (simulated seconds to
+# stay within 1 % of the error of rest), MuJoCo h = 4 ms, n = 25 / 50 / 100:
+# rate 8: 1.98 / 2.10 / 2.18, 12: 1.40 / 1.52 / 1.62, 13: 1.21 / 1.30 / 1.36,
+# 15: 1.02 / 1.18 / 1.31, 16: 1.32 / 1.53 / 1.70, 20: 2.06 / 2.33 / 2.57 (the
+# same at h = 10 ms); PyElastica n = 25 / 50: rate 12: 1.10 / 1.48, 13:
+# 1.20 / 1.29, 15: 1.10 / 1.24. So 15, about the best for both.
+DAMPING_RATE = 15.0
 
 
 # --------------------------------------------------------------------------
@@ -171,6 +178,9 @@ class Trace:
     n: int
     h: float  # time step, s
     milestones: list[Milestone] = field(default_factory=list)
+    check_seconds: list[float] = field(default_factory=list)  # wall time at each check, s
+    check_tips: list[np.ndarray] = field(default_factory=list)  # tip at each check, m
+    check_stretch: list[float] = field(default_factory=list)  # largest relative segment stretch at each check
     rest_tip: np.ndarray | None = None  # m, DRIFT_SIM_TIME after the tightest criterion (drift runs only)
     max_stretch: float = 0.0  # largest relative segment stretch at any check
     last_tip: np.ndarray | None = None  # m, where the timed stepping stopped
@@ -191,13 +201,13 @@ class Run:
     tip: np.ndarray | None = None  # m
     seconds: float | None = None  # wall time to settle (dlonet: the solve's own wall time), s
     settled: bool = False
-    criterion: float | None = None  # the settle speed charged, m/s (dynamic peers)
+    criterion: float | None = None  # loosest speed criterion that stops close enough to rest, m/s
     sim_time: float | None = None  # simulated time to settle, s (dynamic peers)
     steps: int | None = None
     h: float | None = None  # time step, s (dynamic peers)
     stretch: float | None = None  # largest relative segment stretch at rest
     max_stretch: float | None = None  # largest relative segment stretch seen at any check during the run
-    drift: float | None = None  # distance from the tip charged to the rest tip, m
+    drift: float | None = None  # distance from the charged tip to the rest tip, m
     process_seconds: float | None = None  # dlonet: wall time of the whole process, s
     traces: list[Trace] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
@@ -214,7 +224,10 @@ def edge_stretch(points: np.ndarray, n: int) -> float:
 
 
 def settle(sim: Stepper, max_wall: float, drift_check: bool) -> Trace:
-    """Steps from rest until the tightest settle criterion is met; the wall times cover stepping only.
+    """Steps from rest until the tightest settle criterion is met.
+
+    The wall times recorded cover the stepping only: this function's own bookkeeping at each check (copying
+    the nodes, speeds, stretch) is timed separately and left out, so that checking often costs the peer nothing.
 
     With drift_check, the run then goes on untimed for DRIFT_SIM_TIME to find its rest position.
     """
@@ -224,9 +237,12 @@ def settle(sim: Stepper, max_wall: float, drift_check: bool) -> Trace:
     last_tip = None
     quiet = [0] * len(SETTLE_SPEEDS)
     steps = 0
+    bookkeeping = 0.0
     start = time.perf_counter()
     while True:
         sim.advance(steps_per_check)
+        stepped = time.perf_counter()
+        elapsed = stepped - start - bookkeeping
         steps += steps_per_check
         pts = sim.points()
         tip = pts[-1]
@@ -235,19 +251,23 @@ def settle(sim: Stepper, max_wall: float, drift_check: bool) -> Trace:
             break
         stretch = edge_stretch(pts, sim.n)
         trace.max_stretch = max(trace.max_stretch, stretch)
+        trace.check_seconds.append(elapsed)
+        trace.check_tips.append(tip.copy())
+        trace.check_stretch.append(stretch)
         if last_tip is not None:
             speed = np.linalg.norm(tip - last_tip) / interval
             quiet = [q + 1 if speed < v else 0 for q, v in zip(quiet, SETTLE_SPEEDS)]
         last_tip = tip.copy()
         while not trace.settled and steps * sim.h >= MIN_SIM_TIME and quiet[len(trace.milestones)] >= SETTLE_CHECKS:
             v = SETTLE_SPEEDS[len(trace.milestones)]
-            trace.milestones.append(Milestone(v, time.perf_counter() - start, steps, tip.copy(), stretch))
+            trace.milestones.append(Milestone(v, elapsed, steps, tip.copy(), stretch))
         if trace.settled:
             break
-        if time.perf_counter() - start > max_wall:
+        bookkeeping += time.perf_counter() - stepped
+        if elapsed > max_wall:
             trace.notes.append(f"n = {sim.n}: {sim.name} did not settle within the cap of {max_wall:g} s of wall time")
             break
-    trace.seconds = time.perf_counter() - start
+    trace.seconds = elapsed
     trace.last_tip = sim.points()[-1].copy()
     if drift_check and trace.settled:
         sim.advance(max(1, round(DRIFT_SIM_TIME / sim.h)))
@@ -255,11 +275,16 @@ def settle(sim: Stepper, max_wall: float, drift_check: bool) -> Trace:
     return trace
 
 
-def charge(traces: list[Trace], ref: np.ndarray) -> Run:
-    """The table's entry from repeated runs: the loosest criterion whose tip is close enough to rest.
+def rest_tolerance(trace: Trace, ref: np.ndarray) -> float:
+    """How close to rest a tip must be, m: DRIFT_FRACTION of the rest position's tip error."""
+    return DRIFT_FRACTION * abs(trace.rest_tip[2] - ref[2])
 
-    The runs are deterministic (same tips), so the first one, which has the rest position, decides the
-    criterion; the wall time is the median over the runs at that criterion.
+
+def charge(traces: list[Trace], ref: np.ndarray) -> Run:
+    """The table's entry from repeated runs: the earliest check from which the tip stays close to rest.
+
+    The runs are deterministic (same tips at the same checks), so the first one, which knows the rest
+    position, decides the check; the wall time is the median over the runs at that check.
     """
     first = traces[0]
     run = Run(first.name, first.n, h=first.h, traces=traces, max_stretch=first.max_stretch)
@@ -269,28 +294,30 @@ def charge(traces: list[Trace], ref: np.ndarray) -> Run:
         run.tip = first.last_tip
         run.seconds = float(np.median([tr.seconds for tr in traces]))
         return run
-    chosen = None
-    for k, m in enumerate(first.milestones):
-        drift = float(np.linalg.norm(m.tip - first.rest_tip))
-        if drift <= DRIFT_FRACTION * abs(m.tip[2] - ref[2]):
-            chosen = k
-            break
-    if chosen is None:
-        chosen = len(first.milestones) - 1
+    tol = rest_tolerance(first, ref)
+    k = len(first.check_tips)
+    while k > 0 and np.linalg.norm(first.check_tips[k - 1] - first.rest_tip) <= tol:
+        k -= 1
+    if k == len(first.check_tips):
+        run.tip = first.last_tip
+        run.seconds = float(np.median([tr.seconds for tr in traces]))
         run.notes.append(
-            f"n = {first.n}: {first.name} has not come within {DRIFT_FRACTION:g} of its error of the rest "
-            f"position even at {SETTLE_SPEEDS[-1]:g} m/s"
+            f"n = {first.n}: {first.name} was not within {DRIFT_FRACTION * 100:g} % of its error of the rest position "
+            f"even at {SETTLE_SPEEDS[-1]:g} m/s"
         )
-    else:
-        run.settled = True
-    m = first.milestones[chosen]
-    run.criterion = m.speed
-    run.tip = m.tip
-    run.stretch = m.stretch
-    run.steps = m.steps
-    run.sim_time = m.steps * first.h
-    run.drift = float(np.linalg.norm(m.tip - first.rest_tip))
-    run.seconds = float(np.median([tr.milestones[chosen].seconds for tr in traces]))
+        return run
+    run.settled = True
+    steps_per_check = max(1, round(CHECK_INTERVAL / first.h))
+    run.tip = first.check_tips[k]
+    run.stretch = first.check_stretch[k]
+    run.steps = (k + 1) * steps_per_check
+    run.sim_time = run.steps * first.h
+    run.drift = float(np.linalg.norm(run.tip - first.rest_tip))
+    run.seconds = float(np.median([tr.check_seconds[k] for tr in traces]))
+    for m in first.milestones:
+        if np.linalg.norm(m.tip - first.rest_tip) <= tol:
+            run.criterion = m.speed
+            break
     return run
 
 
@@ -299,10 +326,12 @@ def describe(run: Run) -> str:
     times = ", ".join(f"{tr.seconds:.3g}" for tr in run.traces)
     if not run.settled:
         return f"NOT settled (stepping took {times} s); " + "; ".join(run.notes)
+    online = "none of the speed criteria" if run.criterion is None else f"the {run.criterion:g} m/s criterion"
     return (
-        f"settled by the {run.criterion:g} m/s criterion in {run.seconds:.3g} s (median of {len(run.traces)}; "
-        f"dt = {run.h:.3g} s, {run.steps} steps, {run.sim_time:.3g} s simulated; the runs to "
-        f"{SETTLE_SPEEDS[-1]:g} m/s took {times} s)"
+        f"within {DRIFT_FRACTION * 100:g} % of its error of rest from {run.sim_time:.3g} s simulated "
+        f"({run.steps} steps of {run.h:.3g} s), {run.seconds:.3g} s of wall time (median of {len(run.traces)}); "
+        f"{online} is the loosest that would have stopped it close enough; the runs to {SETTLE_SPEEDS[-1]:g} m/s "
+        f"took {times} s"
     )
 
 
@@ -482,8 +511,7 @@ def mujoco_stepper(
         data.xfrc_applied[model.flex_vertbodyid[n - 1], 2] = -couple
 
     def advance(k: int) -> None:
-        for _ in range(k):
-            mujoco.mj_step(model, data)
+        mujoco.mj_step(model, data, nstep=k)
 
     return Stepper("MuJoCo", n, model.opt.timestep, advance, lambda: data.flexvert_xpos.copy())
 
@@ -680,7 +708,8 @@ def report(
         ),
         "",
         (
-            "| n | simulator | tip z (m) | tip error (%) | wall time to settle (s) | dlonet whole process (s) "
+            "| n | simulator | tip z (m) | tip error (%) | wall time to settle (s; dlonet: its solve `seconds`) "
+            "| dlonet whole process (s) "
             "| time ratio peer / dlonet solve | time ratio peer / dlonet process | error ratio peer / dlonet "
             "| settled | max segment stretch at rest |"
         ),
@@ -711,33 +740,40 @@ def report(
     lines += [
         "",
         (
-            "Settling of the dynamic peers: each settle criterion (tip speed below v over "
-            f"{SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s apart), when it was met, and how far the tip then still was "
-            f"from where it rests ({DRIFT_SIM_TIME:g} s of simulated time after the tightest). The table above charges "
-            f"the loosest criterion whose distance to rest is at most {DRIFT_FRACTION:g} of its tip error (marked *)."
+            "Settling of the dynamic peers. Rest = where the tip is "
+            f"{DRIFT_SIM_TIME:g} s of simulated time after the tightest speed criterion. The charged stop (first "
+            "row of each group, used above) is the first check after which the tip stays within "
+            f"{DRIFT_FRACTION * 100:g} % of the tip error of rest; the other rows are speed criteria (tip speed "
+            f"below v over {SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s of simulated time apart), a stopping rule "
+            "that does not know the answer: 'ok' marks those that stop close enough to rest."
         ),
         "",
         (
-            "| n | simulator | time step (s) | v (m/s) | wall time (s, median) | steps | simulated time (s) "
-            "| tip error (%) | distance to rest (m) | distance / tip error | max segment stretch during the run |"
+            "| n | simulator | stop | wall time (s, median) | steps | simulated time (s) | tip error (%) "
+            "| distance to rest (m) | distance / tip error of rest | max segment stretch during the run |"
         ),
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n, by_sim in results.items():
         for name in ("PyElastica", "MuJoCo"):
             run = by_sim.get(name)
-            if run is None or not run.traces:
+            if run is None or not run.traces or run.traces[0].rest_tip is None:
                 continue
             first = run.traces[0]
+            err_rest = abs(first.rest_tip[2] - ref[2])
+            rows = []
+            if run.settled:
+                rows.append((f"earliest within {DRIFT_FRACTION * 100:g} % (charged)", run.seconds, run.steps, run.tip))
             for k, m in enumerate(first.milestones):
                 wall = float(np.median([tr.milestones[k].seconds for tr in run.traces if len(tr.milestones) > k]))
-                err_m = abs(m.tip[2] - ref[2])
-                dist = None if first.rest_tip is None else float(np.linalg.norm(m.tip - first.rest_tip))
-                mark = " *" if run.criterion == m.speed else ""
+                ok = np.linalg.norm(m.tip - first.rest_tip) <= rest_tolerance(first, ref)
+                rows.append((f"v < {m.speed:g} m/s{' ok' if ok else ''}", wall, m.steps, m.tip))
+            for label, wall, steps, tip in rows:
+                dist = float(np.linalg.norm(tip - first.rest_tip))
                 lines.append(
-                    f"| {n} | {name} | {first.h:.3g} | {m.speed:g}{mark} | {wall:.3g} | {m.steps} "
-                    f"| {m.steps * first.h:.3g} | {err_m / abs(ref[2]) * 100:.4f} | {g3(dist)} "
-                    f"| {g3(None if dist is None else dist / err_m)} | {first.max_stretch:.1e} |"
+                    f"| {n} | {name} | {label} | {wall:.3g} | {steps} | {steps * first.h:.3g} "
+                    f"| {abs(tip[2] - ref[2]) / abs(ref[2]) * 100:.4f} | {dist:.2e} | {dist / err_rest:.2e} "
+                    f"| {first.max_stretch:.1e} |"
                 )
     summary += extra_goal
     if summary:
@@ -757,9 +793,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dlonet", help="path to the dlonet binary (omit to skip dlonet)")
     parser.add_argument("--segments", type=int, nargs="+", default=list(SEGMENTS))
-    parser.add_argument("--repeats", type=int, default=3, help="timed runs per peer and n (the median is kept)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs per peer and n (the median is kept)")
     parser.add_argument(
-        "--elastica-repeats", type=int, default=None, help="timed PyElastica runs per n (default: --repeats)"
+        "--elastica-repeats", type=int, default=None, help="timed PyElastica runs per n (default: 3, at most --repeats)"
     )
     parser.add_argument("--dlonet-repeats", type=int, default=21)
     parser.add_argument("--elastica-max-wall", type=float, default=ELASTICA_MAX_WALL, help="cap per PyElastica run, s")
@@ -769,7 +805,7 @@ def main() -> int:
     parser.add_argument("--output", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "RESULTS.md"))
     parser.add_argument("--command", default=None, help="the command line to record in the report")
     args = parser.parse_args()
-    el_repeats = args.elastica_repeats or args.repeats
+    el_repeats = args.elastica_repeats or min(3, args.repeats)
     load_start = os.getloadavg()
     started = time.perf_counter()
 
@@ -863,12 +899,14 @@ def main() -> int:
         "",
         (
             "Method. Tip error = |z - z_ref| / |z_ref|. Wall time to settle: PyElastica and MuJoCo step from straight "
-            "and are charged the wall time of stepping (model construction, imports and JIT compilation excluded) up "
-            f"to the loosest settle criterion among {', '.join(f'{v:g}' for v in SETTLE_SPEEDS)} m/s (tip speed below "
-            f"it over {SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s of simulated time apart) whose tip is within "
-            f"{DRIFT_FRACTION:g} of the reported tip error of where the rod finally rests (found by going on, untimed, "
-            f"{DRIFT_SIM_TIME:g} s of simulated time past the tightest); the second table shows every criterion. "
-            f"Medians of {el_repeats} PyElastica and {args.repeats} MuJoCo runs. dlonet: the solve's own wall time "
+            "(model construction, imports and JIT compilation not timed) until the tip speed has stayed below "
+            f"{SETTLE_SPEEDS[-1]:g} m/s over {SETTLE_CHECKS} checks {CHECK_INTERVAL:g} s of simulated time apart, then "
+            f"go on, untimed, {DRIFT_SIM_TIME:g} s to find where they rest; each is charged the wall time up to the "
+            f"first check after which its tip stays within {DRIFT_FRACTION * 100:g} % of its own tip error of that "
+            "rest position. That is the earliest any stopping rule could have stopped, a lower bound on the peer's "
+            "time and so the comparison most favourable to the peers; the second table shows what speed criteria "
+            f"({', '.join(f'{v:g}' for v in SETTLE_SPEEDS)} m/s) would have cost. Medians of {el_repeats} "
+            f"PyElastica and {args.repeats} MuJoCo runs. dlonet: the solve's own wall time "
             "(the JSON `seconds`) and the whole process as Python's subprocess.run sees it (fork, exec, argument "
             f"parsing, solve, JSON out), medians of {args.dlonet_repeats} runs after one untimed run; note that the "
             "whole-process figure includes start-up costs that the peers' figures leave out. Both peers clamp the "

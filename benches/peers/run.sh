@@ -9,12 +9,15 @@
 # and runs compare.py, which writes RESULTS.md. Options worth knowing
 # (compare.py --help lists all):
 #   --segments 25 50 100     the n to run (default 25 50 100)
-#   --repeats 3              timed runs per peer and n, median kept (default 3)
-#   --elastica-repeats K     PyElastica's own repeat count (default: --repeats)
-#   --elastica-max-wall 300  cap on one PyElastica run, s (MuJoCo: --mujoco-max-wall 120)
+#   --repeats 5              timed runs per peer and n, median kept (default 5)
+#   --elastica-repeats K     PyElastica's own count (default 3, or --repeats if fewer)
+#   --elastica-max-wall 300  cap on one PyElastica run, s (MuJoCo: --mujoco-max-wall 120);
+#                            a run that hits it is reported as not settled
+#   --skip-elastica          MuJoCo and dlonet only (seconds instead of minutes)
 #   --output FILE            where to write the report (default benches/peers/RESULTS.md)
-# With the defaults it takes about 2-3 minutes on 2 shared cores, most of it
-# PyElastica (about 10-20 s per run at n = 100); --elastica-repeats 1 cuts that.
+# With the defaults it takes about 1-2 minutes on 2 shared cores (plus the
+# first pip install and cargo build), most of it PyElastica (5-10 s per run at
+# n = 100); --elastica-repeats 1 cuts that.
 #
 # PEERS_PACKAGES overrides the pinned versions that RESULTS.md was measured with.
 set -euo pipefail
@@ -41,11 +44,17 @@ if [ ! -x "$DLONET" ]; then
     echo "run.sh: dlonet binary '$DLONET' not found or not executable" >&2
     exit 2
 fi
-# Record which source the binary came from, when it sits in a git checkout.
+# Record which sources the binary came from, when it sits in a git checkout:
+# the last commit that changed what cargo builds it from.
 if [ -z "${DLONET_REV:-}" ]; then
     src="$(cd "$(dirname "$DLONET")/../.." 2>/dev/null && pwd || true)"
-    if [ -n "$src" ] && rev="$(git -C "$src" rev-parse --short HEAD 2>/dev/null)"; then
-        export DLONET_REV="built from commit $rev"
+    inputs=(src Cargo.toml Cargo.lock)
+    if [ -n "$src" ] && rev="$(git -C "$src" log -1 --format=%h -- "${inputs[@]}" 2>/dev/null)" && [ -n "$rev" ]; then
+        DLONET_REV="built from the sources of commit $rev"
+        if [ -n "$(git -C "$src" status --porcelain -- "${inputs[@]}")" ]; then
+            DLONET_REV="$DLONET_REV plus uncommitted changes"
+        fi
+        export DLONET_REV
     fi
 fi
 
