@@ -210,6 +210,7 @@ class Run:
     drift: float | None = None  # distance from the charged tip to the rest tip, m
     process_seconds: float | None = None  # dlonet: wall time of the whole process, s
     traces: list[Trace] = field(default_factory=list)
+    charged: list[float] = field(default_factory=list)  # each repeat's wall time to the charged stop, s
     notes: list[str] = field(default_factory=list)
 
 
@@ -313,7 +314,8 @@ def charge(traces: list[Trace], ref: np.ndarray) -> Run:
     run.steps = (k + 1) * steps_per_check
     run.sim_time = run.steps * first.h
     run.drift = float(np.linalg.norm(run.tip - first.rest_tip))
-    run.seconds = float(np.median([tr.check_seconds[k] for tr in traces]))
+    run.charged = [tr.check_seconds[k] for tr in traces]
+    run.seconds = float(np.median(run.charged))
     for m in first.milestones:
         if np.linalg.norm(m.tip - first.rest_tip) <= tol:
             run.criterion = m.speed
@@ -329,7 +331,8 @@ def describe(run: Run) -> str:
     online = "none of the speed criteria" if run.criterion is None else f"the {run.criterion:g} m/s criterion"
     return (
         f"within {DRIFT_FRACTION * 100:g} % of its error of rest from {run.sim_time:.3g} s simulated "
-        f"({run.steps} steps of {run.h:.3g} s), {run.seconds:.3g} s of wall time (median of {len(run.traces)}); "
+        f"({run.steps} steps of {run.h:.3g} s), {run.seconds:.3g} s of wall time (median of "
+        f"{', '.join(f'{s:.3g}' for s in run.charged)}); "
         f"{online} is the loosest that would have stopped it close enough; the runs to {SETTLE_SPEEDS[-1]:g} m/s "
         f"took {times} s"
     )
