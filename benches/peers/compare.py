@@ -210,7 +210,7 @@ class Run:
     drift: float | None = None  # distance from the charged tip to the rest tip, m
     process_seconds: float | None = None  # dlonet: wall time of the whole process, s
     traces: list[Trace] = field(default_factory=list)
-    charged: list[float] = field(default_factory=list)  # each repeat's wall time to the charged stop, s
+    charged: list[float] = field(default_factory=list)  # each repeat's wall time to the charged stop (dlonet: solve), s
     notes: list[str] = field(default_factory=list)
 
 
@@ -631,6 +631,7 @@ def run_dlonet(binary: str, n: int, repeats: int) -> Run:
         solves.append(float(out["seconds"]))
     run = Run("dlonet", n, tip=np.array(out["tip"], dtype=float), settled=True)
     run.seconds = float(np.median(solves))
+    run.charged = solves
     run.process_seconds = float(np.median(walls))
     run.notes.append(
         f"n = {n}: dlonet {out.get('iterations')} Newton iterations, residual {out.get('residual'):.2e}, solve "
@@ -692,10 +693,13 @@ def goal_line(label: str, peer: Run, base: Run, ref: np.ndarray) -> str:
     def verdict(speedup: float) -> str:
         return "met" if speedup >= 300 and err_ratio <= 0.1 else "NOT met"
 
+    # On a shared machine the medians carry other jobs' load; the fastest repeats show the uncontended cost.
+    speed_best = min(peer.charged) / min(base.charged) if peer.charged and base.charged else float("nan")
     return (
         f"- n = {base.n}: {label} ({peer.seconds:.3g} s). dlonet's tip error is {err_ratio:.3g} of its error; "
-        f"dlonet is {speed_solve:.3g} times faster counting the solve (goal {verdict(speed_solve)}) and "
-        f"{speed_proc:.3g} times faster counting the whole process (goal {verdict(speed_proc)})."
+        f"dlonet is {speed_solve:.3g} times faster counting the solve (goal {verdict(speed_solve)}; fastest repeat "
+        f"against fastest repeat: {speed_best:.3g} times, goal {verdict(speed_best)}) and {speed_proc:.3g} times "
+        f"faster counting the whole process (goal {verdict(speed_proc)})."
     )
 
 
@@ -912,7 +916,9 @@ def main() -> int:
             f"PyElastica and {args.repeats} MuJoCo runs. dlonet: the solve's own wall time "
             "(the JSON `seconds`) and the whole process as Python's subprocess.run sees it (fork, exec, argument "
             f"parsing, solve, JSON out), medians of {args.dlonet_repeats} runs after one untimed run; note that the "
-            "whole-process figure includes start-up costs that the peers' figures leave out. Both peers clamp the "
+            "whole-process figure includes start-up costs that the peers' figures leave out. The 2 cores are shared "
+            "with other jobs (load average above): medians of the peers moved by up to about 2x between runs of "
+            "this script, so the goal lines also compare the fastest repeats. Both peers clamp the "
             'whole first element (PyElastica: position of node 0 and director of element 0; MuJoCo: `pin id="0 1"`) '
             f"and use the same mass-proportional damping rate {DAMPING_RATE:g} 1/s. PyElastica: CosseratRod, "
             f"r = {ELASTICA_RADIUS} m, E = EI / (pi r^4 / 4), G = {ELASTICA_SHEAR_FACTOR:g} E, AnalyticalLinearDamper "
