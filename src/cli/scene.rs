@@ -16,7 +16,7 @@ pub struct SceneArgs {
     /// Print JSON on stdout instead of tables.
     #[arg(long)]
     pub json: bool,
-    /// Also draw the scene (top and front views, labelled) into this SVG file.
+    /// Also draw the scene (oblique, top and front views, labelled) into this SVG file.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
 }
