@@ -138,6 +138,55 @@ fn simplify(c: &[[f64; 2]], tol: f64) -> Contour {
     }
 }
 
+/// Makes nearly coincident input of a 2-D boolean exactly coincident: points
+/// within `tol` (m) of each other become one point (the first seen), and a
+/// point within `tol` of another contour's edge splits that edge there. In
+/// a rotated frame the shared sides of touching solids agree only to
+/// rounding, and a T-junction (a corner on the middle of a neighbour's
+/// side) is off the side by as much; the boolean, which works on a fine
+/// integer grid, would then leave a sliver between the two and keep them
+/// apart instead of merging them.
+fn conform(contours: &mut [Contour], tol: f64) {
+    let mut reps: Vec<[f64; 2]> = Vec::new();
+    for c in contours.iter_mut() {
+        for p in c.iter_mut() {
+            match reps.iter().find(|r| dist2(**r, *p) <= tol) {
+                Some(r) => *p = *r,
+                None => reps.push(*p),
+            }
+        }
+    }
+    for c in contours.iter_mut() {
+        let n = c.len();
+        let mut out: Contour = Vec::with_capacity(n);
+        for k in 0..n {
+            let (a, b) = (c[k], c[(k + 1) % n]);
+            out.push(a);
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let l2 = d[0] * d[0] + d[1] * d[1];
+            if l2 <= tol * tol {
+                continue;
+            }
+            let mut on: Vec<(f64, [f64; 2])> = reps
+                .iter()
+                .filter(|r| **r != a && **r != b)
+                .filter_map(|r| {
+                    let t = ((r[0] - a[0]) * d[0] + (r[1] - a[1]) * d[1]) / l2;
+                    let off = (d[0] * (r[1] - a[1]) - d[1] * (r[0] - a[0])).abs() / l2.sqrt();
+                    (t > 0.0 && t < 1.0 && off <= tol).then_some((t, *r))
+                })
+                .collect();
+            on.sort_by(|x, y| x.0.total_cmp(&y.0));
+            out.extend(on.into_iter().map(|x| x.1));
+        }
+        out.dedup();
+        while out.len() > 1 && out.first() == out.last() {
+            out.pop();
+        }
+        *c = out;
+    }
+}
+
 /// Convex hull of 2-D points, counter-clockwise (monotone chain).
 fn hull2(mut p: Vec<[f64; 2]>) -> Contour {
     p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
@@ -323,11 +372,14 @@ fn plane_faces(solids: &[Solid], g: &PlaneGroup, tol: f64) -> Vec<RawFace> {
         })
         .collect();
     members.sort_by_key(|m| m.0);
-    let subject: Vec<Contour> = members.iter().map(|m| m.1.clone()).collect();
-    let mut clip: Vec<Contour> = Vec::new();
+    let mut all: Vec<Contour> = members.iter().map(|m| m.1.clone()).collect();
+    let n_subject = all.len();
     for s in solids {
-        clip.extend(section(s, &g.n, g.d, &frame, tol));
+        all.extend(section(s, &g.n, g.d, &frame, tol));
     }
+    conform(&mut all, tol);
+    let clip = all.split_off(n_subject);
+    let subject = all;
     let shapes = subject.overlay(&clip, OverlayRule::Difference, FillRule::NonZero);
     let mut out = Vec::new();
     for shape in shapes {
