@@ -551,6 +551,57 @@ fn wrap(items: &[String], sep: &str, width: f64) -> Vec<String> {
     lines
 }
 
+/// A view looking into a hole: along the bore axis, tilted by about 35
+/// degrees so that its floor or walls show. Of eight tilt directions (the
+/// first ones from above and from the oblique view's side) the one that
+/// sees most of the opening and of the bore's walls and end is taken.
+fn hole_view(scene: &Scene, hole: &crate::scene::Hole) -> View {
+    let a = hole.axis.into_inner();
+    let wd = hole.width_direction.into_inner();
+    let v = a.cross(&wd);
+    // Tilt toward "up": z where the bore is not vertical, else the front (-y).
+    let up = if a.z.abs() < 0.9 { Vector3::z() } else { -Vector3::y() };
+    let u1 = (up - a * up.dot(&a)).normalize();
+    // Lean sideways first toward the oblique view's side.
+    let u2 = a.cross(&u1);
+    let u2 = if u2.dot(&Vector3::new(-1.0, -1.5, 1.0)) < 0.0 { -u2 } else { u2 };
+    let at = |s: f64, t: f64, k: f64| {
+        hole.center + wd * (s * hole.size[0] / 2.0) + v * (t * hole.size[1] / 2.0) + a * (k * hole.depth)
+    };
+    // Probes with the normal of what they lie on (None: the open plane).
+    let mut probes: Vec<(Point3<f64>, Option<Vector3<f64>>)> = Vec::new();
+    for i in 0..5 {
+        for j in 0..5 {
+            probes.push((at(i as f64 / 2.0 - 1.0, j as f64 / 2.0 - 1.0, 0.0), None));
+        }
+    }
+    for (s, t, n) in [(1.0, 0.0, -wd), (-1.0, 0.0, wd), (0.0, 1.0, -v), (0.0, -1.0, v)] {
+        for k in [0.15, 0.4] {
+            probes.push((at(s, t, k), Some(n)));
+        }
+    }
+    probes.push((at(0.0, 0.0, 1.0), Some(-a)));
+    let mut best: Option<(usize, View)> = None;
+    for th in [45.0f64, -45.0, 0.0, 90.0, -90.0, 135.0, -135.0, 180.0] {
+        let (c, s) = (th.to_radians().cos(), th.to_radians().sin());
+        let toward = -a + (u1 * c + u2 * s) * 0.7;
+        let hint = if toward.normalize().z.abs() < 0.99 { Vector3::z() } else { Vector3::y() };
+        let view = View::new("detail", "", toward, hint);
+        let sight = Sight { scene, view: &view, eps: 1e3 * scene.tolerance() };
+        let score = probes
+            .iter()
+            .map(|(p, n)| match n {
+                None => usize::from(sight.visible(p)),
+                Some(n) => 3 * usize::from(n.dot(&view.toward) > 0.2 && sight.visible(p)),
+            })
+            .sum::<usize>();
+        if best.as_ref().is_none_or(|b| score > b.0) {
+            best = Some((score, view));
+        }
+    }
+    best.map(|b| b.1).unwrap_or_else(|| View::new("detail", "", -a, Vector3::z()))
+}
+
 /// The view window, in `view`'s (u, v) coordinates, of a detail around a
 /// hole's opening, of aspect `aspect` (width / height).
 fn hole_window(view: &View, hole: &crate::scene::Hole, aspect: f64) -> [f64; 4] {
@@ -622,10 +673,19 @@ pub fn scene_svg(scene: &Scene) -> String {
     for (k, hole) in scene.holes().iter().enumerate() {
         let left = MARGIN + (k % 2) as f64 * (dw + gap);
         let top = y + 22.0 + (k / 2) as f64 * (dh + 30.0);
-        let title = format!("detail: hole {} in {}", hole.name, scene.faces()[hole.face].name);
-        let window = hole_window(&oblique, hole, dw / dh);
+        let view = hole_view(scene, hole);
+        let d = -view.toward;
+        let title = format!(
+            "detail: hole {} in {}, looking along ({:.2}, {:.2}, {:.2})",
+            hole.name,
+            scene.faces()[hole.face].name,
+            d.x + 0.0,
+            d.y + 0.0,
+            d.z + 0.0
+        );
+        let window = hole_window(&view, hole, dw / dh);
         let panel = Panel::fit(format!("hole-{k}"), title, window, [left, top, dw], dh, true);
-        draw_view(scene, &samples, &oblique, &panel, &mut body, &mut labelled);
+        draw_view(scene, &samples, &view, &panel, &mut body, &mut labelled);
     }
     if !scene.holes().is_empty() {
         y += scene.holes().len().div_ceil(2) as f64 * (dh + 30.0) + 4.0;

@@ -4,7 +4,7 @@
 //! the legend wrapped to the page.
 
 use std::collections::BTreeSet;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use dlonet::scene::Scene;
 
@@ -151,4 +151,16 @@ fn cli_writes_the_drawing() {
     let svg = std::fs::read_to_string(&out).expect("the SVG file");
     let _ = std::fs::remove_file(&out);
     check(&load("scenes/paper_block/scene.toml"), &svg, &PAPER);
+}
+#[test]
+fn other_scenes_drawings_name_every_feature() {
+    for rel in
+        ["scenes/unguided_hole/scene.toml", "scenes/u_channel/scene.toml", "tests/data/cube_with_hole.toml"]
+    {
+        if !Path::new(&root().join(rel)).exists() {
+            panic!("{rel} missing");
+        }
+        let s = load(rel);
+        check(&s, &dlonet::render::scene_svg(&s), &[]);
+    }
 }
