@@ -21,6 +21,16 @@
 //!   golden-section refinement), which is approximate for a non-convex mesh.
 //!
 //! A bounding-box test per piece comes first, so far pieces cost nothing.
+//!
+//! Each piece answers on its own, one candidate per piece. At a concave
+//! edge between two pieces (a floor box and a wall box) both faces are thus
+//! reported; inside one mesh piece only the nearer is (see above). Near a
+//! seam between flush pieces (two stacked boxes making one face) both
+//! pieces answer too: on the seam line with the same distance and normal,
+//! a little off it the neighbour through its edge, farther and with a
+//! tilted normal. A caller summing penalty forces over candidates counts
+//! such a contact twice there; tests/scene_collide.rs checks the cases
+//! against hand-computed distances.
 
 use nalgebra::{Point3, Vector3};
 use parry3d_f64::math::{Pose, Vector as PVec};

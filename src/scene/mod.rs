@@ -271,7 +271,8 @@ pub struct PoseNoise {
 /// The uncertainty model of DESIGN §6 at level 1 (sweeps scale it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Uncertainty {
-    /// Pose noise of the whole environment.
+    /// Pose noise of the whole environment, a rigid motion; its rotations
+    /// are about the origin of the scene file's frame.
     pub environment: PoseNoise,
     /// Standard deviation of the rest curvature magnitude, 1/m, in a random
     /// direction.
