@@ -169,3 +169,52 @@ fn a_rigidly_moved_scene_gives_the_same_situations() {
     expect(&sub_task_a(&frame), A);
     expect(&sub_task_b(&frame), B);
 }
+
+/// paper_block with the ramp F2 rising `deg` degrees instead of 15, written
+/// beside the test binary.
+fn steep_ramp_scene(deg: f64) -> std::path::PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block");
+    let text = std::fs::read_to_string(dir.join("scene.toml")).expect("scene text");
+    let h15 = "0.013397459621556135";
+    let h = 0.05 * deg.to_radians().tan();
+    let ramp_old = format!(
+        "[0.05, -0.10, 0.0], [0.10, -0.10, 0.0], [0.10, -0.10, {h15}],\n  [0.05, 0.08, 0.0], [0.10, 0.08, 0.0], [0.10, 0.08, {h15}],"
+    );
+    assert!(text.contains(&ramp_old), "the ramp's points in scene.toml changed");
+    let ramp_new = format!(
+        "[0.05, -0.10, 0.0], [0.10, -0.10, 0.0], [0.10, -0.10, {h}],\n  [0.05, 0.08, 0.0], [0.10, 0.08, 0.0], [0.10, 0.08, {h}],"
+    );
+    let f2_old = "F2 = [0.075, -0.02, 0.006698729810778068]";
+    assert!(text.contains(f2_old), "F2's name point in scene.toml changed");
+    let f2_new = format!("F2 = [0.075, -0.02, {}]", h / 2.0);
+    let text = text.replace(&ramp_old, &ramp_new).replace(f2_old, &f2_new);
+    let path = std::env::temp_dir().join(format!("dlonet_steep_ramp_{}_{deg}.toml", std::process::id()));
+    std::fs::write(&path, text).expect("write the variant");
+    path
+}
+
+#[test]
+fn a_ramp_steeper_than_the_critical_angle_makes_e12_stable() {
+    // 50 degrees: E12's free-space angle is 130, below the critical 137.4.
+    let path = steep_ramp_scene(50.0);
+    let scene = Scene::load(&path).expect("variant loads");
+    let _ = std::fs::remove_file(&path);
+    let e12 = scene.edge_by_name("E12").expect("E12");
+    assert!((scene.edges()[e12].free_angle_deg - 130.0).abs() < 1e-6);
+    let t = scene.task("B").expect("task B").clone();
+    let params = dlonet::contact::StabilityParams::nominal(scene.cable(), t.grip.distance);
+    let geometric = dlonet::contact::feature_stability(&scene, dlonet::scene::FeatureRef::Edge(e12), &params);
+    assert_eq!(geometric, dlonet::contact::Stability::Stable);
+    // In simulation the end now wedges in E12 instead of sliding on to F2.
+    let model = RodModel::new(scene.cable(), t.grip).expect("cable");
+    let mut w = World::new(scene, model, &t.start).expect("world");
+    w.move_to(&t.start).expect("settle");
+    run(&mut w, MotionPrimitive::guarded(-Vector3::z(), 0.0, 0.05));
+    run(&mut w, MotionPrimitive::transfer(-Vector3::z(), 0.01));
+    let o = run(&mut w, MotionPrimitive::guarded(Vector3::x(), 0.0, 0.10));
+    assert_eq!(o.status, MoveStatus::SituationChanged);
+    assert_eq!(part(&w), "E/G & E/N & V_E/E12^S");
+    // Pushing on keeps it there: the wedge holds.
+    run(&mut w, MotionPrimitive::transfer(Vector3::x(), 0.01));
+    assert_eq!(part(&w), "E/G & E/N & V_E/E12^S");
+}
