@@ -4,8 +4,8 @@
 
 use clap::{Parser, Subcommand};
 
-pub mod scene;
 pub mod rod;
+pub mod scene;
 
 /// dlonet: environment-guided handling of deformable linear objects.
 #[derive(Debug, Parser)]

@@ -200,7 +200,9 @@ impl BandedMatrix {
     }
 }
 
+// Dense matrix code in the tests reads clearer with explicit indices.
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

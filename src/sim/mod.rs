@@ -18,6 +18,9 @@
 //! radius, and Coulomb friction as a stick spring about an anchor capped at
 //! mu N (return mapping after each increment, so results depend on the path).
 
+// `!(x > 0.0)` is written on purpose throughout: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod banded;
 pub mod cantilever;
 pub(crate) mod energy;

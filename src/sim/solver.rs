@@ -334,24 +334,33 @@ fn solve_increment<E: Environment + ?Sized>(
         });
     }
     // Linearise at the start positions: the state there is separated.
-    collect_planes(env, model, &mut state.cache, &ws.x_start, opts, &mut ws.proximities, &mut ws.planes);
+    collect_planes(env, model, &mut state.cache, &ws.x_start, opts, &mut ws.search, &mut ws.planes);
     inherit(model, &mut ws.planes, &ws.old_planes, &ws.x_start, &mut ws.used);
 
     let tol = opts.tolerance * model.force_scale;
     let mut iterations = 0;
     let mut result;
     let mut rounds = 0;
+    let mut settled = false;
     loop {
         result = newton(model, &frames, ws, tol, opts.max_iterations.saturating_sub(iterations));
         iterations += result.iterations;
-        if result.status != StepStatus::Converged || rounds >= opts.max_refresh_rounds {
+        if result.status != StepStatus::Converged {
+            break;
+        }
+        if rounds > 0 && result.iterations == 0 {
+            // The refreshed linearisation is already in equilibrium.
+            settled = true;
+            break;
+        }
+        if rounds >= opts.max_refresh_rounds {
             break;
         }
         rounds += 1;
         // Refresh: re-query at the equilibrium, re-linearise, stiffen contacts
         // that penetrate too deep; solve again if anything changed.
         std::mem::swap(&mut ws.planes, &mut ws.old_planes);
-        collect_planes(env, model, &mut state.cache, &ws.x, opts, &mut ws.proximities, &mut ws.planes);
+        collect_planes(env, model, &mut state.cache, &ws.x, opts, &mut ws.search, &mut ws.planes);
         inherit(model, &mut ws.planes, &ws.old_planes, &ws.x_start, &mut ws.used);
         let mut changed = ws.planes.len() != ws.old_planes.len()
             || ws.planes.iter().zip(&ws.old_planes).any(|(a, b)| !same_plane(a, b));
@@ -363,10 +372,11 @@ fn solve_increment<E: Environment + ?Sized>(
             }
         }
         if !changed {
+            settled = true;
             break;
         }
     }
-    if result.status == StepStatus::Converged && rounds >= opts.max_refresh_rounds {
+    if result.status == StepStatus::Converged && !settled {
         // Still changing after every refresh: not an equilibrium we trust.
         result.status = StepStatus::IterationLimit;
     }
@@ -448,85 +458,105 @@ fn same_plane(a: &ContactPlane, b: &ContactPlane) -> bool {
         && a.normal.dot(&(a.point - b.point)).abs() < 1e-12
 }
 
-/// Queries the environment for every segment that may be within the margin
-/// of the surface and linearises each proximity as a contact plane. A
-/// proximity at a segment's end is attributed to the node (and found once,
-/// whichever segment reported it).
+/// Scratch buffers of the contact search.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SearchScratch {
+    /// Per segment: queried this time (not culled).
+    queried: Vec<bool>,
+    /// Node proximities found: (node, piece, distance).
+    node_hits: Vec<(usize, usize, f64)>,
+    prox: Vec<Proximity>,
+}
+
+/// Queries the environment near every segment that may be within the margin
+/// of the surface and linearises each proximity as a contact plane.
+///
+/// Each node's sphere gets one contact per piece within reach (its closest
+/// point); each segment adds one more at an interior point only where its
+/// axis comes nearer to a piece than both its end nodes do (a cable lying
+/// across an edge). A segment lying flat on a face is thus held at its two
+/// end nodes, as a capsule's end spheres are, instead of at whichever point
+/// of the face a closest-point query happens to return.
 fn collect_planes<E: Environment + ?Sized>(
     env: &E,
     model: &RodModel,
     cache: &mut [QueryCache],
     x: &[Vector3<f64>],
     opts: &StepOptions,
-    prox: &mut Vec<Proximity>,
+    scratch: &mut SearchScratch,
     out: &mut Vec<ContactPlane>,
 ) {
     out.clear();
     let r = model.dlo.radius;
     let reach = r + opts.contact_margin;
     let query = reach + opts.query_lookahead;
+    // Interior contacts must beat the nodes by this much (m): below it the
+    // node spheres hold the capsule within 0.2 % of the radius.
+    let interior_gain = 0.002 * r;
     let n = model.segments();
-    for j in 0..n {
-        let (a, b) = (x[j], x[j + 1]);
-        let c = &mut cache[j];
-        let moved = (a - c.a).norm().max((b - c.b).norm());
-        if c.clearance - moved > reach {
+    let SearchScratch { queried, node_hits, prox } = scratch;
+    queried.clear();
+    queried.extend((0..n).map(|j| {
+        let c = &cache[j];
+        let moved = (x[j] - c.a).norm().max((x[j + 1] - c.b).norm());
+        c.clearance - moved <= reach
+    }));
+    let finite = |p: &Proximity| {
+        p.distance.is_finite()
+            && p.t.is_finite()
+            && p.normal.norm() > 0.5
+            && p.normal.iter().all(|v| v.is_finite())
+            && p.surface_point.coords.iter().all(|v| v.is_finite())
+    };
+    let plane = |segment: usize, t: f64, p: &Proximity| ContactPlane {
+        segment,
+        t,
+        point: p.surface_point.coords,
+        normal: p.normal.normalize(),
+        piece: p.piece,
+        stiffness: model.contact_stiffness,
+        anchor: Vector3::zeros(),
+        spring0: Vector3::zeros(),
+        lagged_normal: 0.0,
+        was_stick: None,
+    };
+    node_hits.clear();
+    for i in 0..=n {
+        let near = (i > 0 && queried[i - 1]) || (i < n && queried[i]);
+        if !near {
             continue;
         }
         prox.clear();
+        env.point_proximity(&Point3::from(x[i]), reach, prox);
+        for p in prox.iter().filter(|p| finite(p) && p.distance <= reach) {
+            node_hits.push((i, p.piece, p.distance));
+            let (seg, t) = if i < n { (i, 0.0) } else { (n - 1, 1.0) };
+            out.push(plane(seg, t, p));
+        }
+    }
+    for j in 0..n {
+        if !queried[j] {
+            continue;
+        }
+        let (a, b) = (x[j], x[j + 1]);
+        prox.clear();
         env.segment_proximity(&Point3::from(a), &Point3::from(b), query, prox);
         let mut clearance = query;
-        for p in prox.iter() {
-            let ok = p.distance.is_finite()
-                && p.t.is_finite()
-                && p.normal.iter().all(|v| v.is_finite())
-                && p.surface_point.coords.iter().all(|v| v.is_finite());
-            if !ok {
-                continue;
-            }
+        for p in prox.iter().filter(|p| finite(p)) {
             clearance = clearance.min(p.distance);
-            if p.distance > reach {
+            if p.distance > reach || !(p.t > 1e-9 && p.t < 1.0 - 1e-9) {
                 continue;
             }
-            let nn = p.normal.norm();
-            if !(nn > 0.5) {
-                continue;
+            let node_best = node_hits
+                .iter()
+                .filter(|h| h.1 == p.piece && (h.0 == j || h.0 == j + 1))
+                .map(|h| h.2)
+                .fold(f64::INFINITY, f64::min);
+            if p.distance < node_best - interior_gain {
+                out.push(plane(j, p.t, p));
             }
-            let mut t = p.t.clamp(0.0, 1.0);
-            let mut seg = j;
-            if t < 1e-9 {
-                t = 0.0;
-            } else if t > 1.0 - 1e-9 {
-                t = 1.0;
-                if j + 1 < n {
-                    seg = j + 1;
-                    t = 0.0;
-                }
-            }
-            let node_contact = t == 0.0 || t == 1.0;
-            let duplicate = out.iter().any(|q| {
-                q.piece == p.piece
-                    && q.segment == seg
-                    && (q.t == 0.0 || q.t == 1.0) == node_contact
-                    && (!node_contact || q.t == t)
-            });
-            if duplicate {
-                continue;
-            }
-            out.push(ContactPlane {
-                segment: seg,
-                t,
-                point: p.surface_point.coords,
-                normal: p.normal / nn,
-                piece: p.piece,
-                stiffness: model.contact_stiffness,
-                anchor: Vector3::zeros(),
-                spring0: Vector3::zeros(),
-                lagged_normal: 0.0,
-                was_stick: None,
-            });
         }
-        *c = QueryCache { clearance, a, b };
+        cache[j] = QueryCache { clearance, a, b };
     }
 }
 
@@ -544,21 +574,40 @@ fn inherit(
     used.clear();
     used.resize(old.len(), false);
     let arc = |p: &ContactPlane| model.node_arc[p.segment] + p.t * model.rest_lengths[p.segment];
-    for p in planes.iter_mut() {
-        let s = arc(p);
-        let reach = 1.01 * model.rest_lengths[p.segment];
-        let mut best: Option<(usize, f64)> = None;
-        for (k, o) in old.iter().enumerate() {
-            if used[k] || o.piece != p.piece {
+    let mut matched = vec![None; planes.len()];
+    // Two passes: contacts at the same cable point first, then the nearest
+    // remaining one within reach. A single greedy nearest-first pass lets one
+    // new contact take its neighbour's memory and shift every spring along
+    // the cable by a segment.
+    for exact in [true, false] {
+        for (m, p) in matched.iter_mut().zip(planes.iter()) {
+            if m.is_some() {
                 continue;
             }
-            let d = (arc(o) - s).abs();
-            if d <= reach && best.is_none_or(|(_, bd)| d < bd) {
-                best = Some((k, d));
+            let s = arc(p);
+            let reach = if exact {
+                1e-9 * model.rest_lengths[p.segment]
+            } else {
+                1.01 * model.rest_lengths[p.segment]
+            };
+            let mut best: Option<(usize, f64)> = None;
+            for (k, o) in old.iter().enumerate() {
+                if used[k] || o.piece != p.piece {
+                    continue;
+                }
+                let d = (arc(o) - s).abs();
+                if d <= reach && best.is_none_or(|(_, bd)| d < bd) {
+                    best = Some((k, d));
+                }
+            }
+            if let Some((k, _)) = best {
+                used[k] = true;
+                *m = Some(k);
             }
         }
-        if let Some((k, _)) = best {
-            used[k] = true;
+    }
+    for (p, m) in planes.iter_mut().zip(matched) {
+        if let Some(k) = m {
             let o = &old[k];
             p.stiffness = o.stiffness;
             p.spring0 = o.spring0 - p.normal * p.normal.dot(&o.spring0);
@@ -621,7 +670,8 @@ fn newton(model: &RodModel, frames: &Frames, ws: &mut Workspace, tol: f64, max_i
     let g = model.grip_node;
     let radius = model.dlo.radius;
     let curved = model.dlo.rest_curvature != [0.0, 0.0];
-    let Workspace { x, x_trial, delta, grad, rhs, hessian, spare, rest_kb, planes, .. } = ws;
+    let Workspace { x, x_trial, delta, grad, grad_trial, rhs, hessian, spare, rest_kb, planes, .. } = ws;
+    grad_trial.resize(x.len(), Vector3::zeros());
     let mut clamp_kb = rest_binormals(model, x, &frames.tangent, &frames.d1, &frames.d2, rest_kb);
     let mut it = 0;
     loop {
@@ -696,7 +746,28 @@ fn newton(model: &RodModel, frames: &Frames, ws: &mut Workspace, tol: f64, max_i
                 + 1e-12);
         let mut alpha = 1.0;
         let mut accepted = false;
+        if -slope <= 1e3 * noise {
+            // The step's energy change is within the energy's rounding
+            // error, so the energy cannot judge it: accept the full step if
+            // it lowers the residual force instead.
+            if retract(g, x, delta, 1.0, x_trial) {
+                let mut der =
+                    Derivatives { grad: grad_trial, clamp_tangent_grad: Vector3::zeros(), hessian: None };
+                if evaluate(&ctx, x_trial, Some(&mut der)).is_some() {
+                    let r1 = grad_trial
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| *i != g)
+                        .map(|(_, v)| v.norm())
+                        .fold(0.0, f64::max);
+                    accepted = r1 < residual;
+                }
+            }
+        }
         for _ in 0..40 {
+            if accepted {
+                break;
+            }
             if retract(g, x, delta, alpha, x_trial) {
                 if let Some(e) = evaluate(&ctx, x_trial, None) {
                     let e1 = e.total();

@@ -167,6 +167,7 @@ pub struct Workspace {
     pub(crate) x_trial: Vec<Vector3<f64>>,
     pub(crate) delta: Vec<Vector3<f64>>,
     pub(crate) grad: Vec<Vector3<f64>>,
+    pub(crate) grad_trial: Vec<Vector3<f64>>,
     pub(crate) rhs: Vec<f64>,
     pub(crate) hessian: BandedMatrix,
     pub(crate) spare: BandedMatrix,
@@ -175,7 +176,7 @@ pub struct Workspace {
     pub(crate) planes: Vec<ContactPlane>,
     pub(crate) old_planes: Vec<ContactPlane>,
     pub(crate) used: Vec<bool>,
-    pub(crate) proximities: Vec<super::Proximity>,
+    pub(crate) search: super::solver::SearchScratch,
 }
 
 impl Workspace {

@@ -2,7 +2,8 @@
 //! tests. Nothing here calls the simulator's own solver.
 #![allow(dead_code)]
 
-use dlonet::sim::{Environment, Proximity};
+use dlonet::scene::{Scene, SolidShape};
+use dlonet::sim::{Environment, Proximity, RodModel, StepReport, StepStatus};
 use nalgebra::{Point3, Vector3};
 
 /// The planar elastica of a cantilever clamped horizontally at the origin,
@@ -20,13 +21,12 @@ pub struct Elastica {
     pub tip_angle: f64,
 }
 
-/// theta'' = (q (L - s) + p) cos(theta) / EI, theta(0) = 0, theta'(L) = 0.
-fn shoot(l: f64, ei: f64, q: f64, p: f64, m0: f64, steps: usize) -> [f64; 4] {
+/// theta'' = V(s) cos(theta) / EI, theta(0) = 0, theta'(L) = 0, where V(s)
+/// is the downward shear: the load carried beyond s (tip force included).
+fn shoot(l: f64, ei: f64, theta0: f64, shear: &dyn Fn(f64) -> f64, m0: f64, steps: usize) -> [f64; 4] {
     let h = l / steps as f64;
-    let f = |s: f64, y: [f64; 4]| -> [f64; 4] {
-        [y[1], (q * (l - s) + p) * y[0].cos() / ei, y[0].cos(), y[0].sin()]
-    };
-    let mut y = [0.0, m0, 0.0, 0.0];
+    let f = |s: f64, y: [f64; 4]| -> [f64; 4] { [y[1], shear(s) * y[0].cos() / ei, y[0].cos(), y[0].sin()] };
+    let mut y = [theta0, m0, 0.0, 0.0];
     for k in 0..steps {
         let s = k as f64 * h;
         let k1 = f(s, y);
@@ -44,14 +44,27 @@ fn shoot(l: f64, ei: f64, q: f64, p: f64, m0: f64, steps: usize) -> [f64; 4] {
 }
 
 pub fn elastica(l: f64, ei: f64, q: f64, p_down: f64) -> Elastica {
-    let steps = 4000;
     let bound = 1.05 * (q.abs() * l * l / 2.0 + p_down.abs() * l) / ei + 1e-9;
+    elastica_with_shear(l, ei, bound, &|s| q * (l - s) + p_down)
+}
+
+/// The same clamped elastica for any distributed load, given by its shear
+/// `shear(s)` (N, downward: the load carried between s and the tip, tip force
+/// included). `bound` bounds |theta'(0)| (1/m): at least |max shear| L / EI.
+pub fn elastica_with_shear(l: f64, ei: f64, bound: f64, shear: &dyn Fn(f64) -> f64) -> Elastica {
+    elastica_inclined(l, ei, 0.0, bound, shear)
+}
+
+/// The same with the clamp inclined at `theta0` (rad, positive up) to the
+/// horizontal; the loads stay vertical.
+pub fn elastica_inclined(l: f64, ei: f64, theta0: f64, bound: f64, shear: &dyn Fn(f64) -> f64) -> Elastica {
+    let steps = 4000;
     let (mut lo, mut hi) = (-bound, bound);
-    let f_lo = shoot(l, ei, q, p_down, lo, steps)[1];
+    let f_lo = shoot(l, ei, theta0, shear, lo, steps)[1];
     assert!(f_lo <= 0.0, "bracket");
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if shoot(l, ei, q, p_down, mid, steps)[1] <= 0.0 {
+        if shoot(l, ei, theta0, shear, mid, steps)[1] <= 0.0 {
             lo = mid;
         } else {
             hi = mid;
@@ -61,7 +74,7 @@ pub fn elastica(l: f64, ei: f64, q: f64, p_down: f64) -> Elastica {
         }
     }
     let m0 = 0.5 * (lo + hi);
-    let y = shoot(l, ei, q, p_down, m0, steps);
+    let y = shoot(l, ei, theta0, shear, m0, steps);
     Elastica { tip: (y[2], y[3]), root_curvature: m0, tip_angle: y[0] }
 }
 
@@ -169,6 +182,84 @@ impl Solids {
     pub fn floor() -> Self {
         Solids { pieces: vec![Convex { faces: vec![HalfSpace::new(Vector3::zeros(), Vector3::z())] }] }
     }
+
+    /// A scene's box and convex solids as intersections of the half-spaces
+    /// of their boundary polygons: the scene's geometry without parry.
+    pub fn from_scene(scene: &Scene) -> Self {
+        let pieces = scene
+            .solids()
+            .iter()
+            .map(|s| {
+                assert!(!matches!(s.shape, SolidShape::Mesh), "convex solids only");
+                let faces = s
+                    .polygons
+                    .iter()
+                    .map(|p| HalfSpace::new(s.vertices[p.vertices[0]].coords, p.normal))
+                    .collect();
+                Convex { faces }
+            })
+            .collect();
+        Solids { pieces }
+    }
+
+    /// Deepest penetration of any capsule (segment [x_j, x_j+1] of radius
+    /// `radius`) into any piece, m (0 when none touches).
+    pub fn max_penetration(&self, nodes: &[Vector3<f64>], radius: f64) -> f64 {
+        let mut worst: f64 = 0.0;
+        for w in nodes.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            let len = (b - a).norm();
+            for c in &self.pieces {
+                // The distance is 1-Lipschitz along the segment: a cheap
+                // lower bound from the ends skips far pieces.
+                let (da, db) = (c.closest(a).1, c.closest(b).1);
+                if 0.5 * (da + db - len) > radius {
+                    continue;
+                }
+                let (_, _, d, _) = segment_to_convex(c, a, b);
+                worst = worst.max(radius - d);
+            }
+        }
+        worst
+    }
+}
+
+/// Largest relative error of a segment length against its rest length.
+pub fn max_length_error(model: &RodModel, nodes: &[Vector3<f64>]) -> f64 {
+    model
+        .rest_lengths
+        .iter()
+        .enumerate()
+        .map(|(j, l)| ((nodes[j + 1] - nodes[j]).norm() / l - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The check every contact test makes after every step: the step converged,
+/// no capsule penetrates more than 2 % of the radius (measured here against
+/// the half-space geometry, and as the solver saw it at every internal
+/// increment), segment lengths are within 0.1 % of rest and add up to the
+/// cable's length.
+pub fn check_step(solids: &Solids, model: &RodModel, report: &StepReport, label: &str) {
+    assert_eq!(
+        report.status,
+        StepStatus::Converged,
+        "{label}: {:?} residual {}",
+        report.status,
+        report.residual
+    );
+    let r = model.dlo.radius;
+    let pen = solids.max_penetration(&report.nodes, r);
+    assert!(pen <= 0.02 * r, "{label}: penetration {pen:.3e} m > 2 % of the radius");
+    assert!(
+        report.max_penetration <= 0.02 * r,
+        "{label}: penetration {:.3e} m during the step",
+        report.max_penetration
+    );
+    let total: f64 = model.rest_lengths.iter().sum();
+    assert!((total - model.dlo.length).abs() < 1e-12 * model.dlo.length);
+    let strain = max_length_error(model, &report.nodes);
+    assert!(strain <= 1e-3, "{label}: segment length error {strain:.3e}");
+    assert!(report.max_strain <= 1e-3, "{label}: length error {:.3e} during the step", report.max_strain);
 }
 
 /// Distance from a segment to a convex piece: minimise over the segment
