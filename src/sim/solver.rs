@@ -161,7 +161,9 @@ pub fn step<E: Environment + ?Sized>(
     let rel = start.rotation.inverse() * target.rotation;
     let rel_axis = rel.scaled_axis();
     let angle = rel_axis.norm();
-    let count = ((dist / opts.max_translation).ceil()).max((angle / opts.max_rotation).ceil()).max(1.0);
+    // Rounding must not add an increment: 4 mm in 1 mm increments is 4.
+    let parts = |x: f64| (x * (1.0 - 1e-9)).ceil();
+    let count = parts(dist / opts.max_translation).max(parts(angle / opts.max_rotation)).max(1.0);
     if !(count < 1e9) {
         return Err(SimError::Input { field: "target_pose", expected: "a reachable pose (motion too long)" });
     }

@@ -109,8 +109,8 @@ impl RodState {
     }
 
     /// The cable at static equilibrium in free space, hanging from the
-    /// gripper at `pose` (solved from straight). The report says whether the
-    /// solve converged.
+    /// gripper at `pose` (solved from straight), ready for use in any
+    /// environment. The report says whether the solve converged.
     pub fn new_hanging(
         model: &RodModel,
         pose: &Isometry3<f64>,
@@ -119,6 +119,9 @@ impl RodState {
     ) -> Result<(Self, StepReport), SimError> {
         let mut state = Self::new_straight(model, pose)?;
         let report = step(&FreeSpace, model, &mut state, ws, pose, opts)?;
+        // The contact search's memory is of free space; the caller will use
+        // the state in its own environment.
+        state.forget_environment();
         Ok((state, report))
     }
 

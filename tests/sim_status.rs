@@ -1,0 +1,175 @@
+//! How a step ends and how it is split: adaptive sub-steps where a contact
+//! is made or lost or starts to slip, and the reported statuses (converged,
+//! iteration limit, non-finite caught and rolled back).
+
+mod common;
+
+use common::{Convex, HalfSpace, Solids};
+use dlonet::dlo::{CableEnd, Dlo, Grip};
+use dlonet::sim::{
+    step, Environment, FreeSpace, FrictionState, Proximity, RodModel, RodState, StepOptions, StepStatus,
+    Workspace,
+};
+use nalgebra::{Isometry3, Point3, Vector3};
+
+fn model(mu: f64) -> RodModel {
+    let dlo = Dlo {
+        length: 0.3,
+        radius: 0.0025,
+        bending_stiffness: 0.004,
+        mass_per_length: 0.04,
+        friction: mu,
+        segments: 30,
+        rest_curvature: [0.0, 0.0],
+    };
+    // Gripped at V_S, the gripper's +x toward V_E: a horizontal cantilever.
+    RodModel::new(&dlo, Grip { end: CableEnd::End, distance: 0.3 }).expect("valid")
+}
+
+/// Moves the gripper by `dz` in one `step` call of 1 mm increments.
+fn lower<E: Environment>(env: &E, mu: f64, z0: f64, dz: f64) -> (usize, StepStatus, RodState) {
+    let m = model(mu);
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let start = Isometry3::translation(0.0, 0.0, z0);
+    let (mut state, hang) = RodState::new_hanging(&m, &start, &mut ws, &opts).expect("valid");
+    assert_eq!(hang.status, StepStatus::Converged);
+    let r =
+        step(env, &m, &mut state, &mut ws, &Isometry3::translation(0.0, 0.0, z0 + dz), &opts).expect("valid");
+    (r.increments, r.status, state)
+}
+
+/// Height above z = 0 at which the hanging cable's lowest point is 2 mm
+/// clear of the floor (from a free-space solve).
+fn clear_height() -> f64 {
+    let m = model(0.3);
+    let (hang, _) =
+        RodState::new_hanging(&m, &Isometry3::identity(), &mut Workspace::new(), &StepOptions::default())
+            .expect("valid");
+    let low = hang.nodes.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
+    -low + m.dlo.radius + 0.002
+}
+
+#[test]
+fn increments_are_refined_where_contact_is_made_or_lost() {
+    // The hanging cable reaches the floor during a 4 mm move down from 2 mm
+    // above it.
+    let floor = Solids::floor();
+    let z0 = clear_height();
+    let (free, status, _) = lower(&FreeSpace, 0.3, z0, -0.004);
+    assert_eq!((free, status), (4, StepStatus::Converged), "free space: one increment per mm");
+    let (touch, status, state) = lower(&floor, 0.3, z0, -0.004);
+    assert_eq!(status, StepStatus::Converged);
+    let low = state.nodes.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
+    assert!(
+        !state.contacts.is_empty(),
+        "the cable reached the floor: z0 {z0}, lowest {low}, {:?}",
+        state.pose.translation
+    );
+    assert!(touch > free, "making contact refines the increments: {touch} vs {free}");
+    // Lifting it off again: contact lost, refined again.
+    let m = model(0.3);
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let mut s = state.clone();
+    let up = Isometry3::translation(0.0, 0.0, z0 + 0.002);
+    let r = step(&floor, &m, &mut s, &mut ws, &up, &opts).expect("valid");
+    assert_eq!(r.status, StepStatus::Converged);
+    assert!(s.contacts.is_empty(), "lifted off");
+    assert!(r.increments > 6, "losing contact refines the increments: {}", r.increments);
+}
+
+#[test]
+fn slip_onset_refines_the_increments() {
+    // The cable lies straight on a floor that starts 25 mm from the clamp
+    // (the gripper's sphere stays clear); at rest every contact sticks. A
+    // 3 mm sideways drag makes the contacts near the gripper slip.
+    let floor = Solids {
+        pieces: vec![Convex {
+            faces: vec![
+                HalfSpace::new(Vector3::zeros(), Vector3::z()),
+                HalfSpace::new(Vector3::new(0.025, 0.0, 0.0), -Vector3::x()),
+            ],
+        }],
+    };
+    let m = model(0.3);
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let pose = Isometry3::translation(0.0, 0.0, m.dlo.radius);
+    let mut s = RodState::new_straight(&m, &pose).expect("valid");
+    let r = step(&floor, &m, &mut s, &mut ws, &pose, &opts).expect("valid");
+    assert_eq!(r.status, StepStatus::Converged);
+    assert!(!s.contacts.is_empty() && s.contacts.iter().all(|c| c.friction == FrictionState::Stick));
+    let drag = Isometry3::translation(0.0, 0.003, m.dlo.radius);
+    let r = step(&floor, &m, &mut s, &mut ws, &drag, &opts).expect("valid");
+    assert_eq!(r.status, StepStatus::Converged);
+    assert!(s.contacts.iter().any(|c| c.friction == FrictionState::Slip), "{:?}", s.contacts);
+    assert!(r.increments > 3, "slip onset refines: {}", r.increments);
+}
+
+#[test]
+fn iteration_limit_is_reported_and_the_state_kept() {
+    let m = model(0.0);
+    let pose = Isometry3::identity();
+    let mut state = RodState::new_straight(&m, &pose).expect("valid");
+    let before = state.clone();
+    let mut ws = Workspace::new();
+    let opts = StepOptions { max_iterations: 1, max_subdivisions: 0, ..StepOptions::default() };
+    let r = step(&FreeSpace, &m, &mut state, &mut ws, &pose, &opts).expect("valid");
+    assert_eq!(r.status, StepStatus::IterationLimit);
+    assert!(r.residual > opts.tolerance * m.force_scale);
+    assert_eq!((r.increments, r.fraction), (0, 0.0));
+    assert_eq!(
+        (&state.nodes, &state.pose, &state.contacts),
+        (&before.nodes, &before.pose, &before.contacts),
+        "an unconverged increment is not committed"
+    );
+    // With enough iterations the same solve converges.
+    let r = step(&FreeSpace, &m, &mut state, &mut ws, &pose, &StepOptions::default()).expect("valid");
+    assert_eq!(r.status, StepStatus::Converged);
+}
+
+/// An environment whose surface is absurdly far inside every solid it
+/// reports: its contact energy overflows to infinity.
+struct Poison;
+
+impl Environment for Poison {
+    fn segment_proximity(&self, a: &Point3<f64>, _: &Point3<f64>, _: f64, out: &mut Vec<Proximity>) {
+        self.point_proximity(a, 0.0, out);
+    }
+    fn point_proximity(&self, p: &Point3<f64>, _: f64, out: &mut Vec<Proximity>) {
+        if p.z < 0.01 {
+            out.push(Proximity {
+                t: 0.5,
+                surface_point: Point3::new(p.x, p.y, 1e300),
+                normal: Vector3::z(),
+                distance: 0.0,
+                piece: 0,
+            });
+        }
+    }
+    fn contains_point(&self, _: &Point3<f64>) -> bool {
+        false
+    }
+}
+
+#[test]
+fn non_finite_numbers_are_caught_and_rolled_back() {
+    let m = model(0.3);
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let start = Isometry3::translation(0.0, 0.0, 0.1);
+    let (mut state, _) = RodState::new_hanging(&m, &start, &mut ws, &opts).expect("valid");
+    // Moving down brings the cable within 1 cm of z = 0, where the poisoned
+    // surface answers.
+    let before = state.clone();
+    let r =
+        step(&Poison, &m, &mut state, &mut ws, &Isometry3::translation(0.0, 0.0, 0.0), &opts).expect("valid");
+    assert_eq!(r.status, StepStatus::NonFinite);
+    assert!(r.fraction < 1.0);
+    assert!(state.nodes.iter().chain(&r.nodes).all(|x| x.iter().all(|v| v.is_finite())), "no NaN escapes");
+    assert!(r.elastic_energy.is_finite() && r.gravitational_energy.is_finite());
+    // The state is the last converged increment, short of the target.
+    assert_eq!(r.nodes, state.nodes);
+    assert!(state.pose.translation.z < before.pose.translation.z && state.pose.translation.z > 0.0);
+}
