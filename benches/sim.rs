@@ -1,9 +1,12 @@
-//! Simulator benchmarks (figures in BENCHMARKS.md).
+//! Simulator benchmarks (figures and commands in BENCHMARKS.md).
+
+use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
 use dlonet::dlo::{CableEnd, Dlo, Grip};
+use dlonet::scene::Scene;
 use dlonet::sim::{step, FreeSpace, RodModel, RodState, StepOptions, StepStatus, Workspace};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Translation3, Vector3};
 use std::hint::black_box;
 
 fn cantilever(n: usize) -> (RodModel, RodState) {
@@ -21,7 +24,8 @@ fn cantilever(n: usize) -> (RodModel, RodState) {
     (model, state)
 }
 
-/// Static cantilever from straight (EI = 0.01, L = 0.5, 0.05 kg/m).
+/// Static cantilever from straight (EI = 0.01, L = 0.5, 0.05 kg/m), n in
+/// {25, 50, 100, 200}: the cost against n.
 fn static_cantilever(c: &mut Criterion) {
     let mut group = c.benchmark_group("static_cantilever");
     for n in [25usize, 50, 100, 200] {
@@ -44,5 +48,111 @@ fn static_cantilever(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, static_cantilever);
+/// The paper_block scene and its cable (n = 50, mu = 0.3) gripped as in
+/// task A, 6 cm from V_S, the tangent toward V_S pointing down at 45
+/// degrees toward the wall F4.
+fn paper_block() -> (Scene, RodModel, Isometry3<f64>) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
+    let scene = Scene::load(&path).expect("paper_block loads");
+    let task = scene.task("A").expect("task A").clone();
+    let model = RodModel::new(scene.cable(), task.grip).expect("valid");
+    (scene, model, task.start)
+}
+
+/// Drives the gripper by `offset` in 1 mm steps, asserting convergence.
+fn drive(scene: &Scene, model: &RodModel, state: &mut RodState, ws: &mut Workspace, offset: Vector3<f64>) {
+    let opts = StepOptions::default();
+    let k = (offset.norm() / 1e-3).round() as usize;
+    let start = state.pose;
+    for i in 1..=k {
+        let p = start.translation.vector + offset * (i as f64 / k as f64);
+        let target = Isometry3::from_parts(Translation3::from(p), start.rotation);
+        let r = step(scene, model, state, ws, &target, &opts).expect("valid");
+        assert_eq!(r.status, StepStatus::Converged, "setup step {i}");
+    }
+}
+
+/// The cable with V_S pressed into the corner E14 (floor F1 and wall F4),
+/// the gripper at x = `x`: lowered 25 mm from the task's start height and
+/// moved 18 mm toward the wall.
+fn in_corner(scene: &Scene, model: &RodModel, start: &Isometry3<f64>, x: f64) -> RodState {
+    let mut ws = Workspace::new();
+    let mut pose = *start;
+    pose.translation.vector.x = x;
+    let (mut state, _) =
+        RodState::new_hanging(model, &pose, &mut ws, &StepOptions::default()).expect("valid");
+    drive(scene, model, &mut state, &mut ws, Vector3::new(0.0, 0.0, -0.025));
+    drive(scene, model, &mut state, &mut ws, Vector3::new(0.0, 0.018, 0.0));
+    state
+}
+
+/// One 1 mm gripper increment (along -x, E14's direction) of the paper_block
+/// cable held in 2-5 active contacts with friction: `steady`, in the middle
+/// of a slide along E14 (after 10 mm of it: the contacts already slip);
+/// `slip_onset`, the first increment along E14 after the approach to the
+/// wall (stuck contacts start to slip: an event, so it is sub-stepped).
+fn contact_increment(c: &mut Criterion) {
+    let (scene, model, start) = paper_block();
+    let onset = in_corner(&scene, &model, &start, 0.0);
+    let mut steady = onset.clone();
+    drive(&scene, &model, &mut steady, &mut Workspace::new(), Vector3::new(-0.01, 0.0, 0.0));
+    let mut group = c.benchmark_group("paper_block_increment_1mm");
+    for (name, state) in [("steady", steady), ("slip_onset", onset)] {
+        let contacts = state.contacts.len();
+        assert!((2..=5).contains(&contacts), "{name}: {contacts} contacts");
+        let mut target = state.pose;
+        target.translation.vector.x -= 1e-3;
+        let mut ws = Workspace::new();
+        let opts = StepOptions::default();
+        group.bench_function(name, |b| {
+            b.iter_batched_ref(
+                || state.clone(),
+                |s| {
+                    let r = step(&scene, &model, s, &mut ws, &target, &opts).expect("valid");
+                    assert_eq!(r.status, StepStatus::Converged);
+                    black_box(r.residual)
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+/// A 10 cm slide of V_S along E14 in -x from an established V_S/E14
+/// contact: 100 scripted 1 mm increments (the guarded move that would stop
+/// at a contact change is not written yet).
+fn e14_slide(c: &mut Criterion) {
+    let (scene, model, start) = paper_block();
+    let state = in_corner(&scene, &model, &start, 0.0);
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let targets: Vec<Isometry3<f64>> = (1..=100)
+        .map(|i| {
+            let mut t = state.pose;
+            t.translation.vector.x -= 1e-3 * i as f64;
+            t
+        })
+        .collect();
+    let mut group = c.benchmark_group("paper_block_e14_slide");
+    group.sample_size(20);
+    group.bench_function("10cm", |b| {
+        b.iter_batched_ref(
+            || state.clone(),
+            |s| {
+                for t in &targets {
+                    let r = step(&scene, &model, s, &mut ws, t, &opts).expect("valid");
+                    assert_eq!(r.status, StepStatus::Converged);
+                    // V_S stays on E14: on the floor and against the wall.
+                    assert!(r.contacts.len() >= 2 && (s.nodes[0].y - 0.0475).abs() < 1e-4);
+                }
+                black_box(s.nodes[0])
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, static_cantilever, contact_increment, e14_slide);
 criterion_main!(benches);
