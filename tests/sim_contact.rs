@@ -138,10 +138,8 @@ fn cable_on_an_incline_sticks_below_the_friction_angle_and_slides_above() {
         if ratio < 1.0 {
             // Sticking: only the stick springs' compliance, well under 1 %
             // of a radius (sliding moves it millimetres).
-            // Sub-micrometre slip of a few contacts near the free end, where
-            // the stick springs' compatibility loads them most, is allowed.
             assert!(d.norm() < 0.01 * r, "stick: tip moved {d:?}");
-            assert!(slipping <= n / 10 && at_limit(&second) <= n / 10, "{slipping} slipping");
+            assert_eq!((slipping, at_limit(&second)), (0, 0), "stick: contacts slip");
         } else {
             let w_on = q * (theta.sin() - mu * theta.cos());
             let w_off = q * theta.sin();
