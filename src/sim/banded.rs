@@ -200,8 +200,8 @@ impl BandedMatrix {
     }
 }
 
+// Dense matrix code in the tests reads clearer with explicit indices.
 #[cfg(test)]
-// Index loops read as the matrix algebra they check.
 #[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;

@@ -111,8 +111,8 @@ impl RodState {
     }
 
     /// The cable at static equilibrium in free space, hanging from the
-    /// gripper at `pose` (solved from straight). The report says whether the
-    /// solve converged.
+    /// gripper at `pose` (solved from straight), ready for use in any
+    /// environment. The report says whether the solve converged.
     pub fn new_hanging(
         model: &RodModel,
         pose: &Isometry3<f64>,
@@ -121,6 +121,9 @@ impl RodState {
     ) -> Result<(Self, StepReport), SimError> {
         let mut state = Self::new_straight(model, pose)?;
         let report = step(&FreeSpace, model, &mut state, ws, pose, opts)?;
+        // The contact search's memory is of free space; the caller will use
+        // the state in its own environment.
+        state.forget_environment();
         Ok((state, report))
     }
 
@@ -169,6 +172,7 @@ pub struct Workspace {
     pub(crate) x_trial: Vec<Vector3<f64>>,
     pub(crate) delta: Vec<Vector3<f64>>,
     pub(crate) grad: Vec<Vector3<f64>>,
+    pub(crate) grad_trial: Vec<Vector3<f64>>,
     pub(crate) rhs: Vec<f64>,
     pub(crate) hessian: BandedMatrix,
     pub(crate) spare: BandedMatrix,
@@ -177,7 +181,7 @@ pub struct Workspace {
     pub(crate) planes: Vec<ContactPlane>,
     pub(crate) old_planes: Vec<ContactPlane>,
     pub(crate) used: Vec<bool>,
-    pub(crate) proximities: Vec<super::Proximity>,
+    pub(crate) search: super::solver::SearchScratch,
 }
 
 impl Workspace {
