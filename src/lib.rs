@@ -13,6 +13,7 @@ pub mod cli;
 pub mod contact;
 pub mod dlo;
 pub mod io;
+pub mod pbd;
 pub mod render;
 pub mod scene;
 pub mod sim;

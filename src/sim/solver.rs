@@ -98,7 +98,7 @@ pub enum StepStatus {
 }
 
 /// Force and torque, N and N m.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Wrench {
     /// Force, N.
     pub force: Vector3<f64>,

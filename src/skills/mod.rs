@@ -12,14 +12,14 @@
 //! recorded: they are the states the transition passes through.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::contact::{classify, ContactSituation, ContactState, Stability};
 use crate::scene::{FeatureRef, Scene};
 use crate::sim::{SimError, StepStatus, World, Wrench};
 
 /// How the direction of a motion is tilted.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Slope {
     /// The direction as given.
@@ -33,7 +33,7 @@ pub enum Slope {
 }
 
 /// A motion primitive: where the gripper goes and how far (DESIGN §7).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MotionPrimitive {
     /// Direction of the gripper's translation (world frame; normalised on use).
     pub direction: Vector3<f64>,
