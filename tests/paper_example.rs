@@ -218,3 +218,48 @@ fn a_ramp_steeper_than_the_critical_angle_makes_e12_stable() {
     run(&mut w, MotionPrimitive::transfer(Vector3::x(), 0.01));
     assert_eq!(part(&w), "E/G & E/N & V_E/E12^S");
 }
+
+/// Sub-task A up to the snap, with the start pose turned by `yaw_deg` about
+/// z and shifted by `dx` (m) along x; returns whether V_S ended in bore A and
+/// the situation reached.
+fn snap_outcome(yaw_deg: f64, dx: f64) -> (bool, String) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
+    let scene = Scene::load(&path).expect("paper_block loads");
+    let mut t = scene.task("A").expect("task").clone();
+    t.start.rotation = UnitQuaternion::from_euler_angles(0.0, 45f64.to_radians(), yaw_deg.to_radians());
+    t.start.translation.vector.x += dx;
+    let model = RodModel::new(scene.cable(), t.grip).expect("cable");
+    let mut w = World::new(scene, model, &t.start).expect("world");
+    w.move_to(&t.start).expect("settle");
+    let s = GuardSettings::default();
+    for p in [
+        MotionPrimitive::guarded(-Vector3::z(), 0.0, 0.05),
+        MotionPrimitive::transfer(-Vector3::z(), 0.01),
+        MotionPrimitive::guarded(Vector3::y(), 0.0, 0.05),
+        MotionPrimitive::transfer(Vector3::y(), 0.01),
+        MotionPrimitive::guarded(-Vector3::x(), 0.0, 0.08),
+    ] {
+        guarded_move(&mut w, &p, &s).expect("valid primitive");
+    }
+    let in_bore = w.env.holes()[0].depth_of(&Point3::from(w.state.nodes[0])).is_some();
+    (in_bore, part(&w))
+}
+
+/// The paper's negative case (§3): dragged along E14 with its end trailing
+/// (pointing away from hole A) the end snaps into the bore whatever the small
+/// perturbation; pointing toward the hole (the tangent at V_S turned past 90
+/// degrees to E14) the snap is no longer reliable.
+#[test]
+fn the_snap_is_reliable_only_with_the_end_trailing() {
+    let perturbations = [(-2.0, -0.001), (-1.0, 0.0005), (0.0, 0.0), (1.0, -0.0005), (2.0, 0.001)];
+    let trailing: Vec<(bool, String)> =
+        perturbations.iter().map(|&(dy, dx)| snap_outcome(60.0 + dy, dx)).collect();
+    eprintln!("trailing end outcomes: {trailing:?}");
+    assert!(trailing.iter().all(|o| o.0), "trailing end: {trailing:#?}");
+    let leading: Vec<(bool, String)> =
+        perturbations.iter().map(|&(dy, dx)| snap_outcome(120.0 + dy, dx)).collect();
+    eprintln!("leading end outcomes: {leading:?}");
+    // Leading, the end runs past the bore's mouth (in this simulator it passes
+    // for every perturbation and stops at the wall's far corner V147).
+    assert!(leading.iter().any(|o| !o.0), "pointing toward hole A the snap should fail: {leading:#?}");
+}
