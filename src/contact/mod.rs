@@ -2,11 +2,13 @@
 //! classes, contact situations and transition classes.
 
 pub mod classify;
+pub mod probe;
 pub mod stability;
 pub mod state;
 pub mod transition;
 
 pub use classify::{classify, classify_with, feature_stability, locate, Tolerances};
+pub use probe::{probe_stability, ProbeReport, ProbeSettings};
 pub use stability::{critical_free_angle_deg, edge_stability, StabilityParams};
 pub use state::{
     face_numbers, CablePrimitive, ContactSituation, ContactState, Dimension, EnvPrimitive, NotationError,

@@ -54,3 +54,18 @@ impl Environment for FreeSpace {
         false
     }
 }
+
+/// A borrowed environment is one too: many simulations can share one scene.
+impl<E: Environment + ?Sized> Environment for &E {
+    fn segment_proximity(&self, a: &Point3<f64>, b: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
+        (**self).segment_proximity(a, b, max_dist, out)
+    }
+
+    fn point_proximity(&self, p: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
+        (**self).point_proximity(p, max_dist, out)
+    }
+
+    fn contains_point(&self, p: &Point3<f64>) -> bool {
+        (**self).contains_point(p)
+    }
+}

@@ -14,7 +14,7 @@ use super::state::{validate_pose, Contact, FrictionState, QueryCache, RodState, 
 use super::{Environment, Proximity};
 
 /// How many times the usual iteration and refresh budgets a snap-through may use.
-const SNAP_BUDGET: usize = 8;
+const SNAP_BUDGET: usize = 4;
 
 /// Solver settings for [`step`].
 #[derive(Clone, Debug, PartialEq)]
@@ -50,7 +50,9 @@ impl Default for StepOptions {
         StepOptions {
             max_translation: 1e-3,
             max_rotation: 1f64.to_radians(),
-            max_iterations: 60,
+            // Stick-slip changes at several contacts at once (an end wedged
+            // in a corner and dragged along it) take a few hundred.
+            max_iterations: 300,
             tolerance: 1e-6,
             contact_margin: 3e-3,
             query_lookahead: 10e-3,

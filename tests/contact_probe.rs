@@ -1,0 +1,67 @@
+//! The geometric stability classes against the simulated probe, on every
+//! edge and vertex of paper_block.
+
+use dlonet::contact::{feature_stability, probe_stability, ProbeSettings, StabilityParams};
+use dlonet::scene::{FeatureRef, Scene};
+use std::path::Path;
+
+#[test]
+fn geometric_and_probed_stability_on_paper_block() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
+    let scene = Scene::load(&path).expect("paper_block");
+    let grip = scene.task("B").expect("task B").grip;
+    let params = StabilityParams::nominal(scene.cable(), grip.distance);
+    let settings = ProbeSettings::nominal(grip);
+    let features: Vec<FeatureRef> = (0..scene.edges().len())
+        .map(FeatureRef::Edge)
+        .chain((0..scene.vertices().len()).map(FeatureRef::Vertex))
+        .collect();
+    let mut rows = Vec::new();
+    for f in features {
+        let geometric = feature_stability(&scene, f, &params);
+        let probe = probe_stability(&scene, f, &settings).expect("probe");
+        rows.push((scene.feature_name(f).to_string(), geometric, probe));
+    }
+    // Where the probe and the paper's geometric rule part, and why:
+    // - E23 (convex, 195 degrees): face F3 drops only 15 degrees below F2,
+    //   less than the end's inclination (about 30 degrees), so the pushed end
+    //   keeps contact and passes on to the next face every time: transient in
+    //   simulation. The paper calls every convex edge in-stable a priori, and
+    //   the classifier keeps the paper's class.
+    // - E14b, E45, V124: runs that the simulator does not follow to the end
+    //   (an end wedged in a corner and dragged along it; at V124 the end goes
+    //   on into E14 or E24 depending on the arrival), so the probe cannot
+    //   settle the class there.
+    let known = ["E23", "E14b", "E45", "V124"];
+    let mut checked = 0;
+    for (name, g, p) in &rows {
+        if let Some(class) = p.class {
+            if !known.contains(&name.as_str()) {
+                assert_eq!(class, *g, "{name}: probed {class:?}, geometric {g:?}: {:?}", p.arrivals);
+                checked += 1;
+            }
+        }
+    }
+    // The features the gripper can reach: all but those inside the bores.
+    assert!(checked >= 50, "only {checked} features probed");
+    for (name, g, p) in &rows {
+        let mark = if p.class == Some(*g) {
+            "  "
+        } else if p.class.is_none() {
+            "--"
+        } else {
+            "XX"
+        };
+        let outcomes: Vec<String> = p
+            .arrivals
+            .iter()
+            .map(|a| {
+                let mut o = a.outcomes.clone();
+                o.sort();
+                o.dedup();
+                format!("{}: {}", a.face, o.join(" "))
+            })
+            .collect();
+        eprintln!("{mark} {name:10} geometric {:?} probed {:?}  {}", g, p.class, outcomes.join(" | "));
+    }
+}
