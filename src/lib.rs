@@ -12,6 +12,7 @@
 pub mod cli;
 pub mod contact;
 pub mod dlo;
+pub mod exec;
 pub mod io;
 pub mod pbd;
 pub mod render;

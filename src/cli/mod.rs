@@ -4,6 +4,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod exec;
 pub mod rod;
 pub mod scene;
 
@@ -23,6 +24,8 @@ pub enum Command {
     Scene(scene::SceneArgs),
     /// The cable on its own: cantilever equilibrium, EI calibration.
     Rod(rod::RodArgs),
+    /// Run a task program open loop in a perturbed world.
+    Exec(exec::ExecArgs),
 }
 
 /// Everything a command can fail with; each carries its exit status.
@@ -45,6 +48,9 @@ pub enum CliError {
         /// What was wrong.
         source: crate::sim::SimError,
     },
+    /// A program that cannot be executed (bad input).
+    #[error(transparent)]
+    Exec(#[from] crate::exec::ExecError),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
@@ -58,7 +64,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Write { .. } | CliError::Solver { .. } => 1,
-            CliError::Scene(_) | CliError::Rod { .. } => 2,
+            CliError::Scene(_) | CliError::Rod { .. } | CliError::Exec(_) => 2,
         }
     }
 }
@@ -68,5 +74,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Scene(args) => scene::run(args),
         Command::Rod(args) => rod::run(args),
+        Command::Exec(args) => exec::run(args),
     }
 }

@@ -1,0 +1,131 @@
+//! `dlonet exec SCENE PROGRAM [--task T] [--seed S] [--level X] [--json]`:
+//! runs a task program open loop in the scene perturbed by its uncertainty
+//! model scaled by X (0: the nominal world).
+//!
+//! The exit status is 0 when the program ran, whether or not the goal was
+//! reached (`success` says which); 2 for bad input.
+
+use std::path::PathBuf;
+
+use super::CliError;
+use crate::exec::{run_program, ExecError, ExecOptions, ExecReport, SceneSource};
+use crate::pbd::Program;
+
+/// Arguments of `dlonet exec`.
+#[derive(Debug, clap::Args)]
+pub struct ExecArgs {
+    /// The scene file (TOML).
+    pub scene: PathBuf,
+    /// The program file (JSON, as `dlonet teach` writes it).
+    pub program: PathBuf,
+    /// The task the program must be for (default: the program's own).
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Seed of the world's perturbation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Uncertainty level X: the scene's model scaled by X (0: nominal).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub level: f64,
+    /// Let `nop` steps check nothing (default: each checks its situation).
+    #[arg(long)]
+    pub no_verify_nops: bool,
+    /// Print JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The report as a table for people.
+pub fn report_text(r: &ExecReport) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let p = &r.perturbation;
+    let _ = writeln!(o, "exec {} task {}: level {}, seed {}", r.scene, r.task, r.level, r.seed);
+    let t = p.environment_translation;
+    let q = p.environment_rotation.map(f64::to_degrees);
+    let _ = writeln!(
+        o,
+        "  world: environment moved ({:.2}, {:.2}, {:.2}) mm, turned ({:.2}, {:.2}, {:.2}) deg; EI x {:.3}; mu {:.3};",
+        t[0] * 1e3,
+        t[1] * 1e3,
+        t[2] * 1e3,
+        q[0],
+        q[1],
+        q[2],
+        p.bending_stiffness_factor,
+        p.friction
+    );
+    let k = p.rest_curvature_offset;
+    let tilt = nalgebra::Vector3::from(p.grip_tilt).norm().to_degrees();
+    let _ = writeln!(
+        o,
+        "         rest curvature + ({:.2}, {:.2}) 1/m; grip {:+.2} mm along the cable, tilted {:.2} deg",
+        k[0],
+        k[1],
+        p.grip_distance_offset * 1e3,
+        tilt
+    );
+    let _ = writeln!(
+        o,
+        "\n  {:>2}  {:<5} {:<13} {:<40} {:<40} {:>8}  status",
+        "#", "cmd", "transition", "expected", "observed", "dist m"
+    );
+    for s in &r.steps {
+        let cmd = serde_json::to_value(s.command).ok().and_then(|v| v.as_str().map(str::to_string));
+        let _ = writeln!(
+            o,
+            "  {:>2}  {:<5} {:<13} {:<40} {:<40} {:>8.4}  {}",
+            s.index,
+            cmd.unwrap_or_default(),
+            s.transition.map_or("-", |t| t.as_str()),
+            s.expected_situation,
+            s.observed_situation,
+            s.distance_m,
+            s.status
+        );
+        if !s.passed.is_empty() {
+            let _ = writeln!(o, "      passed {}", s.passed.join(", "));
+        }
+    }
+    let _ = writeln!(o, "\n  final situation: {}", r.final_situation);
+    let _ = writeln!(
+        o,
+        "  motion {:.4} m, robot time {:.1} s, wall {:.2} s",
+        r.motion_length_m, r.robot_time_s, r.wall_seconds
+    );
+    match &r.failure {
+        None => {
+            let _ = writeln!(o, "  success: the goal of task {} holds", r.task);
+        }
+        Some(f) => {
+            let at = f.step.map_or(String::new(), |i| format!(" at step {i}"));
+            let _ = writeln!(o, "  failure{at}: {}: {}", f.cause.as_str(), f.message);
+        }
+    }
+    o
+}
+
+/// Runs `dlonet exec`.
+pub fn run(args: ExecArgs) -> Result<(), CliError> {
+    if !(args.level.is_finite() && args.level >= 0.0) {
+        return Err(ExecError::Argument {
+            name: "--level",
+            value: args.level.to_string(),
+            expected: "a finite uncertainty level >= 0",
+        }
+        .into());
+    }
+    let source = SceneSource::load(&args.scene).map_err(ExecError::from)?;
+    let file = args.program.display().to_string();
+    let program = Program::load(&args.program).map_err(ExecError::from)?;
+    crate::exec::check_program(source.nominal(), &program, &file, args.task.as_deref())
+        .map_err(ExecError::from)?;
+    let opts = ExecOptions { verify_nops: !args.no_verify_nops, ..ExecOptions::default() };
+    let report = run_program(&source, &program, &file, args.level, args.seed, &opts)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+    } else {
+        print!("{}", report_text(&report));
+    }
+    Ok(())
+}

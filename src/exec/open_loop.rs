@@ -1,0 +1,487 @@
+//! Open-loop execution of a task program: the paper's own system (§6) and
+//! the baseline the net must beat.
+//!
+//! The robot starts at the program's start pose (the cable settled there)
+//! and runs the steps in order, with no feedback but each step's own stop
+//! condition, as the paper's sensors give it:
+//! - a `move` with a fixed distance (a transfer) travels that distance; its
+//!   situation is recorded, not checked;
+//! - any other `move` is a guarded move along the step's direction that
+//!   stops only on the step's expected transition: the manipulated part of
+//!   the situation (gripper to manipulated end) equal to the step's target,
+//!   and every transient or in-stable state of the target (or the step's
+//!   `passed` list, when given) passed on the way, in order. A target with
+//!   such a state is Fig. 7's row of a transient or spontaneous transition:
+//!   the guarded move cannot stop in it, so it stops in the stable
+//!   situation after it, which the following `nop` names. Another stable
+//!   situation met first does not stop the robot (its sensors wait for the
+//!   expected transition): the move goes on in the same direction. The
+//!   maximal distance reached without the transition is the failure
+//!   "transition not observed";
+//! - a `nop` moves nothing and, with [`ExecOptions::verify_nops`] (the
+//!   default), checks that the situation is its target ("unexpected
+//!   situation" otherwise): it is the stable situation the preceding
+//!   transition was to end in, the one point where the program states the
+//!   situation without a motion to observe it by;
+//! - `open` ends the program (the gripper is not simulated opening: the
+//!   goal is checked with the cable still held).
+//!
+//! The first failing step stops the run. The run succeeds when the task's
+//! goal holds at the end, however it ended.
+//!
+//! Robot time is modelled with a nominal speed for force-guarded motion,
+//! [`ROBOT_SPEED`], and turn rate, [`ROBOT_TURN_RATE_DEG`]: each motion
+//! takes the longer of its translation and rotation times.
+
+use std::time::Instant;
+
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use super::perturb::{Perturbation, PerturbedWorld, SceneSource};
+use super::ExecError;
+use crate::contact::{classify, ContactSituation, ContactState, Stability, TransitionClass};
+use crate::dlo::CableEnd;
+use crate::pbd::{Command, Program, ProgramError, ProgramStep};
+use crate::scene::Scene;
+use crate::sim::StepStatus;
+use crate::skills::{motion_direction, GuardSettings, MotionPrimitive, MoveOutcome, MoveStatus, Slope};
+
+/// Nominal gripper speed of a guarded move, m/s (force-guarded motion in
+/// contact, a typical industrial setting).
+pub const ROBOT_SPEED: f64 = 0.02;
+
+/// Nominal gripper turn rate, degrees per second.
+pub const ROBOT_TURN_RATE_DEG: f64 = 30.0;
+
+/// How the open-loop executor runs a program.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ExecOptions {
+    /// The guarded-move controller (increment, force limit).
+    pub guard: GuardSettings,
+    /// Check every `nop`'s situation (see the module documentation).
+    pub verify_nops: bool,
+}
+
+impl Default for ExecOptions {
+    fn default() -> Self {
+        ExecOptions { guard: GuardSettings::default(), verify_nops: true }
+    }
+}
+
+/// Why a run did not reach its goal, or why a step stopped it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureCause {
+    /// The cable found no equilibrium at the start pose, or the gripper
+    /// collides there.
+    StartFailed,
+    /// A guarded move reached its maximal distance without its expected
+    /// transition.
+    TransitionNotObserved,
+    /// A `nop` found another situation than its target.
+    UnexpectedSituation,
+    /// The gripper force crossed the guard's limit.
+    WrenchLimit,
+    /// The gripper's collision sphere would touch the environment.
+    GripperCollision,
+    /// The simulator could not follow (no convergence, non-finite numbers).
+    SimulationFailed,
+    /// Every step ran, but the goal does not hold.
+    GoalNotReached,
+}
+
+impl FailureCause {
+    /// The cause in words, as reports and tables print it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FailureCause::StartFailed => "start failed",
+            FailureCause::TransitionNotObserved => "transition not observed",
+            FailureCause::UnexpectedSituation => "unexpected situation",
+            FailureCause::WrenchLimit => "wrench limit",
+            FailureCause::GripperCollision => "gripper collision",
+            FailureCause::SimulationFailed => "simulation failed",
+            FailureCause::GoalNotReached => "goal not reached",
+        }
+    }
+}
+
+/// A failure: where and why.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Failure {
+    /// The program step (index into `steps`), None for the start and the goal.
+    pub step: Option<usize>,
+    /// The cause.
+    pub cause: FailureCause,
+    /// What was expected and what happened, for people.
+    pub message: String,
+}
+
+/// What one program step did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Index of the step in the program.
+    pub index: usize,
+    /// The robot command.
+    pub command: Command,
+    /// The program's transition class for the step.
+    pub transition: Option<TransitionClass>,
+    /// The class of what happened (from the situations before and after and
+    /// the states passed); None for `nop` and `open`.
+    pub observed_transition: Option<TransitionClass>,
+    /// The program's target situation (the manipulated part).
+    pub expected_situation: String,
+    /// The manipulated part of the situation after the step, ASCII notation.
+    pub observed_situation: String,
+    /// The transient and in-stable states passed during the step.
+    pub passed: Vec<String>,
+    /// Gripper travel along the step's direction, m (what its minimal and
+    /// maximal distances refer to).
+    pub distance_m: f64,
+    /// Length of the gripper's path, m.
+    pub path_m: f64,
+    /// Largest gripper force during the step, N.
+    pub max_force_n: f64,
+    /// Modelled robot time of the step, s.
+    pub robot_time_s: f64,
+    /// How the last guarded move of the step stopped (None for `nop`, `open`).
+    pub move_status: Option<MoveStatus>,
+    /// `ok`, or the step's failure cause.
+    pub status: String,
+}
+
+/// The result of running a program open loop in a perturbed world: the
+/// keys of DESIGN §12 for `exec` and the cause of failure.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExecReport {
+    /// The scene's name.
+    pub scene: String,
+    /// The task's name.
+    pub task: String,
+    /// The uncertainty level X.
+    pub level: f64,
+    /// The seed of the perturbation.
+    pub seed: u64,
+    /// The world's perturbation.
+    pub perturbation: Perturbation,
+    /// Whether the task's goal holds at the end.
+    pub success: bool,
+    /// The contact situation at the end, V_S to V_E, ASCII notation.
+    pub final_situation: String,
+    /// Its manipulated part (gripper to manipulated end), as programs write it.
+    pub final_part: String,
+    /// The steps run, in order (the run stops at the first failing one).
+    pub steps: Vec<StepRecord>,
+    /// Gripper path length over all steps, m.
+    pub motion_length_m: f64,
+    /// Modelled robot time over all steps, s.
+    pub robot_time_s: f64,
+    /// Why the goal was not reached (None on success).
+    pub failure: Option<Failure>,
+    /// The step failure that stopped the run, if one did (also on success:
+    /// the goal may already hold when a last transfer trips the force limit).
+    pub stopped_by: Option<Failure>,
+    /// Wall time of the whole run (world building included), s.
+    pub wall_seconds: f64,
+}
+
+/// Checks that `program` (read from `file`) is for `scene` and, when given,
+/// `task`, with a grip on the cable.
+pub fn check_program(
+    scene: &Scene,
+    program: &Program,
+    file: &str,
+    task: Option<&str>,
+) -> Result<(), ProgramError> {
+    let bad = |field: &str, expected: String| ProgramError::Invalid {
+        file: file.to_string(),
+        field: field.to_string(),
+        expected,
+    };
+    if program.scene != scene.name() {
+        return Err(bad(
+            "scene",
+            format!("\"{}\" (the scene's name), found \"{}\"", scene.name(), program.scene),
+        ));
+    }
+    if let Some(t) = task {
+        if program.task != t {
+            return Err(bad("task", format!("\"{t}\" (--task), found \"{}\"", program.task)));
+        }
+    }
+    if scene.task(&program.task).is_none() {
+        let names: Vec<&str> = scene.tasks().iter().map(|t| t.name.as_str()).collect();
+        return Err(bad(
+            "task",
+            format!("one of the scene's tasks ({}), found \"{}\"", names.join(", "), program.task),
+        ));
+    }
+    let length = scene.cable().length;
+    if program.grip.distance > length {
+        return Err(bad("grip.distance", format!("at most the cable's length {length} m")));
+    }
+    Ok(())
+}
+
+/// Reads a situation of a program (already validated) and keeps its
+/// manipulated part, so that a whole situation and a part compare alike.
+fn target_part(text: &str, end: CableEnd) -> Vec<ContactState> {
+    text.parse::<ContactSituation>().map(|s| s.manipulated_part(end).to_vec()).unwrap_or_default()
+}
+
+fn ascii(states: &[ContactState]) -> String {
+    states.iter().map(ToString::to_string).collect::<Vec<_>>().join(" & ")
+}
+
+/// Whether `needle` occurs in `hay` in order (not necessarily adjacent).
+fn is_subsequence(needle: &[ContactState], hay: &[ContactState]) -> bool {
+    let mut it = hay.iter();
+    needle.iter().all(|n| it.any(|h| h == n))
+}
+
+/// The step's own bookkeeping while it runs.
+struct StepRun {
+    passed: Vec<ContactState>,
+    distance: f64,
+    path: f64,
+    max_force: f64,
+    status: Option<MoveStatus>,
+}
+
+impl StepRun {
+    fn new() -> Self {
+        StepRun { passed: Vec::new(), distance: 0.0, path: 0.0, max_force: 0.0, status: None }
+    }
+
+    fn add(&mut self, o: &MoveOutcome, from: &Isometry3<f64>, to: &Isometry3<f64>) {
+        for s in &o.passed {
+            if self.passed.last() != Some(s) {
+                self.passed.push(s.clone());
+            }
+        }
+        self.distance += o.distance;
+        self.path += (to.translation.vector - from.translation.vector).norm();
+        let f = o.wrench_trace.iter().map(|w| w.wrench.force.norm()).fold(0.0, f64::max);
+        self.max_force = self.max_force.max(f);
+        self.status = Some(o.status);
+    }
+}
+
+/// The failure of a guarded move that stopped for another reason than its
+/// transition (or, for a transfer, its distance).
+fn move_failure(o: &MoveOutcome, limit: f64) -> (FailureCause, String) {
+    match o.status {
+        MoveStatus::WrenchLimit => {
+            (FailureCause::WrenchLimit, format!("gripper force above {limit} N after {:.4} m", o.distance))
+        }
+        MoveStatus::SimulationFailed if o.sim_status == StepStatus::GripperCollision => (
+            FailureCause::GripperCollision,
+            format!("the gripper touches the environment after {:.4} m", o.distance),
+        ),
+        _ => (
+            FailureCause::SimulationFailed,
+            format!("simulator: {:?} after {:.4} m", o.sim_status, o.distance),
+        ),
+    }
+}
+
+/// Runs one `move`; Err(failure) when it does not do what the step says.
+fn run_move(
+    pw: &mut PerturbedWorld,
+    step: &ProgramStep,
+    index: usize,
+    file: &str,
+    opts: &ExecOptions,
+    run: &mut StepRun,
+) -> Result<Option<(FailureCause, String)>, ExecError> {
+    let step_err = |source| ExecError::Step { file: file.to_string(), step: index, source };
+    let Some(primitive) = step.primitive() else { return Ok(None) };
+    let end = pw.world.model.grip.end;
+    if primitive.fixed_distance.is_some() {
+        let from = pw.gripper_pose();
+        let o = pw.guarded_move(&primitive, &opts.guard).map_err(step_err)?;
+        run.add(&o, &from, &pw.gripper_pose());
+        return Ok((o.status != MoveStatus::Transferred).then(|| move_failure(&o, opts.guard.force_limit)));
+    }
+    let target = target_part(&step.situation, end);
+    let required: Vec<ContactState> = if step.passed.is_empty() {
+        target.iter().filter(|s| s.stability() != Stability::Stable).cloned().collect()
+    } else {
+        step.passed.iter().filter_map(|s| s.parse().ok()).collect()
+    };
+    let final_target = target.iter().all(|s| s.stability() == Stability::Stable).then_some(&target);
+    // The direction is fixed when the move starts (a slope along a face is
+    // the face met there); a move resumed past another situation keeps it.
+    let direction = motion_direction(&pw.world, &primitive).map_err(step_err)?;
+    loop {
+        let rest = primitive.max_distance - run.distance;
+        if rest <= 1e-9 {
+            break;
+        }
+        let chunk = MotionPrimitive {
+            direction,
+            slope: Slope::None,
+            orientation: primitive.orientation,
+            min_distance: (primitive.min_distance - run.distance).max(0.0),
+            max_distance: rest,
+            fixed_distance: None,
+        };
+        let from = pw.gripper_pose();
+        let o = pw.guarded_move(&chunk, &opts.guard).map_err(step_err)?;
+        run.add(&o, &from, &pw.gripper_pose());
+        match o.status {
+            MoveStatus::SituationChanged | MoveStatus::Transferred => {
+                let part = o.situation.manipulated_part(end);
+                let reached = is_subsequence(&required, &run.passed)
+                    && final_target.is_none_or(|t| part == t.as_slice());
+                if reached {
+                    return Ok(None);
+                }
+                if o.distance <= 0.0 {
+                    break;
+                }
+            }
+            MoveStatus::MaxDistance => break,
+            _ => return Ok(Some(move_failure(&o, opts.guard.force_limit))),
+        }
+    }
+    let part = ascii(classify(&pw.world.env, &pw.world.model, &pw.world.state).manipulated_part(end));
+    Ok(Some((
+        FailureCause::TransitionNotObserved,
+        format!(
+            "expected {} within {} m{}, at the end {part}",
+            step.situation,
+            primitive.max_distance,
+            if required.is_empty() { String::new() } else { format!(" passing {}", ascii(&required)) }
+        ),
+    )))
+}
+
+/// Runs `program` open loop in `pw` (see the module documentation). The
+/// world's cable is at the program's start pose, not yet settled.
+/// `file` names the program in errors.
+pub fn execute(
+    pw: &mut PerturbedWorld,
+    program: &Program,
+    file: &str,
+    opts: &ExecOptions,
+) -> Result<(Vec<StepRecord>, Option<Failure>), ExecError> {
+    let end = pw.world.model.grip.end;
+    let part_now = |pw: &PerturbedWorld| {
+        classify(&pw.world.env, &pw.world.model, &pw.world.state).manipulated_part(end).to_vec()
+    };
+    let start = program.start.to_isometry();
+    let report = pw.move_gripper(&start).map_err(|e| ExecError::Perturb(e.into()))?;
+    if report.status != StepStatus::Converged {
+        let failure = Failure {
+            step: None,
+            cause: FailureCause::StartFailed,
+            message: format!("settling at the start pose: {:?}", report.status),
+        };
+        return Ok((Vec::new(), Some(failure)));
+    }
+    let mut records = Vec::with_capacity(program.steps.len());
+    for (index, step) in program.steps.iter().enumerate() {
+        let before_pose = pw.gripper_pose();
+        let before = part_now(pw);
+        let mut run = StepRun::new();
+        let failed = match step.command {
+            Command::Move => run_move(pw, step, index, file, opts, &mut run)?,
+            Command::Nop => {
+                let target = target_part(&step.situation, end);
+                (opts.verify_nops && before != target).then(|| {
+                    (
+                        FailureCause::UnexpectedSituation,
+                        format!("expected {}, found {}", step.situation, ascii(&before)),
+                    )
+                })
+            }
+            Command::Open => None,
+        };
+        let after_pose = pw.gripper_pose();
+        let after = part_now(pw);
+        let observed_transition = (step.command == Command::Move).then(|| {
+            let sit = |s: &[ContactState]| ContactSituation::new(s.to_vec()).ok();
+            match (sit(&before), sit(&after)) {
+                (Some(a), Some(b)) => Some(TransitionClass::between(&a, &b, &run.passed)),
+                _ => None,
+            }
+        });
+        let angle = (before_pose.rotation.inverse() * after_pose.rotation).angle().to_degrees();
+        records.push(StepRecord {
+            index,
+            command: step.command,
+            transition: step.transition,
+            observed_transition: observed_transition.flatten(),
+            expected_situation: step.situation.clone(),
+            observed_situation: ascii(&after),
+            passed: run.passed.iter().map(ToString::to_string).collect(),
+            distance_m: run.distance,
+            path_m: run.path,
+            max_force_n: run.max_force,
+            robot_time_s: (run.path / ROBOT_SPEED).max(angle / ROBOT_TURN_RATE_DEG),
+            move_status: run.status,
+            status: failed.as_ref().map_or("ok", |(c, _)| c.as_str()).to_string(),
+        });
+        if let Some((cause, message)) = failed {
+            return Ok((records, Some(Failure { step: Some(index), cause, message })));
+        }
+        if step.command == Command::Open {
+            break;
+        }
+    }
+    Ok((records, None))
+}
+
+/// Runs `program` (read from `file`) open loop in the world of (`level`,
+/// `seed`) built from `source`, and reports. The program must fit the scene
+/// ([`check_program`]).
+pub fn run_program(
+    source: &SceneSource,
+    program: &Program,
+    file: &str,
+    level: f64,
+    seed: u64,
+    opts: &ExecOptions,
+) -> Result<ExecReport, ExecError> {
+    let clock = Instant::now();
+    check_program(source.nominal(), program, file, None)?;
+    let start = program.start.to_isometry();
+    let mut pw = source.perturbed_world(program.grip, &start, level, seed)?;
+    let (steps, stopped_by) = execute(&mut pw, program, file, opts)?;
+    let situation = classify(&pw.world.env, &pw.world.model, &pw.world.state);
+    // check_program made sure the task exists.
+    let success = pw.goal_holds(&program.task).unwrap_or(false);
+    let failure = match (&stopped_by, success) {
+        (_, true) => None,
+        (Some(f), false) => Some(f.clone()),
+        (None, false) => {
+            let end = pw.world.env.task(&program.task).map_or(pw.world.model.grip.end, |t| t.goal.end());
+            let (tip, _) = pw.end_point(end);
+            Some(Failure {
+                step: None,
+                cause: FailureCause::GoalNotReached,
+                message: format!(
+                    "every step ran; the goal does not hold with the end at {:.4?} m",
+                    tip.coords.as_slice()
+                ),
+            })
+        }
+    };
+    Ok(ExecReport {
+        scene: source.nominal().name().to_string(),
+        task: program.task.clone(),
+        level,
+        seed,
+        perturbation: pw.perturbation.clone(),
+        success,
+        final_situation: situation.to_ascii(),
+        final_part: ascii(situation.manipulated_part(pw.world.model.grip.end)),
+        motion_length_m: steps.iter().map(|s| s.path_m).sum(),
+        robot_time_s: steps.iter().map(|s| s.robot_time_s).sum(),
+        steps,
+        failure,
+        stopped_by,
+        wall_seconds: clock.elapsed().as_secs_f64(),
+    })
+}
