@@ -135,6 +135,9 @@ pub struct StepRecord {
     pub observed_situation: String,
     /// The transient and in-stable states passed during the step.
     pub passed: Vec<String>,
+    /// Other stable situations a guarded move met before its expected one
+    /// (it went on through them), manipulated parts in ASCII notation.
+    pub went_past: Vec<String>,
     /// Gripper travel along the step's direction, m (what its minimal and
     /// maximal distances refer to).
     pub distance_m: f64,
@@ -170,6 +173,8 @@ pub struct ExecReport {
     pub final_situation: String,
     /// Its manipulated part (gripper to manipulated end), as programs write it.
     pub final_part: String,
+    /// Where the cable end the goal concerns is at the end, m (world).
+    pub end_position_m: [f64; 3],
     /// The steps run, in order (the run stops at the first failing one).
     pub steps: Vec<StepRecord>,
     /// Gripper path length over all steps, m.
@@ -242,6 +247,7 @@ fn is_subsequence(needle: &[ContactState], hay: &[ContactState]) -> bool {
 /// The step's own bookkeeping while it runs.
 struct StepRun {
     passed: Vec<ContactState>,
+    went_past: Vec<String>,
     distance: f64,
     path: f64,
     max_force: f64,
@@ -250,7 +256,14 @@ struct StepRun {
 
 impl StepRun {
     fn new() -> Self {
-        StepRun { passed: Vec::new(), distance: 0.0, path: 0.0, max_force: 0.0, status: None }
+        StepRun {
+            passed: Vec::new(),
+            went_past: Vec::new(),
+            distance: 0.0,
+            path: 0.0,
+            max_force: 0.0,
+            status: None,
+        }
     }
 
     fn add(&mut self, o: &MoveOutcome, from: &Isometry3<f64>, to: &Isometry3<f64>) {
@@ -268,20 +281,16 @@ impl StepRun {
 }
 
 /// The failure of a guarded move that stopped for another reason than its
-/// transition (or, for a transfer, its distance).
-fn move_failure(o: &MoveOutcome, limit: f64) -> (FailureCause, String) {
+/// transition (or, for a transfer, its distance), `done` (m) into the step.
+fn move_failure(o: &MoveOutcome, limit: f64, done: f64) -> (FailureCause, String) {
     match o.status {
         MoveStatus::WrenchLimit => {
-            (FailureCause::WrenchLimit, format!("gripper force above {limit} N after {:.4} m", o.distance))
+            (FailureCause::WrenchLimit, format!("gripper force above {limit} N after {done:.4} m"))
         }
-        MoveStatus::SimulationFailed if o.sim_status == StepStatus::GripperCollision => (
-            FailureCause::GripperCollision,
-            format!("the gripper touches the environment after {:.4} m", o.distance),
-        ),
-        _ => (
-            FailureCause::SimulationFailed,
-            format!("simulator: {:?} after {:.4} m", o.sim_status, o.distance),
-        ),
+        MoveStatus::SimulationFailed if o.sim_status == StepStatus::GripperCollision => {
+            (FailureCause::GripperCollision, format!("the gripper touches the environment after {done:.4} m"))
+        }
+        _ => (FailureCause::SimulationFailed, format!("simulator: {:?} after {done:.4} m", o.sim_status)),
     }
 }
 
@@ -301,7 +310,8 @@ fn run_move(
         let from = pw.gripper_pose();
         let o = pw.guarded_move(&primitive, &opts.guard).map_err(step_err)?;
         run.add(&o, &from, &pw.gripper_pose());
-        return Ok((o.status != MoveStatus::Transferred).then(|| move_failure(&o, opts.guard.force_limit)));
+        return Ok((o.status != MoveStatus::Transferred)
+            .then(|| move_failure(&o, opts.guard.force_limit, run.distance)));
     }
     let target = target_part(&step.situation, end);
     let required: Vec<ContactState> = if step.passed.is_empty() {
@@ -337,12 +347,13 @@ fn run_move(
                 if reached {
                     return Ok(None);
                 }
+                run.went_past.push(ascii(part));
                 if o.distance <= 0.0 {
                     break;
                 }
             }
             MoveStatus::MaxDistance => break,
-            _ => return Ok(Some(move_failure(&o, opts.guard.force_limit))),
+            _ => return Ok(Some(move_failure(&o, opts.guard.force_limit, run.distance))),
         }
     }
     let part = ascii(classify(&pw.world.env, &pw.world.model, &pw.world.state).manipulated_part(end));
@@ -416,6 +427,7 @@ pub fn execute(
             expected_situation: step.situation.clone(),
             observed_situation: ascii(&after),
             passed: run.passed.iter().map(ToString::to_string).collect(),
+            went_past: run.went_past.clone(),
             distance_m: run.distance,
             path_m: run.path,
             max_force_n: run.max_force,
@@ -452,21 +464,19 @@ pub fn run_program(
     let situation = classify(&pw.world.env, &pw.world.model, &pw.world.state);
     // check_program made sure the task exists.
     let success = pw.goal_holds(&program.task).unwrap_or(false);
+    let goal_end = pw.world.env.task(&program.task).map_or(pw.world.model.grip.end, |t| t.goal.end());
+    let (tip, _) = pw.end_point(goal_end);
     let failure = match (&stopped_by, success) {
         (_, true) => None,
         (Some(f), false) => Some(f.clone()),
-        (None, false) => {
-            let end = pw.world.env.task(&program.task).map_or(pw.world.model.grip.end, |t| t.goal.end());
-            let (tip, _) = pw.end_point(end);
-            Some(Failure {
-                step: None,
-                cause: FailureCause::GoalNotReached,
-                message: format!(
-                    "every step ran; the goal does not hold with the end at {:.4?} m",
-                    tip.coords.as_slice()
-                ),
-            })
-        }
+        (None, false) => Some(Failure {
+            step: None,
+            cause: FailureCause::GoalNotReached,
+            message: format!(
+                "every step ran; the goal does not hold with the end at {:.4?} m",
+                tip.coords.as_slice()
+            ),
+        }),
     };
     Ok(ExecReport {
         scene: source.nominal().name().to_string(),
@@ -477,6 +487,7 @@ pub fn run_program(
         success,
         final_situation: situation.to_ascii(),
         final_part: ascii(situation.manipulated_part(pw.world.model.grip.end)),
+        end_position_m: tip.coords.into(),
         motion_length_m: steps.iter().map(|s| s.path_m).sum(),
         robot_time_s: steps.iter().map(|s| s.robot_time_s).sum(),
         steps,

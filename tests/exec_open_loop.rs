@@ -1,0 +1,310 @@
+//! Open-loop execution end to end (`dlonet exec`): the paper's Fig. 7
+//! programs reach goals A and B in the nominal world, checked against the
+//! bores' geometry as DESIGN §6 gives it; the observed transition classes
+//! are Fig. 7's; a wrong expectation fails as "transition not observed" at
+//! its step; a guarded move goes on through a situation it does not expect;
+//! a `nop` checks its situation; bad input exits 2 naming file and field.
+//!
+//! The fixtures tests/data/program_{a,b}_fig7.json are written by hand after
+//! tests/paper_example.rs (the motions this simulator executes): Fig. 7's
+//! rows with the situations the simulator produces. The turn of sub-task B
+//! toward E34 is a transfer whose shift and orientation were computed once
+//! from the nominal end position after the +y transfer, as the paper test
+//! computes it (orientation roll 0, pitch 20, yaw 18 degrees).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::Value;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scene() -> String {
+    root().join("scenes/paper_block/scene.toml").display().to_string()
+}
+
+fn fixture(name: &str) -> PathBuf {
+    root().join("tests/data").join(name)
+}
+
+fn dlonet(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dlonet")).args(args).output().expect("binary runs")
+}
+
+fn exec_json(program: &Path, extra: &[&str]) -> Value {
+    let p = program.display().to_string();
+    let s = scene();
+    let mut args = vec!["exec", s.as_str(), p.as_str(), "--json"];
+    args.extend_from_slice(extra);
+    let out = dlonet(&args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+/// A fixture changed by `edit`, written to a temporary file.
+fn variant(name: &str, tag: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture(name)).expect("fixture")).expect("JSON");
+    edit(&mut v);
+    let path = std::env::temp_dir().join(format!("dlonet_exec_{}_{tag}.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string_pretty(&v).expect("JSON")).expect("write");
+    path
+}
+
+fn position(v: &Value) -> [f64; 3] {
+    let a = v.as_array().expect("array");
+    [0, 1, 2].map(|i| a[i].as_f64().expect("number"))
+}
+
+/// Bore A (DESIGN §6): opening x in [-0.125, -0.105], z in [0, 0.012] in
+/// the wall plane y = 0.05, 0.04 deep in +y; goal A: V_S at least 10 mm in.
+fn in_bore_a(p: [f64; 3]) -> bool {
+    (-0.125..=-0.105).contains(&p[0]) && (0.0..=0.012).contains(&p[2]) && (0.06..=0.09).contains(&p[1])
+}
+
+/// Bore B: opening y in [0.035, 0.05], z in [0.0134, 0.0254] in the end
+/// wall x = 0.20, 0.06 deep in +x; goal B: V_E at least 10 mm in.
+fn in_bore_b(p: [f64; 3]) -> bool {
+    (0.035..=0.05).contains(&p[1]) && (0.0134..=0.0254).contains(&p[2]) && (0.21..=0.26).contains(&p[0])
+}
+
+/// Whether a situation's text has a transient or in-stable state: Fig. 7's
+/// rows of the transitions a guarded move passes through, not stops in.
+fn passes_through(situation: &Value) -> bool {
+    let text = situation.as_str().expect("situation text");
+    text.split(['&', '∧'])
+        .any(|state| state.trim().rsplit_once('^').is_some_and(|(_, c)| c.ends_with(['T', 'I'])))
+}
+
+fn steps(r: &Value) -> &Vec<Value> {
+    r["steps"].as_array().expect("steps")
+}
+
+/// Fig. 7's transition column for the moves whose situation the simulator
+/// reproduces (the last pushes of each table are checked by the goal).
+fn assert_fig7_transitions(r: &Value, expected: &[(usize, &str)]) {
+    for &(i, class) in expected {
+        let s = &steps(r)[i];
+        assert_eq!(s["transition"], class, "program step {i}");
+        assert_eq!(s["observed_transition"], class, "observed step {i}: {s}");
+    }
+}
+
+#[test]
+fn program_a_reaches_goal_a_in_the_nominal_world() {
+    let r = exec_json(&fixture("program_a_fig7.json"), &["--level", "0"]);
+    assert_eq!(r["success"], true, "{r:#}");
+    assert!(r["failure"].is_null());
+    assert!(in_bore_a(position(&r["end_position_m"])), "V_S at {}", r["end_position_m"]);
+    // Every step up to the final push did what the program says.
+    let s = steps(&r);
+    assert_eq!(s.len(), 8, "the run stops at the last push or at open");
+    for step in &s[..7] {
+        assert_eq!(step["status"], "ok", "{step}");
+        if !passes_through(&step["expected_situation"]) {
+            assert_eq!(step["observed_situation"], step["expected_situation"], "{step}");
+        }
+    }
+    assert_eq!(s[5]["passed"], serde_json::json!(["V_S/V148^I"]));
+    assert_fig7_transitions(
+        &r,
+        &[(1, "establishing"), (2, "transfer"), (3, "establishing"), (4, "transfer")],
+    );
+    assert_eq!(s[5]["observed_transition"], "spontaneous");
+    // The 2 cm push ends in the bore's corner: the force guard may stop it
+    // there, the goal already holds.
+    assert!(["ok", "wrench limit"].contains(&s[7]["status"].as_str().expect("status")));
+    // Motion length: the steps' own travels summed.
+    let total: f64 = s.iter().map(|x| x["path_m"].as_f64().expect("path")).sum();
+    assert!((r["motion_length_m"].as_f64().expect("length") - total).abs() < 1e-12);
+    assert!(total > 0.018 + 0.01 + 0.005 + 0.01 + 0.02);
+}
+
+#[test]
+fn program_b_reaches_goal_b_in_the_nominal_world() {
+    let r = exec_json(&fixture("program_b_fig7.json"), &[]);
+    assert_eq!(r["success"], true, "{r:#}");
+    assert!(in_bore_b(position(&r["end_position_m"])), "V_E at {}", r["end_position_m"]);
+    assert!(r["stopped_by"].is_null());
+    let s = steps(&r);
+    assert_eq!(s.len(), 12);
+    for step in s {
+        assert_eq!(step["status"], "ok", "{step}");
+        if step["command"] != "open" && !passes_through(&step["expected_situation"]) {
+            assert_eq!(step["observed_situation"], step["expected_situation"], "{step}");
+        }
+    }
+    assert_eq!(s[3]["passed"], serde_json::json!(["V_E/E12^T"]));
+    assert_eq!(s[5]["passed"], serde_json::json!(["V_E/E23^I"]));
+    assert_fig7_transitions(
+        &r,
+        &[
+            (1, "establishing"),
+            (2, "transfer"),
+            (3, "transient"),
+            (5, "spontaneous"),
+            (7, "establishing"),
+            (8, "transfer"),
+            (9, "transfer"),
+            (10, "transfer"),
+        ],
+    );
+    // Robot time: at least the travel at the nominal speed.
+    let length = r["motion_length_m"].as_f64().expect("length");
+    assert!(r["robot_time_s"].as_f64().expect("time") >= length / dlonet::exec::ROBOT_SPEED - 1e-9);
+    assert!(r["final_situation"].as_str().expect("text").ends_with("V_E/E34^S"));
+}
+
+#[test]
+fn a_wrong_expected_situation_is_a_transition_not_observed() {
+    // Step 7 moves +y into E34; expecting the wall F4 there instead, the
+    // move runs its whole 6 cm and reports that the transition was not seen.
+    let path = variant("program_b_fig7.json", "wrong", |v| {
+        v["steps"][7]["situation"] = "E/G & E/N & V_E/F4".into();
+    });
+    let r = exec_json(&path, &[]);
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(r["success"], false);
+    assert_eq!(r["failure"]["step"], 7);
+    assert_eq!(r["failure"]["cause"], "transition_not_observed");
+    let s = steps(&r);
+    assert_eq!(s.len(), 8, "the run stops at the failing step");
+    assert_eq!(s[7]["status"], "transition not observed");
+    assert!((s[7]["distance_m"].as_f64().expect("distance") - 0.06).abs() < 1e-9, "{}", s[7]);
+    // It went on through the situation the original program expected.
+    assert!(s[7]["went_past"].as_array().expect("list").contains(&"E/G & E/N & V_E/E34^S".into()));
+    // The text output names the cause too.
+    let path = variant("program_b_fig7.json", "wrong_text", |v| {
+        v["steps"][7]["situation"] = "E/G & E/N & V_E/F4".into();
+    });
+    let out = dlonet(&["exec", &scene(), &path.display().to_string()]);
+    let _ = std::fs::remove_file(&path);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("failure at step 7: transition not observed"), "{text}");
+}
+
+#[test]
+fn a_guarded_move_goes_on_through_a_situation_it_does_not_expect() {
+    // Sub-task B with the ramp and the plateau in one move: +x, 7 degrees up,
+    // expecting the in-stable E23. On the way the end comes to rest on F2
+    // (a stable situation this move does not expect); the move goes on,
+    // over E23 onto F3, which the next nop checks.
+    let path = variant("program_b_fig7.json", "merged", |v| {
+        let steps = v["steps"].as_array_mut().expect("steps");
+        steps[3]["situation"] = "E/G & E/N & V_E/E23^I".into();
+        steps[3]["transition"] = "spontaneous".into();
+        steps[3]["slope"] = serde_json::json!({ "degrees": 7.0 });
+        steps[3]["max_distance_m"] = 0.2.into();
+        steps.drain(4..6);
+    });
+    let r = exec_json(&path, &[]);
+    let _ = std::fs::remove_file(&path);
+    let s = steps(&r);
+    assert_eq!(s[3]["status"], "ok", "{}", s[3]);
+    assert_eq!(s[3]["went_past"], serde_json::json!(["E/G & E/N & V_E/F2"]));
+    assert_eq!(s[3]["passed"], serde_json::json!(["V_E/E12^T", "V_E/E23^I"]));
+    assert_eq!(s[4]["observed_situation"], "E/G & E/N & V_E/F3");
+    assert_eq!(r["success"], true, "{r:#}");
+}
+
+#[test]
+fn a_nop_checks_its_situation_unless_told_not_to() {
+    // Fig. 7 writes the situation after the snap as V_S/F1 ∧ E/F1 ∧ ...;
+    // this simulator's cable touches the bore's lintel edge instead. A nop
+    // expecting the paper's situation stops the run ...
+    let path = variant("program_a_fig7.json", "nop", |v| {
+        v["steps"][6]["situation"] = "V_S/F1 ∧ E/F1 ∧ E/N ∧ E/G".into();
+    });
+    let r = exec_json(&path, &[]);
+    assert_eq!(r["failure"]["step"], 6);
+    assert_eq!(r["failure"]["cause"], "unexpected_situation");
+    assert_eq!(r["success"], false);
+    // ... and checks nothing with --no-verify-nops: the push still reaches the goal.
+    let r = exec_json(&path, &["--no-verify-nops"]);
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(r["success"], true, "{r:#}");
+    assert_eq!(steps(&r)[6]["status"], "ok");
+}
+
+#[test]
+fn a_seed_and_level_give_one_run() {
+    let strip = |mut v: Value| {
+        v.as_object_mut().expect("object").remove("wall_seconds");
+        v
+    };
+    let a = strip(exec_json(&fixture("program_a_fig7.json"), &["--level", "1", "--seed", "11"]));
+    let b = strip(exec_json(&fixture("program_a_fig7.json"), &["--level", "1", "--seed", "11"]));
+    assert_eq!(a, b);
+    assert_eq!(a["level"], 1.0);
+    assert_eq!(a["seed"], 11);
+    let c = strip(exec_json(&fixture("program_a_fig7.json"), &["--level", "1", "--seed", "12"]));
+    assert_ne!(a["perturbation"], c["perturbation"]);
+}
+
+/// A change to a program's JSON.
+type Edit = Box<dyn FnOnce(&mut Value)>;
+
+/// Runs `dlonet exec` expecting exit status 2 with every one of `needles`
+/// in the message, and no panic.
+fn bad(args: &[&str], needles: &[&str]) {
+    let out = dlonet(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
+    }
+}
+
+#[test]
+fn bad_input_exits_2_naming_file_and_field() {
+    let s = scene();
+    let a = fixture("program_a_fig7.json").display().to_string();
+    // Missing files.
+    bad(&["exec", &s, "/nonexistent/program.json"], &["/nonexistent/program.json"]);
+    bad(&["exec", "/nonexistent/scene.toml", &a], &["/nonexistent/scene.toml"]);
+    // Malformed JSON: the line is named.
+    let broken = std::env::temp_dir().join(format!("dlonet_exec_{}_broken.json", std::process::id()));
+    let text = std::fs::read_to_string(&a).expect("fixture");
+    std::fs::write(&broken, text.replacen("\"steps\": [", "\"steps\": [,", 1)).expect("write");
+    let b = broken.display().to_string();
+    let line = text.lines().position(|l| l.contains("\"steps\": [")).expect("steps line") + 1;
+    bad(&["exec", &s, &b], &[&b, &format!(":{line}:")]);
+    let _ = std::fs::remove_file(&broken);
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        ("format", Box::new(|v| v["format"] = 2.into()), "format"),
+        ("scene", Box::new(|v| v["scene"] = "u_channel".into()), "scene"),
+        ("task", Box::new(|v| v["task"] = "C".into()), "task"),
+        (
+            "direction",
+            Box::new(|v| v["steps"][1]["direction"] = serde_json::json!([0.0, 0.0, -2.0])),
+            "steps[1].direction",
+        ),
+        ("grip", Box::new(|v| v["grip"]["distance"] = 0.5.into()), "grip.distance"),
+        (
+            "quaternion",
+            Box::new(|v| v["start"]["quaternion"] = serde_json::json!([1.0, 1.0, 0.0, 0.0])),
+            "start.quaternion",
+        ),
+        (
+            "missing",
+            Box::new(|v| {
+                v.as_object_mut().expect("object").remove("steps");
+            }),
+            "steps",
+        ),
+    ];
+    for (tag, edit, field) in cases {
+        let path = variant("program_a_fig7.json", tag, edit);
+        let p = path.display().to_string();
+        bad(&["exec", &s, &p], &[&p, field]);
+        let _ = std::fs::remove_file(&path);
+    }
+    // A program for another task than asked, and a bad level.
+    bad(&["exec", &s, &a, "--task", "B"], &[&a, "task"]);
+    bad(&["exec", &s, &a, "--level", "-1"], &["--level", "-1"]);
+    bad(&["exec", &s, &a, "--level", "NaN"], &["--level"]);
+}
