@@ -100,7 +100,7 @@ fn program_a_reaches_goal_a_in_the_nominal_world() {
     assert!(in_bore_a(position(&r["end_position_m"])), "V_S at {}", r["end_position_m"]);
     // Every step up to the final push did what the program says.
     let s = steps(&r);
-    assert_eq!(s.len(), 8, "the run stops at the last push or at open");
+    assert_eq!(s.len(), 9);
     for step in &s[..7] {
         assert_eq!(step["status"], "ok", "{step}");
         if !passes_through(&step["expected_situation"]) {
@@ -113,9 +113,10 @@ fn program_a_reaches_goal_a_in_the_nominal_world() {
         &[(1, "establishing"), (2, "transfer"), (3, "establishing"), (4, "transfer")],
     );
     assert_eq!(s[5]["observed_transition"], "spontaneous");
-    // The 2 cm push ends in the bore's corner: the force guard may stop it
-    // there, the goal already holds.
-    assert!(["ok", "wrench limit"].contains(&s[7]["status"].as_str().expect("status")));
+    // The 2 cm push ends in the bore's corner, where the force guard may
+    // end it: a transfer cut short by the guard is done.
+    assert_eq!(s[7]["status"], "ok");
+    assert!(r["stopped_by"].is_null());
     // Motion length: the steps' own travels summed.
     let total: f64 = s.iter().map(|x| x["path_m"].as_f64().expect("path")).sum();
     assert!((r["motion_length_m"].as_f64().expect("length") - total).abs() < 1e-12);
@@ -227,6 +228,24 @@ fn a_nop_checks_its_situation_unless_told_not_to() {
     let _ = std::fs::remove_file(&path);
     assert_eq!(r["success"], true, "{r:#}");
     assert_eq!(steps(&r)[6]["status"], "ok");
+}
+
+#[test]
+fn a_force_limit_trip_can_stop_the_run() {
+    // The final push of A runs into the bore's corner: the force guard trips
+    // before the 2 cm are done (the paper's lintel makes it a wedge).
+    let r = exec_json(&fixture("program_a_fig7.json"), &[]);
+    let push = &steps(&r)[7];
+    assert_eq!(push["move_status"], "wrench_limit");
+    assert!(push["distance_m"].as_f64().expect("distance") < 0.02);
+    assert!(push["max_force_n"].as_f64().expect("force") > 5.0);
+    // A robot that faults on the force limit stops there; the end is already
+    // in bore A, so the task still succeeds, and the stop is reported.
+    let strict = exec_json(&fixture("program_a_fig7.json"), &["--abort-on-force-limit"]);
+    assert_eq!(strict["success"], true);
+    assert!(strict["failure"].is_null());
+    assert_eq!(strict["stopped_by"]["cause"], "wrench_limit");
+    assert_eq!(strict["stopped_by"]["step"], 7);
 }
 
 #[test]

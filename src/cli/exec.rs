@@ -1,5 +1,6 @@
 //! `dlonet exec SCENE PROGRAM [--task T] [--seed S] [--level X] [--json]`:
-//! runs a task program open loop in the scene perturbed by its uncertainty
+//! runs a task program open loop (see [`crate::exec::open_loop`] for what
+//! each command does and when a step fails) in the scene perturbed by its uncertainty
 //! model scaled by X (0: the nominal world).
 //!
 //! The exit status is 0 when the program ran, whether or not the goal was
@@ -30,6 +31,10 @@ pub struct ExecArgs {
     /// Let `nop` steps check nothing (default: each checks its situation).
     #[arg(long)]
     pub no_verify_nops: bool,
+    /// Fail a step whenever the force guard trips (default: the guard ends
+    /// the motion and the step is judged by its situation).
+    #[arg(long)]
+    pub abort_on_force_limit: bool,
     /// Print JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -120,7 +125,11 @@ pub fn run(args: ExecArgs) -> Result<(), CliError> {
     let program = Program::load(&args.program).map_err(ExecError::from)?;
     crate::exec::check_program(source.nominal(), &program, &file, args.task.as_deref())
         .map_err(ExecError::from)?;
-    let opts = ExecOptions { verify_nops: !args.no_verify_nops, ..ExecOptions::default() };
+    let opts = ExecOptions {
+        verify_nops: !args.no_verify_nops,
+        abort_on_force_limit: args.abort_on_force_limit,
+        ..ExecOptions::default()
+    };
     let report = run_program(&source, &program, &file, args.level, args.seed, &opts)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());

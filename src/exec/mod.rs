@@ -4,12 +4,14 @@
 
 pub mod open_loop;
 pub mod perturb;
+pub mod stats;
 
 pub use open_loop::{
     check_program, execute, run_program, ExecOptions, ExecReport, Failure, FailureCause, StepRecord,
     ROBOT_SPEED, ROBOT_TURN_RATE_DEG,
 };
 pub use perturb::{PerturbError, Perturbation, PerturbedWorld, SceneSource, PERTURBATION_STREAM};
+pub use stats::wilson_interval;
 
 /// Why a program cannot be executed (bad input; a run that fails is an
 /// [`ExecReport`] with a [`Failure`], not an error).

@@ -61,11 +61,14 @@ pub struct ExecOptions {
     pub guard: GuardSettings,
     /// Check every `nop`'s situation (see the module documentation).
     pub verify_nops: bool,
+    /// Fail a step whenever the force guard trips (see the module
+    /// documentation); by default the guard only ends the motion.
+    pub abort_on_force_limit: bool,
 }
 
 impl Default for ExecOptions {
     fn default() -> Self {
-        ExecOptions { guard: GuardSettings::default(), verify_nops: true }
+        ExecOptions { guard: GuardSettings::default(), verify_nops: true, abort_on_force_limit: false }
     }
 }
 
@@ -310,8 +313,9 @@ fn run_move(
         let from = pw.gripper_pose();
         let o = pw.guarded_move(&primitive, &opts.guard).map_err(step_err)?;
         run.add(&o, &from, &pw.gripper_pose());
-        return Ok((o.status != MoveStatus::Transferred)
-            .then(|| move_failure(&o, opts.guard.force_limit, run.distance)));
+        let done = o.status == MoveStatus::Transferred
+            || (o.status == MoveStatus::WrenchLimit && !opts.abort_on_force_limit);
+        return Ok((!done).then(|| move_failure(&o, opts.guard.force_limit, run.distance)));
     }
     let target = target_part(&step.situation, end);
     let required: Vec<ContactState> = if step.passed.is_empty() {
@@ -339,11 +343,12 @@ fn run_move(
         let from = pw.gripper_pose();
         let o = pw.guarded_move(&chunk, &opts.guard).map_err(step_err)?;
         run.add(&o, &from, &pw.gripper_pose());
+        let part = o.situation.manipulated_part(end);
+        let reached =
+            is_subsequence(&required, &run.passed) && final_target.is_none_or(|t| part == t.as_slice());
         match o.status {
+            MoveStatus::WrenchLimit if reached && !opts.abort_on_force_limit => return Ok(None),
             MoveStatus::SituationChanged | MoveStatus::Transferred => {
-                let part = o.situation.manipulated_part(end);
-                let reached = is_subsequence(&required, &run.passed)
-                    && final_target.is_none_or(|t| part == t.as_slice());
                 if reached {
                     return Ok(None);
                 }
