@@ -297,7 +297,7 @@ fn move_failure(o: &MoveOutcome, limit: f64, done: f64) -> (FailureCause, String
     }
 }
 
-/// Runs one `move`; Err(failure) when it does not do what the step says.
+/// Runs one `move`; Some(failure) when it does not do what the step says.
 fn run_move(
     pw: &mut PerturbedWorld,
     step: &ProgramStep,
