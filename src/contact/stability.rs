@@ -40,7 +40,7 @@
 use super::state::Stability;
 
 /// What the critical angle depends on. SI units, angles in degrees.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StabilityParams {
     /// Coulomb friction coefficient μ between cable and environment.
     pub friction: f64,

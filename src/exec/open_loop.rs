@@ -40,7 +40,9 @@ use serde::Serialize;
 
 use super::perturb::{Perturbation, PerturbedWorld, SceneSource};
 use super::ExecError;
-use crate::contact::{classify, ContactSituation, ContactState, Stability, TransitionClass};
+use crate::contact::{
+    classify_with, ContactSituation, ContactState, Stability, StabilityParams, Tolerances, TransitionClass,
+};
 use crate::dlo::CableEnd;
 use crate::pbd::{Command, Program, ProgramError, ProgramStep};
 use crate::scene::Scene;
@@ -361,7 +363,7 @@ fn run_move(
             _ => return Ok(Some(move_failure(&o, opts.guard.force_limit, run.distance))),
         }
     }
-    let part = ascii(classify(&pw.world.env, &pw.world.model, &pw.world.state).manipulated_part(end));
+    let part = ascii(observe(pw, &opts.guard).manipulated_part(end));
     Ok(Some((
         FailureCause::TransitionNotObserved,
         format!(
@@ -371,6 +373,16 @@ fn run_move(
             if required.is_empty() { String::new() } else { format!(" passing {}", ascii(&required)) }
         ),
     )))
+}
+
+/// The contact situation as the robot's observer sees it: classified with
+/// the guard's stability parameters (the nominal cable's, set by
+/// [`run_program`]), else with the simulated cable's.
+fn observe(pw: &PerturbedWorld, guard: &GuardSettings) -> ContactSituation {
+    let w = &pw.world;
+    let params =
+        guard.stability.unwrap_or_else(|| StabilityParams::nominal(&w.model.dlo, w.model.grip.distance));
+    classify_with(&w.env, &w.model, &w.state, &Tolerances::default(), &params)
 }
 
 /// Runs `program` open loop in `pw` (see the module documentation). The
@@ -383,9 +395,7 @@ pub fn execute(
     opts: &ExecOptions,
 ) -> Result<(Vec<StepRecord>, Option<Failure>), ExecError> {
     let end = pw.world.model.grip.end;
-    let part_now = |pw: &PerturbedWorld| {
-        classify(&pw.world.env, &pw.world.model, &pw.world.state).manipulated_part(end).to_vec()
-    };
+    let part_now = |pw: &PerturbedWorld| observe(pw, &opts.guard).manipulated_part(end).to_vec();
     let start = program.start.to_isometry();
     let report = pw.move_gripper(&start).map_err(|e| ExecError::Perturb(e.into()))?;
     if report.status != StepStatus::Converged {
@@ -465,8 +475,14 @@ pub fn run_program(
     check_program(source.nominal(), program, file, None)?;
     let start = program.start.to_isometry();
     let mut pw = source.perturbed_world(program.grip, &start, level, seed)?;
+    // The observer knows the nominal cable only.
+    let mut opts = *opts;
+    opts.guard
+        .stability
+        .get_or_insert(StabilityParams::nominal(source.nominal().cable(), program.grip.distance));
+    let opts = &opts;
     let (steps, stopped_by) = execute(&mut pw, program, file, opts)?;
-    let situation = classify(&pw.world.env, &pw.world.model, &pw.world.state);
+    let situation = observe(&pw, &opts.guard);
     // check_program made sure the task exists.
     let success = pw.goal_holds(&program.task).unwrap_or(false);
     let goal_end = pw.world.env.task(&program.task).map_or(pw.world.model.grip.end, |t| t.goal.end());

@@ -14,7 +14,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{classify, ContactSituation, ContactState, Stability};
+use crate::contact::{classify_with, ContactSituation, ContactState, Stability, StabilityParams, Tolerances};
 use crate::scene::{FeatureRef, Scene};
 use crate::sim::{SimError, StepStatus, World, Wrench};
 
@@ -90,11 +90,15 @@ pub struct GuardSettings {
     pub increment: f64,
     /// Stop when the gripper force exceeds this, N.
     pub force_limit: f64,
+    /// The stability parameters the situation observer classifies with; None
+    /// takes them from the simulated cable. A robot's observer knows only the
+    /// nominal cable, so a perturbed world should pass the nominal ones.
+    pub stability: Option<StabilityParams>,
 }
 
 impl Default for GuardSettings {
     fn default() -> Self {
-        GuardSettings { increment: 1e-3, force_limit: 5.0 }
+        GuardSettings { increment: 1e-3, force_limit: 5.0, stability: None }
     }
 }
 
@@ -238,7 +242,12 @@ pub fn guarded_move(
     }
     let dir = motion_direction(world, p)?;
     let end = world.model.grip.end;
-    let start = classify(&world.env, &world.model, &world.state);
+    let params = settings
+        .stability
+        .unwrap_or_else(|| StabilityParams::nominal(&world.model.dlo, world.model.grip.distance));
+    let observe =
+        |w: &World<Scene>| classify_with(&w.env, &w.model, &w.state, &Tolerances::default(), &params);
+    let start = observe(world);
     let start_part = start.manipulated_part(end).to_vec();
     let total = p.fixed_distance.unwrap_or(p.max_distance);
     let reorient_over = p.fixed_distance.unwrap_or(p.min_distance).max(settings.increment);
@@ -270,7 +279,7 @@ pub fn guarded_move(
         let done = (world.state.pose.translation.vector - p0).dot(&dir);
         outcome.distance = done;
         outcome.wrench_trace.push(WrenchSample { distance: done, wrench: report.wrench });
-        let situation = classify(&world.env, &world.model, &world.state);
+        let situation = observe(world);
         let part = situation.manipulated_part(end);
         for s in part.iter().filter(|s| s.stability() != Stability::Stable) {
             if outcome.passed.last() != Some(s) {
