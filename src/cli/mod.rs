@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 pub mod rod;
 pub mod scene;
+pub mod teach;
 
 /// dlonet: environment-guided handling of deformable linear objects.
 #[derive(Debug, Parser)]
@@ -23,6 +24,8 @@ pub enum Command {
     Scene(scene::SceneArgs),
     /// The cable on its own: cantilever equilibrium, EI calibration.
     Rod(rod::RodArgs),
+    /// A demonstration (CSV) to a task program (Fig. 7 of the paper).
+    Teach(teach::TeachArgs),
 }
 
 /// Everything a command can fail with; each carries its exit status.
@@ -45,6 +48,12 @@ pub enum CliError {
         /// What was wrong.
         source: crate::sim::SimError,
     },
+    /// A demonstration file that cannot be used (bad input).
+    #[error(transparent)]
+    Demo(#[from] crate::pbd::DemoError),
+    /// No program can be made from the demonstration.
+    #[error(transparent)]
+    Teach(#[from] crate::pbd::TeachError),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
@@ -58,7 +67,14 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Write { .. } | CliError::Solver { .. } => 1,
-            CliError::Scene(_) | CliError::Rod { .. } => 2,
+            CliError::Scene(_) | CliError::Rod { .. } | CliError::Demo(_) => 2,
+            CliError::Teach(e) => {
+                if e.is_bad_input() {
+                    2
+                } else {
+                    1
+                }
+            }
         }
     }
 }
@@ -68,5 +84,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Scene(args) => scene::run(args),
         Command::Rod(args) => rod::run(args),
+        Command::Teach(args) => teach::run(args),
     }
 }
