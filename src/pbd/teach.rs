@@ -416,11 +416,11 @@ pub fn teach(
 ) -> Result<Taught, TeachError> {
     let end = world.model.grip.end;
     let trace = segment::simulate(world, demo)?;
-    let raw = segment::runs(&trace, &settings.segment);
-    let mistakes = mistakes_dropped(&trace, &raw);
+    let runs = segment::runs(&trace, &settings.segment);
+    let mistakes = mistakes_dropped(&trace, &runs);
     let cuts = segment::pieces(&trace, &settings.segment);
-    let drafts = draft_steps(&world.env, &trace, &raw, &cuts, end);
-    let faces = end_faces(&world.env, &raw, end);
+    let drafts = draft_steps(&world.env, &trace, &runs, &cuts, end);
+    let faces = end_faces(&world.env, &runs, end);
     let mut taught = Taught {
         program: Program {
             format: PROGRAM_FORMAT,
@@ -430,7 +430,7 @@ pub fn teach(
             grip: world.model.grip,
             steps: Vec::new(),
         },
-        runs: raw,
+        runs,
         mistakes,
         transfers: Vec::new(),
         replay_problems: Vec::new(),
