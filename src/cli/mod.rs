@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 pub mod exec;
 pub mod rod;
 pub mod scene;
+pub mod teach;
 
 /// dlonet: environment-guided handling of deformable linear objects.
 #[derive(Debug, Parser)]
@@ -26,6 +27,8 @@ pub enum Command {
     Rod(rod::RodArgs),
     /// Run a task program open loop in a perturbed world.
     Exec(exec::ExecArgs),
+    /// A demonstration (CSV) to a task program (Fig. 7 of the paper).
+    Teach(teach::TeachArgs),
 }
 
 /// Everything a command can fail with; each carries its exit status.
@@ -51,6 +54,12 @@ pub enum CliError {
     /// A program that cannot be executed (bad input).
     #[error(transparent)]
     Exec(#[from] crate::exec::ExecError),
+    /// A demonstration file that cannot be used (bad input).
+    #[error(transparent)]
+    Demo(#[from] crate::pbd::DemoError),
+    /// No program can be made from the demonstration.
+    #[error(transparent)]
+    Teach(#[from] crate::pbd::TeachError),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
@@ -64,7 +73,14 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Write { .. } | CliError::Solver { .. } => 1,
-            CliError::Scene(_) | CliError::Rod { .. } | CliError::Exec(_) => 2,
+            CliError::Scene(_) | CliError::Rod { .. } | CliError::Exec(_) | CliError::Demo(_) => 2,
+            CliError::Teach(e) => {
+                if e.is_bad_input() {
+                    2
+                } else {
+                    1
+                }
+            }
         }
     }
 }
@@ -75,5 +91,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Scene(args) => scene::run(args),
         Command::Rod(args) => rod::run(args),
         Command::Exec(args) => exec::run(args),
+        Command::Teach(args) => teach::run(args),
     }
 }
