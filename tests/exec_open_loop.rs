@@ -327,3 +327,17 @@ fn bad_input_exits_2_naming_file_and_field() {
     bad(&["exec", &s, &a, "--level", "-1"], &["--level", "-1"]);
     bad(&["exec", &s, &a, "--level", "NaN"], &["--level"]);
 }
+
+/// The programs `dlonet teach` made from the shipped demonstrations reach
+/// their goals in the nominal world (the whole path of the paper's system:
+/// demonstration, program, open-loop execution).
+#[test]
+fn the_taught_programs_reach_their_goals_in_the_nominal_world() {
+    let dir = root().join("scenes/paper_block");
+    let a = exec_json(&dir.join("program_a.json"), &["--level", "0"]);
+    assert_eq!(a["success"], true, "{a:#}");
+    assert!(in_bore_a(position(&a["end_position_m"])), "V_S at {}", a["end_position_m"]);
+    let b = exec_json(&dir.join("program_b.json"), &["--level", "0"]);
+    assert_eq!(b["success"], true, "{b:#}");
+    assert!(in_bore_b(position(&b["end_position_m"])), "V_E at {}", b["end_position_m"]);
+}
