@@ -114,81 +114,28 @@ fn calibrate_round_trips_the_cantilever() {
 
 #[test]
 fn bad_rod_input_exits_with_status_2() {
-    let cases: &[&[&str]] = &[
-        &["rod", "cantilever", "--length", "0.5", "--ei", "-0.01", "--mass-per-length", "0.05"],
-        &["rod", "cantilever", "--length", "NaN", "--ei", "0.01", "--mass-per-length", "0.05"],
-        &["rod", "cantilever", "--length", "0", "--ei", "0.01", "--mass-per-length", "0.05"],
-        &[
-            "rod",
-            "cantilever",
-            "--length",
-            "0.5",
-            "--ei",
-            "0.01",
-            "--mass-per-length",
-            "0.05",
-            "--segments",
-            "1",
-        ],
-        &[
-            "rod",
-            "cantilever",
-            "--length",
-            "0.5",
-            "--ei",
-            "0.01",
-            "--mass-per-length",
-            "0.05",
-            "--tip-load",
-            "inf",
-        ],
-        &["rod", "calibrate", "--length", "0.5", "--mass-per-length", "0.05", "--sag", "0.6"],
-        &["rod", "calibrate", "--length", "0.5", "--mass-per-length", "0.05", "--sag", "-1"],
-        &["rod", "calibrate", "--length", "0.5", "--mass-per-length", "0", "--sag", "0.1"],
-        &["rod", "cantilever", "--length", "abc", "--ei", "0.01", "--mass-per-length", "0.05"],
-        &["rod", "cantilever", "--length", "0.5", "--ei", "nan", "--mass-per-length", "0.05"],
-        &["rod", "cantilever", "--length", "0.5", "--ei", "0.01", "--mass-per-length", "-1"],
-        &[
-            "rod",
-            "cantilever",
-            "--length",
-            "0.5",
-            "--ei",
-            "0.01",
-            "--mass-per-length",
-            "0.05",
-            "--segments",
-            "0",
-        ],
-        &[
-            "rod",
-            "cantilever",
-            "--length",
-            "0.5",
-            "--ei",
-            "0.01",
-            "--mass-per-length",
-            "0.05",
-            "--tip-load",
-            "NaN",
-        ],
-        &["rod", "cantilever", "--length", "-0.5", "--ei", "0.01", "--mass-per-length", "0.05"],
-        &["rod", "calibrate", "--length", "0.5", "--mass-per-length", "0.05", "--sag", "nan"],
-        &[
-            "rod",
-            "calibrate",
-            "--length",
-            "0.5",
-            "--mass-per-length",
-            "0.05",
-            "--sag",
-            "0.1",
-            "--segments",
-            "1",
-        ],
+    // One command line per case.
+    let cases = [
+        "rod cantilever --length 0.5 --ei -0.01 --mass-per-length 0.05",
+        "rod cantilever --length NaN --ei 0.01 --mass-per-length 0.05",
+        "rod cantilever --length 0 --ei 0.01 --mass-per-length 0.05",
+        "rod cantilever --length 0.5 --ei 0.01 --mass-per-length 0.05 --segments 1",
+        "rod cantilever --length 0.5 --ei 0.01 --mass-per-length 0.05 --tip-load inf",
+        "rod calibrate --length 0.5 --mass-per-length 0.05 --sag 0.6",
+        "rod calibrate --length 0.5 --mass-per-length 0.05 --sag -1",
+        "rod calibrate --length 0.5 --mass-per-length 0 --sag 0.1",
+        "rod cantilever --length abc --ei 0.01 --mass-per-length 0.05",
+        "rod cantilever --length 0.5 --ei nan --mass-per-length 0.05",
+        "rod cantilever --length 0.5 --ei 0.01 --mass-per-length -1",
+        "rod cantilever --length 0.5 --ei 0.01 --mass-per-length 0.05 --segments 0",
+        "rod cantilever --length 0.5 --ei 0.01 --mass-per-length 0.05 --tip-load NaN",
+        "rod cantilever --length -0.5 --ei 0.01 --mass-per-length 0.05",
+        "rod calibrate --length 0.5 --mass-per-length 0.05 --sag nan",
+        "rod calibrate --length 0.5 --mass-per-length 0.05 --sag 0.1 --segments 1",
     ];
-    for args in cases {
-        let out = dlonet(args);
+    for line in cases {
+        let args: Vec<&str> = line.split_whitespace().collect();
+        let out = dlonet(&args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");

@@ -165,7 +165,7 @@ pub fn locate(scene: &Scene, p: &Point3<f64>, tol: f64) -> Option<FeatureRef> {
         .edges()
         .iter()
         .enumerate()
-        .map(|(i, e)| (FeatureRef::Edge(i), segment_distance(&e.ends, p)));
+        .map(|(i, _)| (FeatureRef::Edge(i), scene.distance_to_feature(FeatureRef::Edge(i), p)));
     if let Some(e) = nearest(edges) {
         return Some(e);
     }
@@ -178,13 +178,6 @@ pub fn locate(scene: &Scene, p: &Point3<f64>, tol: f64) -> Option<FeatureRef> {
         })
         .map(|(i, _)| (FeatureRef::Face(i), scene.distance_to_feature(FeatureRef::Face(i), p)));
     nearest(faces)
-}
-
-fn segment_distance(s: &[Point3<f64>; 2], p: &Point3<f64>) -> f64 {
-    let d = s[1] - s[0];
-    let l2 = d.norm_squared();
-    let t = if l2 > 0.0 { ((p - s[0]).dot(&d) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (s[0] + d * t)).norm()
 }
 
 /// Faces a feature belongs to (itself for a face).
@@ -214,13 +207,11 @@ fn merge(scene: &Scene, here: &[(FeatureRef, f64)], point: &Point3<f64>, reach: 
         .edges()
         .iter()
         .enumerate()
-        .filter(|(i, e)| covers(&e.faces) && near(FeatureRef::Edge(*i)))
-        .min_by(|a, b| {
-            let da = scene.distance_to_feature(FeatureRef::Edge(a.0), point);
-            let db = scene.distance_to_feature(FeatureRef::Edge(b.0), point);
-            da.total_cmp(&db)
-        })
-        .map(|(i, _)| FeatureRef::Edge(i));
+        .filter(|(_, e)| covers(&e.faces))
+        .map(|(i, _)| (FeatureRef::Edge(i), scene.distance_to_feature(FeatureRef::Edge(i), point)))
+        .filter(|(_, d)| *d <= reach)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(f, _)| f);
     if let Some(e) = edge {
         return e;
     }

@@ -255,10 +255,7 @@ fn run_arrival(
     }
     let end = s.grip.end;
     let tip_state = |w: &World<&Scene>| -> String {
-        let situation = classify(w.env, &w.model, &w.state);
-        let part = situation.manipulated_part(end);
-        let vertex = if end == crate::dlo::CableEnd::Start { part.first() } else { part.last() };
-        vertex.map(ToString::to_string).unwrap_or_default()
+        classify(w.env, &w.model, &w.state).end_state(end).map(ToString::to_string).unwrap_or_default()
     };
     let go = |w: &mut World<&Scene>, d: Vector3<f64>| -> Result<bool, SimError> {
         let mut p = w.state.pose;

@@ -345,6 +345,16 @@ impl ContactSituation {
         }
     }
 
+    /// The state of a cable end: the first state for V_S, the last for V_E
+    /// (a situation runs from V_S to V_E). None only for an empty slice of
+    /// states, which a situation never is.
+    pub fn end_state(&self, end: crate::dlo::CableEnd) -> Option<&ContactState> {
+        match end {
+            crate::dlo::CableEnd::Start => self.states.first(),
+            crate::dlo::CableEnd::End => self.states.last(),
+        }
+    }
+
     /// The situation in the ASCII form: states joined by ` & `.
     pub fn to_ascii(&self) -> String {
         self.join(" & ")

@@ -254,10 +254,7 @@ fn direction_words(d: &Vector3<f64>, slope: &Slope, face: Option<&str>) -> Strin
 
 /// The face the manipulated end lies on in `part`, if any.
 fn end_face(part: &ContactSituation, end: CableEnd) -> Option<&str> {
-    let s = match end {
-        CableEnd::Start => part.states().first(),
-        CableEnd::End => part.states().last(),
-    }?;
+    let s = part.end_state(end)?;
     match s.env() {
         EnvPrimitive::Face(n) => Some(n.as_str()),
         _ => None,
@@ -338,11 +335,7 @@ fn orientation_words(scene: &Scene, q: &UnitQuaternion<f64>, faces: &[usize]) ->
 fn end_faces(scene: &Scene, runs: &[Run], end: CableEnd) -> Vec<usize> {
     let mut out: Vec<usize> = Vec::new();
     for r in runs.iter().filter(|r| r.stable()) {
-        let s = match end {
-            CableEnd::Start => r.part.states().first(),
-            CableEnd::End => r.part.states().last(),
-        };
-        let Some(s) = s else { continue };
+        let Some(s) = r.part.end_state(end) else { continue };
         let names = match s.env() {
             EnvPrimitive::Face(n) | EnvPrimitive::Edge(n) | EnvPrimitive::Vertex(n) => {
                 crate::contact::face_numbers(n).unwrap_or_default()

@@ -202,14 +202,15 @@ fn end_face_normal(world: &World<Scene>) -> Option<Vector3<f64>> {
     let n = world.model.segments();
     let seg = if end == 0 { 0 } else { n - 1 };
     let r = world.model.dlo.radius;
+    let tol = Tolerances::default();
     world
         .state
         .contacts
         .iter()
         .filter(|c| c.segment == seg)
-        .filter(|c| c.normal.dot(&(world.state.nodes[end] - c.surface_point.coords)) - r <= 0.2 * r)
+        .filter(|c| c.normal.dot(&(world.state.nodes[end] - c.surface_point.coords)) - r <= tol.touch * r)
         .max_by(|a, b| a.normal_force.total_cmp(&b.normal_force))
-        .and_then(|c| match crate::contact::locate(&world.env, &c.surface_point, 0.4 * r) {
+        .and_then(|c| match crate::contact::locate(&world.env, &c.surface_point, tol.feature * r) {
             Some(FeatureRef::Face(f)) => Some(world.env.faces()[f].normal),
             _ => None,
         })
