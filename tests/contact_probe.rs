@@ -2,6 +2,7 @@
 //! edge and vertex of paper_block.
 
 use dlonet::contact::{feature_stability, probe_stability, ProbeSettings, StabilityParams};
+use dlonet::dlo::{CableEnd, Grip};
 use dlonet::scene::{FeatureRef, Scene};
 use std::path::Path;
 
@@ -9,7 +10,8 @@ use std::path::Path;
 fn geometric_and_probed_stability_on_paper_block() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
     let scene = Scene::load(&path).expect("paper_block");
-    let grip = scene.task("B").expect("task B").grip;
+    // The paper's grip: 6 cm from the manipulated end.
+    let grip = Grip { end: CableEnd::End, distance: 0.06 };
     let params = StabilityParams::nominal(scene.cable(), grip.distance);
     let settings = ProbeSettings::nominal(grip);
     let features: Vec<FeatureRef> = (0..scene.edges().len())
@@ -23,16 +25,11 @@ fn geometric_and_probed_stability_on_paper_block() {
         rows.push((scene.feature_name(f).to_string(), geometric, probe));
     }
     // Where the probe and the paper's geometric rule part, and why:
-    // - E23 (convex, 195 degrees): face F3 drops only 15 degrees below F2,
-    //   less than the end's inclination (about 30 degrees), so the pushed end
-    //   keeps contact and passes on to the next face every time: transient in
-    //   simulation. The paper calls every convex edge in-stable a priori, and
-    //   the classifier keeps the paper's class.
     // - E14b, E45, V124: runs that the simulator does not follow to the end
     //   (an end wedged in a corner and dragged along it; at V124 the end goes
     //   on into E14 or E24 depending on the arrival), so the probe cannot
     //   settle the class there.
-    let known = ["E23", "E14b", "E45", "V124"];
+    let known = ["E14b", "E45", "V124"];
     let mut checked = 0;
     for (name, g, p) in &rows {
         if let Some(class) = p.class {

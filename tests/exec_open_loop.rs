@@ -130,7 +130,7 @@ fn program_b_reaches_goal_b_in_the_nominal_world() {
     assert!(in_bore_b(position(&r["end_position_m"])), "V_E at {}", r["end_position_m"]);
     assert!(r["stopped_by"].is_null());
     let s = steps(&r);
-    assert_eq!(s.len(), 12);
+    assert_eq!(s.len(), 13);
     for step in s {
         assert_eq!(step["status"], "ok", "{step}");
         if step["command"] != "open" && !passes_through(&step["expected_situation"]) {
@@ -138,18 +138,19 @@ fn program_b_reaches_goal_b_in_the_nominal_world() {
         }
     }
     assert_eq!(s[3]["passed"], serde_json::json!(["V_E/E12^T"]));
-    assert_eq!(s[5]["passed"], serde_json::json!(["V_E/E23^I"]));
+    assert_eq!(s[5]["passed"], serde_json::json!(["V_E/E23^T"]));
     assert_fig7_transitions(
         &r,
         &[
             (1, "establishing"),
             (2, "transfer"),
             (3, "transient"),
-            (5, "spontaneous"),
+            (5, "transient"),
             (7, "establishing"),
             (8, "transfer"),
-            (9, "transfer"),
-            (10, "transfer"),
+            (9, "establishing"),
+            (10, "point_line"),
+            (11, "transfer"),
         ],
     );
     // Robot time: at least the travel at the nominal speed.
@@ -189,15 +190,15 @@ fn a_wrong_expected_situation_is_a_transition_not_observed() {
 
 #[test]
 fn a_guarded_move_goes_on_through_a_situation_it_does_not_expect() {
-    // Sub-task B with the ramp and the plateau in one move: +x, 7 degrees up,
-    // expecting the in-stable E23. On the way the end comes to rest on F2
+    // Sub-task B with the ramp and the plateau in one move: +x, 10 degrees up,
+    // expecting the transient E23. On the way the end comes to rest on F2
     // (a stable situation this move does not expect); the move goes on,
     // over E23 onto F3, which the next nop checks.
     let path = variant("program_b_fig7.json", "merged", |v| {
         let steps = v["steps"].as_array_mut().expect("steps");
-        steps[3]["situation"] = "E/G & E/N & V_E/E23^I".into();
-        steps[3]["transition"] = "spontaneous".into();
-        steps[3]["slope"] = serde_json::json!({ "degrees": 7.0 });
+        steps[3]["situation"] = "E/G & E/N & V_E/E23^T".into();
+        steps[3]["transition"] = "transient".into();
+        steps[3]["slope"] = serde_json::json!({ "degrees": 10.0 });
         steps[3]["max_distance_m"] = 0.2.into();
         steps.drain(4..6);
     });
@@ -206,7 +207,7 @@ fn a_guarded_move_goes_on_through_a_situation_it_does_not_expect() {
     let s = steps(&r);
     assert_eq!(s[3]["status"], "ok", "{}", s[3]);
     assert_eq!(s[3]["went_past"], serde_json::json!(["E/G & E/N & V_E/F2"]));
-    assert_eq!(s[3]["passed"], serde_json::json!(["V_E/E12^T", "V_E/E23^I"]));
+    assert_eq!(s[3]["passed"], serde_json::json!(["V_E/E12^T", "V_E/E23^T"]));
     assert_eq!(s[4]["observed_situation"], "E/G & E/N & V_E/F3");
     assert_eq!(r["success"], true, "{r:#}");
 }

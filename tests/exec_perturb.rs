@@ -223,7 +223,10 @@ fn the_cable_and_grip_carry_the_perturbation() {
     assert_eq!(c.bending_stiffness, nominal.cable().bending_stiffness * p.bending_stiffness_factor);
     assert_eq!(c.friction, p.friction);
     assert_eq!(c.rest_curvature, p.rest_curvature_offset); // nominal is straight
-    assert_eq!(pw.world.model.grip, Grip { end: CableEnd::End, distance: 0.06 + p.grip_distance_offset });
+    assert_eq!(
+        pw.world.model.grip,
+        Grip { end: CableEnd::End, distance: t.grip.distance + p.grip_distance_offset }
+    );
     // The clamped section's tangent leaves the gripper's x by the tilt angle.
     let tilt = Vector3::from(p.grip_tilt).norm();
     let cable_x = pw.world.state.pose.rotation * Vector3::x();

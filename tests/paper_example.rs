@@ -99,27 +99,30 @@ fn sub_task_b(frame: &Isometry3<f64>) -> Vec<String> {
     let o = run(&mut w, MotionPrimitive::guarded(d([1.0, 0.0, 0.0]), 0.0, 0.10));
     seen.push(format!("passed {}", names(&o).join(", ")));
     seen.push(part(&w));
-    // Sloped along F2: over the in-stable E23 onto the plateau.
+    // Sloped along F2 over E23 onto the plateau. E23 drops 15 degrees, less
+    // than the end's inclination: the end lands on F3, a transient state
+    // (the paper: in-stable, see contact::stability).
     let o =
         run(&mut w, MotionPrimitive::guarded(d([1.0, 0.0, 0.0]), 0.0, 0.10).with_slope(Slope::FollowFace));
     seen.push(format!("passed {}", names(&o).join(", ")));
     seen.push(part(&w));
-    // +y into the corner of F3 and F4.
+    // +y: the end into the corner of F3 and F4, then pressed 1 cm on.
     run(&mut w, MotionPrimitive::guarded(d([0.0, 1.0, 0.0]), 0.0, 0.06));
     seen.push(part(&w));
     run(&mut w, MotionPrimitive::transfer(d([0.0, 1.0, 0.0]), 0.01));
     seen.push(part(&w));
-    // Turn the cable toward E34 about its end (the gripper keeps 15 mm from
-    // the walls), then +x into bore B.
-    let tip = w.state.end_position(&w.model, CableEnd::End);
-    let q = frame.rotation * UnitQuaternion::from_euler_angles(0.0, 20f64.to_radians(), 18f64.to_radians());
-    let grip = tip - (q * Vector3::x()) * 0.06 + d([0.0, 0.003, -0.003]);
-    let shift = grip - w.state.pose.translation.vector;
-    let mut turn = MotionPrimitive::transfer(shift, shift.norm());
-    turn.orientation = Some(q);
-    run(&mut w, turn);
+    // +y and down at 45 degrees: the body comes onto the wall F4 ...
+    let o = run(&mut w, MotionPrimitive::guarded(d([0.0, 1.0, -1.0]), 0.0, 0.06));
+    assert_eq!(o.status, MoveStatus::SituationChanged);
     seen.push(part(&w));
-    run(&mut w, MotionPrimitive::transfer(d([1.0, 0.0, 0.0]), 0.10));
+    // ... and straight down it slides into the corner: a line along E34.
+    let o = run(&mut w, MotionPrimitive::guarded(d([0.0, 0.0, -1.0]), 0.0, 0.03));
+    assert_eq!(o.status, MoveStatus::SituationChanged);
+    seen.push(part(&w));
+    // Along E34 into bore B. The end is about 5 cm from the bore's mouth
+    // here, so 10 cm take it well inside (Fig. 7: 5 cm).
+    let o = run(&mut w, MotionPrimitive::transfer(d([1.0, 0.0, 0.0]), 0.10));
+    assert_eq!(o.status, MoveStatus::Transferred);
     seen.push(part(&w));
     assert!(goal_holds(&w, "B"), "goal B: V_E at {:?}", w.state.nodes[w.model.segments()]);
     seen
@@ -145,12 +148,13 @@ const B: &[&str] = &[
     "E/G & E/N & V_E/F1",
     "passed V_E/E12^T",
     "E/G & E/N & V_E/F2",
-    "passed V_E/E23^I",
+    "passed V_E/E23^T",
     "E/G & E/N & V_E/F3",
     "E/G & E/N & V_E/E34^S",
     "E/G & E/N & V_E/E34^S",
-    "E/G & E/N & V_E/E34^S",
-    "E/G & E/N & V_E/E34^S",
+    "E/G & E/N & E/F4 & V_E/E34^S",
+    "E/G & E/N & E/E34^LS & V_E/E34^S",
+    "E/G & E/N & E/E34^LS & V_E/E34^S",
 ];
 
 #[test]
@@ -195,7 +199,8 @@ fn steep_ramp_scene(deg: f64) -> std::path::PathBuf {
 
 #[test]
 fn a_ramp_steeper_than_the_critical_angle_makes_e12_stable() {
-    // 50 degrees: E12's free-space angle is 130, below the critical 137.4.
+    // 50 degrees: E12's free-space angle is 130, below the critical 144.5 for
+    // task B's 12 cm grip (90 + atan 0.3 + 45 - 1.5 * 0.01 / 0.12 rad).
     let path = steep_ramp_scene(50.0);
     let scene = Scene::load(&path).expect("variant loads");
     let _ = std::fs::remove_file(&path);

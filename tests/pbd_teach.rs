@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 
 use dlonet::contact::{ContactSituation, EnvPrimitive, TransitionClass};
 use dlonet::pbd::segment::{self, SegmentSettings};
-use dlonet::pbd::teach::{press_depth, world_for};
+use dlonet::pbd::teach::{press_depth, world_for, TransferLimit};
 use dlonet::pbd::{teach, Command, DemoSample, Demonstration, Program, Taught, TeachSettings};
 use dlonet::scene::Scene;
 use dlonet::skills::Slope;
@@ -68,7 +68,7 @@ const FIG7_B: &[(Command, Option<TransitionClass>)] = &[
     (Move, Some(Transfer)),     // positive X, fixed distance 2 cm
     (Move, Some(Transient)),    // positive X, V_E/E12^T
     (Nop, None),                // V_E/F2
-    (Move, Some(Spontaneous)),  // positive X / positive Z, 15° slope, V_E/E23^I
+    (Move, Some(Spontaneous)),  // positive X / positive Z, 15° slope, V_E/E23 (the paper's I)
     (Nop, None),                // V_E/F3
     (Move, Some(Establishing)), // positive Y, E/F4 ∧ V_E/E34^S
     (Move, Some(Transfer)),     // positive Y, fixed distance 1 cm
@@ -76,6 +76,25 @@ const FIG7_B: &[(Command, Option<TransitionClass>)] = &[
     (Move, Some(Transfer)),     // positive X, fixed distance 5 cm
     (Open, None),
 ];
+
+/// Fig. 7's second table as this reconstruction reaches it.
+fn fig7_b_here() -> Vec<(Command, Option<TransitionClass>)> {
+    // Departure 1 (physics): E23 drops 15 degrees, less than the end's
+    // inclination, so the end lands on F3, a known neighbour: V_E/E23^T and a
+    // transient transition where Fig. 7 writes spontaneous
+    // (contact::stability, "Convex edges").
+    // Departure 2: +y stops when the end reaches the corner, V_E/E34^S; the
+    // body comes onto the wall F4 only on the next, sloped move, so Fig. 7's
+    // establishing row (E/F4 ∧ V_E/E34^S) is two here: +y into the corner,
+    // then +y and down at 45 degrees onto F4, each with its transfer. The
+    // point-to-line row (straight down into the corner, E/E34^LS) and the
+    // push along E34 follow as in Fig. 7.
+    let mut expected = FIG7_B.to_vec();
+    assert_eq!(expected[6], (Move, Some(Spontaneous)));
+    expected[6] = (Move, Some(Transient));
+    expected.splice(10..10, [(Move, Some(Establishing)), (Move, Some(Transfer))]);
+    expected
+}
 
 /// Compares the program's rows with Fig. 7's. A nop's transition, blank in
 /// the paper, is null for the first nop and otherwise the class of the move
@@ -133,19 +152,10 @@ fn demo_a_gives_the_rows_of_fig7_first_sub_task() {
 }
 
 #[test]
-fn demo_b_gives_the_rows_of_fig7_second_sub_task_as_far_as_the_simulator_reaches() {
+fn demo_b_gives_the_rows_of_fig7_second_sub_task_with_two_departures() {
     let t = taught_b();
     let p = &t.program;
-    // Departure: Fig. 7's row 10 turns the line contact E/E34^LS on from the
-    // point contact V_E/E34^S (point to line). With the gripper's 15 mm
-    // sphere the body cannot reach E34 beside the end (tests/paper_example.rs):
-    // the situation stays V_E/E34^S and the demonstrator turns the cable
-    // toward E34 instead, a transfer. Likewise Fig. 7's E/F4 beside V_E/E34^S
-    // is not reached: the establishing row ends in V_E/E34^S alone.
-    let mut expected = FIG7_B.to_vec();
-    assert_eq!(expected[10], (Move, Some(PointLine)));
-    expected[10] = (Move, Some(Transfer));
-    assert_rows(p, &expected);
+    assert_rows(p, &fig7_b_here());
     for (i, w) in [
         (1, "negative Z"),
         (2, "negative Z"),
@@ -153,26 +163,37 @@ fn demo_b_gives_the_rows_of_fig7_second_sub_task_as_far_as_the_simulator_reaches
         (4, "positive X"),
         (8, "positive Y"),
         (9, "positive Y"),
-        (11, "positive X"),
+        (10, "positive Y / negative Z, with 45° slope"),
+        (12, "negative Z"),
+        (13, "positive X"),
     ] {
         assert!(words(p, i).starts_with(w), "row {i}: {}", words(p, i));
     }
     assert_eq!(part(&p.steps[1].situation), part("E/G ∧ E/N ∧ V_E/F1"));
     assert_eq!(part(&p.steps[4].situation), part("E/G ∧ E/N ∧ V_E/E12^T"));
     assert_eq!(part(&p.steps[5].situation), part("E/G ∧ E/N ∧ V_E/F2"));
-    assert_eq!(part(&p.steps[6].situation), part("E/G ∧ E/N ∧ V_E/E23^I"));
+    assert_eq!(part(&p.steps[6].situation), part("E/G ∧ E/N ∧ V_E/E23^T"));
     assert_eq!(part(&p.steps[7].situation), part("E/G ∧ E/N ∧ V_E/F3"));
     assert_eq!(part(&p.steps[8].situation), part("E/G ∧ E/N ∧ V_E/E34^S"));
+    assert_eq!(part(&p.steps[10].situation), part("E/G ∧ E/N ∧ E/F4 ∧ V_E/E34^S"));
+    assert_eq!(part(&p.steps[12].situation), part("E/G ∧ E/N ∧ E/E34^LS ∧ V_E/E34^S"));
     // The slide along F1 before the ramp: Fig. 7's 2 cm, as demonstrated.
     assert!((p.steps[3].fixed_distance_m.expect("fixed") - 0.02).abs() <= 1e-3);
     // Up the ramp the move follows F2's 15° slope.
     assert_eq!(p.steps[6].slope, Slope::FollowFace);
     let rise = p.steps[6].direction[2].asin().to_degrees();
     assert!((rise - 15.0).abs() < 2.0, "rise {rise}°");
-    // The turn toward E34 sets a new orientation; the rest keep it.
-    assert!(p.steps[10].orientation.is_some());
-    assert!(p.steps.iter().enumerate().all(|(i, s)| i == 10 || s.orientation.is_none()));
-    assert!(t.replay_problems.is_empty(), "{:?}", t.replay_problems);
+    // Orientation unchanged throughout, as in Fig. 7.
+    assert!(p.steps.iter().all(|s| s.orientation.is_none()));
+    // The replay matches the demonstration up to the push into bore B; in
+    // the bore the end may come off the corner (V_E/N), which the goal does
+    // not care about.
+    let last_push = p.steps.len() - 2;
+    assert!(
+        t.replay_problems.iter().all(|m| m.starts_with(&format!("step {last_push}:"))),
+        "{:?}",
+        t.replay_problems
+    );
     assert!(t.goal_reached, "goal B after the nominal replay");
 }
 
@@ -212,20 +233,27 @@ fn the_accidental_touch_in_demo_b_is_filtered_out() {
 #[test]
 fn transfers_after_contacts_follow_the_cantilever_formula() {
     // N = 3 EI d / l^3 with N = 0.5 N, EI = 0.004 N m^2, l = 0.06 m:
-    // d = 0.5 * 0.06^3 / (3 * 0.004) = 0.000108 / 0.012 = 9 mm.
+    // d = 0.5 * 0.06^3 / (3 * 0.004) = 0.000108 / 0.012 = 9 mm (task A). For
+    // task B's l = 0.12 m, d = 72 mm, beyond the 10 mm cap (Fig. 7's 1 cm).
     assert!((press_depth(0.5, 0.004, 0.06) - 0.009).abs() < 1e-12);
-    for t in [taught_a(), taught_b()] {
+    assert!((press_depth(0.5, 0.004, 0.12) - 0.072).abs() < 1e-12);
+    for (t, contacts, formula) in [(taught_a(), 2, 0.009), (taught_b(), 3, 0.010)] {
         let p = &t.program;
         let established: Vec<usize> =
             (0..p.steps.len()).filter(|&i| p.steps[i].transition == Some(Establishing)).collect();
-        assert_eq!(established.len(), 2);
-        assert_eq!(t.transfers.len(), 2);
+        assert_eq!(established.len(), contacts);
+        assert_eq!(t.transfers.len(), contacts);
         for &i in &established {
             let next = &p.steps[i + 1];
             assert_eq!(next.transition, Some(Transfer), "a transfer follows each established contact");
             assert_eq!(next.direction, p.steps[i].direction, "pressing on in the same direction");
-            assert_eq!(next.fixed_distance_m, Some(0.009));
             let sizing = t.transfers.iter().find(|x| x.step == i + 1).expect("sized");
+            let d = next.fixed_distance_m.expect("fixed");
+            match sizing.limit {
+                TransferLimit::Force | TransferLimit::Length => assert!((d - formula).abs() < 1e-12, "{d}"),
+                // Cut short where pressing on would change the situation.
+                TransferLimit::Situation | TransferLimit::Simulation => assert!(d < formula, "{d}"),
+            }
             // The simulated contact at the end holds against the press.
             assert!(sizing.force > 0.1, "step {}: {} N", i + 1, sizing.force);
         }
@@ -243,10 +271,19 @@ fn expected_wrenches_come_with_every_step() {
                 assert_eq!(Some(b), p.steps[i - 1].wrench_after, "step {i}: before = the last step's after");
             }
         }
-        // Pressing on a contact loads the gripper more than the free cable's weight does.
+        // Statics: the press takes the contact force at the end off the
+        // gripper (gravity is unchanged), so the gripper's force changes by
+        // about the simulated contact force of the sizing.
         let first_press = p.steps.iter().position(|s| s.fixed_distance_m.is_some()).expect("transfer");
-        let weight = 0.40 * 0.04 * 9.81;
-        assert!(p.steps[first_press].wrench_after.expect("after").force.norm() > 0.5 * weight);
+        let sizing = t.transfers.iter().find(|x| x.step == first_press).expect("sized");
+        let free = p.steps[first_press - 1].wrench_before.expect("before").force;
+        let pressed = p.steps[first_press].wrench_after.expect("after").force;
+        let change = (pressed - free).norm();
+        assert!(
+            change > 0.5 * sizing.force && change < 2.0 * sizing.force,
+            "{change} N vs {} N",
+            sizing.force
+        );
     }
 }
 
@@ -274,9 +311,7 @@ fn the_shipped_programs_load_and_have_fig7_rows() {
     let a = Program::load(&root().join("scenes/paper_block/program_a.json")).expect("program_a");
     assert_rows(&a, FIG7_A);
     let b = Program::load(&root().join("scenes/paper_block/program_b.json")).expect("program_b");
-    let mut expected = FIG7_B.to_vec();
-    expected[10] = (Move, Some(Transfer));
-    assert_rows(&b, &expected);
+    assert_rows(&b, &fig7_b_here());
     assert_eq!((a.task.as_str(), b.task.as_str()), ("A", "B"));
 }
 

@@ -164,10 +164,13 @@ fn cli_json_lists_the_paper_features() {
     let e = v["edges"].as_array().unwrap().iter().find(|e| e["name"] == "E12").unwrap();
     assert!((e["free_angle_deg"].as_f64().unwrap() - 165.0).abs() < 1e-6);
     assert_eq!(e["convex"], false);
-    // The paper's classes (§3): E12 transient, E23 in-stable, the wall's
-    // 90 degree edges stable, V148 in-stable.
+    // The paper's classes (§3): E12 transient, the wall's 90 degree edges
+    // stable, V148 in-stable. E23, which the paper calls in-stable, drops
+    // 15 degrees, less than the end's inclination of 30.7 degrees for the
+    // 6 cm grip of task A (45 - 1.5 * 0.01 / 0.06 rad): the end lands on F3,
+    // transient (contact::stability, "Convex edges").
     assert_eq!(e["stability"], "T");
-    for (name, class) in [("E23", "I"), ("E14", "S"), ("E24", "S"), ("E34", "S")] {
+    for (name, class) in [("E23", "T"), ("E14", "S"), ("E24", "S"), ("E34", "S")] {
         let e = v["edges"].as_array().unwrap().iter().find(|e| e["name"] == name).unwrap();
         assert_eq!(e["stability"], class, "{name}");
     }

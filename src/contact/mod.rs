@@ -11,7 +11,7 @@ pub use classify::{classify, classify_with, feature_stability, locate, Tolerance
 pub use probe::{probe_stability, ProbeReport, ProbeSettings};
 pub use stability::{critical_free_angle_deg, edge_stability, StabilityParams};
 pub use state::{
-    face_numbers, CablePrimitive, ContactSituation, ContactState, Dimension, EnvPrimitive, NotationError,
-    Stability,
+    essential, face_numbers, same_contact, CablePrimitive, ContactSituation, ContactState, Dimension,
+    EnvPrimitive, NotationError, Stability,
 };
 pub use transition::TransitionClass;

@@ -33,9 +33,21 @@
 //! the condition is one on force directions, and the spherical cap of the
 //! end meets face B along B's normal whatever its radius.
 //!
-//! A convex edge (α > 180°) is in-stable: the end or body may fall to either
-//! side, which is not known a priori. A vertex is in-stable if any of its
-//! edges is convex, else it takes the class of its widest edge.
+//! # Convex edges
+//!
+//! At a convex edge face B falls away from A by the drop δ = α − 180°. The
+//! end leaves A along its tangent, β below A. If δ < β that line still meets
+//! B: the end, pressed toward the faces, lands on B right past the edge and
+//! slides on there, a known neighbour: transient, like a flat concave edge
+//! (the paper's 195° edge E23 for the paper's cable, β ≈ 31°). If δ ≥ β the
+//! tangent line clears B: the body comes down on the edge while the end
+//! hangs free or reaches B, depending on bending and friction, which is not
+//! known a priori: in-stable (every 270° edge). The paper calls every convex
+//! edge in-stable; that is this rule's limit β → 0, a cable lying flat.
+//!
+//! A vertex with a convex edge is in-stable: the end may go on along any of
+//! its edges or faces. A vertex with only concave edges takes the class of
+//! its widest edge.
 
 use super::state::Stability;
 
@@ -86,10 +98,14 @@ pub fn critical_free_angle_deg(p: &StabilityParams) -> f64 {
 }
 
 /// The stability class of an edge from its free-space angle (degrees) and
-/// convexity.
+/// convexity (see the module docs for both rules).
 pub fn edge_stability(free_angle_deg: f64, convex: bool, p: &StabilityParams) -> Stability {
     if convex {
-        Stability::Instable
+        if free_angle_deg - 180.0 < p.end_inclination_deg() {
+            Stability::Transient
+        } else {
+            Stability::Instable
+        }
     } else if free_angle_deg <= critical_free_angle_deg(p) {
         Stability::Stable
     } else {
@@ -101,7 +117,10 @@ pub fn edge_stability(free_angle_deg: f64, convex: bool, p: &StabilityParams) ->
 /// degrees, convexity): in-stable if any edge is convex, else the class of
 /// the widest edge.
 pub fn vertex_stability(edges: &[(f64, bool)], p: &StabilityParams) -> Stability {
-    edges.iter().map(|&(angle, convex)| edge_stability(angle, convex, p)).max().unwrap_or(Stability::Instable)
+    if edges.is_empty() || edges.iter().any(|&(_, convex)| convex) {
+        return Stability::Instable;
+    }
+    edges.iter().map(|&(angle, _)| edge_stability(angle, false, p)).max().unwrap_or(Stability::Instable)
 }
 
 #[cfg(test)]
@@ -135,11 +154,26 @@ mod tests {
         let expected = 90.0 + 0.3f64.atan().to_degrees() + 45.0 - (0.25f64).to_degrees();
         assert!((critical_free_angle_deg(&p) - expected).abs() < 1e-9);
         assert_eq!(edge_stability(165.0, false, &p), Stability::Transient); // E12
-        assert_eq!(edge_stability(195.0, true, &p), Stability::Instable); // E23
+                                                                            // E23 drops 15° < β = 30.68°: the end lands on F3.
+        assert_eq!(edge_stability(195.0, true, &p), Stability::Transient);
+        assert_eq!(edge_stability(270.0, true, &p), Stability::Instable);
         assert_eq!(edge_stability(90.0, false, &p), Stability::Stable); // E14, E24, E34
                                                                         // V148: E14 and E18 concave at 90°, E48 convex at 270°.
         assert_eq!(vertex_stability(&[(90.0, false), (90.0, false), (270.0, true)], &p), Stability::Instable);
         assert_eq!(vertex_stability(&[(90.0, false), (90.0, false), (90.0, false)], &p), Stability::Stable);
+    }
+
+    #[test]
+    fn a_flatter_cable_clears_a_shallow_convex_edge() {
+        // Pressed hard, the end lies nearly flat (β = 45° − 1.5·0.05/0.06 rad
+        // → 0): its tangent line clears even a 15° drop, as the paper has it.
+        let flat = StabilityParams { press_depth: 0.05, ..paper_cable() };
+        assert_eq!(flat.end_inclination_deg(), 0.0);
+        assert_eq!(edge_stability(195.0, true, &flat), Stability::Instable);
+        // β = 30.68°: drops of 30° and 31° lie either side of it.
+        let p = paper_cable();
+        assert_eq!(edge_stability(210.0, true, &p), Stability::Transient);
+        assert_eq!(edge_stability(211.0, true, &p), Stability::Instable);
     }
 
     #[test]

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// The cable's primitive in a contact state.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum CablePrimitive {
     /// V_S: the start end (node 0) with its cap.
     StartVertex,
@@ -382,6 +382,56 @@ impl std::str::FromStr for ContactSituation {
     }
 }
 
+/// The states of a part of a situation that make its contact (the paper's
+/// §4): a body stretch lying on face F_k next to, in the same contact area,
+/// a body stretch on an edge or vertex of F_k adds neither a surface nor a
+/// type of contact (rules (a) to (c) there), so it is left out, and
+/// neighbouring equal states merge again. `E/F4 ∧ E/E34^LS ∧ V_E/E34^S` is
+/// the contact of `E/E34^LS ∧ V_E/E34^S`: a cable lying in a corner along
+/// E34 touches F4 over a little more or less of its length as it moves.
+pub fn essential(part: &[ContactState]) -> Vec<ContactState> {
+    let body_on_feature = |s: &ContactState| {
+        s.cable == CablePrimitive::Edge && matches!(s.env, EnvPrimitive::Edge(_) | EnvPrimitive::Vertex(_))
+    };
+    let mut out: Vec<ContactState> = Vec::with_capacity(part.len());
+    let mut start = 0;
+    while start < part.len() {
+        // One contact area: a run of states touching the environment (or a single other state).
+        let touching = part[start].touches_environment();
+        let mut end = start + 1;
+        while touching && end < part.len() && part[end].touches_environment() {
+            end += 1;
+        }
+        let area = &part[start..end];
+        let covered: Vec<u32> = area
+            .iter()
+            .filter(|s| body_on_feature(s))
+            .filter_map(|s| match &s.env {
+                EnvPrimitive::Edge(n) | EnvPrimitive::Vertex(n) => face_numbers(n),
+                _ => None,
+            })
+            .flatten()
+            .collect();
+        for s in area {
+            let redundant = s.cable == CablePrimitive::Edge
+                && matches!(&s.env, EnvPrimitive::Face(n)
+                    if face_numbers(n).is_some_and(|f| f.iter().all(|k| covered.contains(k))));
+            if !redundant && out.last() != Some(s) {
+                out.push(s.clone());
+            }
+        }
+        start = end;
+    }
+    out
+}
+
+/// Whether two parts of situations are the same contact: equal after
+/// [`essential`]. Segmentation, guarded moves and execution all count a
+/// change of contact by this.
+pub fn same_contact(a: &[ContactState], b: &[ContactState]) -> bool {
+    a == b || essential(a) == essential(b)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -455,5 +505,36 @@ mod tests {
             s.manipulated_part(crate::dlo::CableEnd::End).iter().map(|x| x.to_string()).collect();
         assert_eq!(a, ["V_S/N", "E/N", "E/G"]);
         assert_eq!(b, ["E/G", "E/N", "E/E34^LS", "V_E/E34^S"]);
+    }
+
+    #[test]
+    fn a_face_beside_an_edge_of_it_in_one_area_is_no_new_contact() {
+        let part =
+            |t: &str| -> Vec<ContactState> { t.parse::<ContactSituation>().unwrap().states().to_vec() };
+        // Paper §4: no surface added or removed, no change of type.
+        assert!(same_contact(
+            &part("E/G & E/N & E/F4 & E/E34^LS & V_E/E34^S"),
+            &part("E/G & E/N & E/E34^LS & V_E/E34^S")
+        ));
+        assert!(same_contact(
+            &part("E/G & E/N & E/E34^LS & E/F4 & E/E34^LS & V_E/E34^S"),
+            &part("E/G & E/N & E/E34^LS & V_E/E34^S")
+        ));
+        // The body on F4 beside the end on E34: a new contact of the body (E/F).
+        assert!(!same_contact(&part("E/G & E/N & E/F4 & V_E/E34^S"), &part("E/G & E/N & V_E/E34^S")));
+        // E/F to E/E: a change of type.
+        assert!(!same_contact(
+            &part("E/G & E/N & E/F4 & V_E/E34^S"),
+            &part("E/G & E/N & E/E34^LS & V_E/E34^S")
+        ));
+        // A face of another edge, or one in another area, stays.
+        assert!(!same_contact(
+            &part("E/G & E/N & E/F5 & E/E34^LS & V_E/E34^S"),
+            &part("E/G & E/N & E/E34^LS & V_E/E34^S")
+        ));
+        assert!(!same_contact(
+            &part("E/G & E/F4 & E/N & E/E34^LS & V_E/E34^S"),
+            &part("E/G & E/N & E/E34^LS & V_E/E34^S")
+        ));
     }
 }

@@ -1,6 +1,8 @@
 //! Transition classes between consecutive contact situations (paper §2).
 
-use super::state::{face_numbers, ContactSituation, ContactState, Dimension, EnvPrimitive, Stability};
+use super::state::{
+    face_numbers, CablePrimitive, ContactSituation, ContactState, Dimension, EnvPrimitive, Stability,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -85,13 +87,18 @@ fn feature_dimensions(s: &ContactSituation) -> BTreeMap<&str, Dimension> {
     map
 }
 
-/// The faces the cable touches: a face itself, an edge's two faces, a
-/// vertex's three, read off the feature names.
-fn touched_faces(s: &ContactSituation) -> BTreeSet<u32> {
+/// The faces each cable primitive touches (V_S, V_E, the body E): a face
+/// itself, an edge's two faces, a vertex's three, read off the feature
+/// names. The body coming onto a face that the end already touches at an
+/// edge (E/F4 beside V_E/E34) takes a degree of freedom from the body, so
+/// it counts as establishing.
+fn touched_faces(s: &ContactSituation) -> BTreeSet<(CablePrimitive, u32)> {
     s.states()
         .iter()
         .filter_map(|state| match state.env() {
-            EnvPrimitive::Face(n) | EnvPrimitive::Edge(n) | EnvPrimitive::Vertex(n) => face_numbers(n),
+            EnvPrimitive::Face(n) | EnvPrimitive::Edge(n) | EnvPrimitive::Vertex(n) => {
+                face_numbers(n).map(|f| f.into_iter().map(|k| (state.cable(), k)).collect::<Vec<_>>())
+            }
             _ => None,
         })
         .flatten()

@@ -41,7 +41,8 @@ use serde::Serialize;
 use super::perturb::{Perturbation, PerturbedWorld, SceneSource};
 use super::ExecError;
 use crate::contact::{
-    classify_with, ContactSituation, ContactState, Stability, StabilityParams, Tolerances, TransitionClass,
+    classify_with, same_contact, ContactSituation, ContactState, Stability, StabilityParams, Tolerances,
+    TransitionClass,
 };
 use crate::dlo::CableEnd;
 use crate::pbd::{Command, Program, ProgramError, ProgramStep};
@@ -347,7 +348,7 @@ fn run_move(
         run.add(&o, &from, &pw.gripper_pose());
         let part = o.situation.manipulated_part(end);
         let reached =
-            is_subsequence(&required, &run.passed) && final_target.is_none_or(|t| part == t.as_slice());
+            is_subsequence(&required, &run.passed) && final_target.is_none_or(|t| same_contact(part, t));
         match o.status {
             MoveStatus::WrenchLimit if reached && !opts.abort_on_force_limit => return Ok(None),
             MoveStatus::SituationChanged | MoveStatus::Transferred => {
@@ -415,7 +416,7 @@ pub fn execute(
             Command::Move => run_move(pw, step, index, file, opts, &mut run)?,
             Command::Nop => {
                 let target = target_part(&step.situation, end);
-                (opts.verify_nops && before != target).then(|| {
+                (opts.verify_nops && !same_contact(&before, &target)).then(|| {
                     (
                         FailureCause::UnexpectedSituation,
                         format!("expected {}, found {}", step.situation, ascii(&before)),

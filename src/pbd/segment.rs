@@ -25,7 +25,7 @@
 
 use nalgebra::{Isometry3, Translation3, Vector3, Vector6};
 
-use crate::contact::{classify, ContactSituation, Stability};
+use crate::contact::{classify, same_contact, ContactSituation, Stability};
 use crate::pbd::demo::Demonstration;
 use crate::scene::Scene;
 use crate::sim::{RodState, SimError, StepStatus, World, Wrench};
@@ -247,7 +247,7 @@ pub fn runs(trace: &Trace, s: &SegmentSettings) -> Vec<Run> {
     let mut runs: Vec<Run> = Vec::new();
     for (i, r) in trace.records.iter().enumerate() {
         match runs.last_mut() {
-            Some(last) if last.part == r.part => last.last = i,
+            Some(last) if same_contact(last.part.states(), r.part.states()) => last.last = i,
             _ => runs.push(Run { part: r.part.clone(), first: i, last: i }),
         }
     }
@@ -260,10 +260,13 @@ pub fn runs(trace: &Trace, s: &SegmentSettings) -> Vec<Run> {
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k);
         // A T/I passage that returns where it started is no transition.
-        let returning = (1..runs.len().saturating_sub(1))
-            .find(|&k| !runs[k].stable() && runs[k - 1].part == runs[k + 1].part && runs[k - 1].stable());
+        let returning = (1..runs.len().saturating_sub(1)).find(|&k| {
+            !runs[k].stable()
+                && same_contact(runs[k - 1].part.states(), runs[k + 1].part.states())
+                && runs[k - 1].stable()
+        });
         let Some(k) = candidate.or(returning) else { break };
-        if runs[k - 1].part == runs[k + 1].part {
+        if same_contact(runs[k - 1].part.states(), runs[k + 1].part.states()) {
             let next = runs.remove(k + 1);
             runs.remove(k);
             runs[k - 1].last = next.last;

@@ -47,7 +47,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use super::demo::Demonstration;
 use super::program::{Command, PoseRecord, Program, ProgramStep, PROGRAM_FORMAT};
 use super::segment::{self, manipulated_part, Run, SegmentSettings, Trace, TraceError};
-use crate::contact::{ContactSituation, ContactState, EnvPrimitive, Stability, TransitionClass};
+use crate::contact::{
+    same_contact, ContactSituation, ContactState, EnvPrimitive, Stability, TransitionClass,
+};
 use crate::dlo::CableEnd;
 use crate::scene::{Scene, Task};
 use crate::sim::{RodModel, SimError, StepStatus, World, Wrench};
@@ -93,7 +95,7 @@ impl TeachSettings {
         TeachSettings {
             segment: SegmentSettings::new(grip_distance),
             target_force: 0.5,
-            max_transfer: 0.02,
+            max_transfer: 0.01,
             probe_step: 0.5e-3,
             guard: GuardSettings::default(),
         }
@@ -446,10 +448,11 @@ fn mistakes_dropped(trace: &Trace, kept: &[Run]) -> Vec<(usize, usize, String)> 
     while i < trace.records.len() {
         let part = &trace.records[i].part;
         let mut j = i;
-        while j + 1 < trace.records.len() && trace.records[j + 1].part == *part {
+        while j + 1 < trace.records.len() && same_contact(trace.records[j + 1].part.states(), part.states()) {
             j += 1;
         }
-        let covered = kept.iter().any(|r| r.part == *part && r.first <= i && j <= r.last);
+        let covered =
+            kept.iter().any(|r| same_contact(r.part.states(), part.states()) && r.first <= i && j <= r.last);
         let is_stable = part.states().iter().all(|s| s.stability() == Stability::Stable);
         if !covered && is_stable {
             out.push((trace.records[i].line, trace.records[j].line, part.to_string()));
@@ -661,7 +664,7 @@ pub fn size_transfer(
             limit = TransferLimit::Simulation;
             break;
         }
-        if manipulated_part(world) != start {
+        if !same_contact(manipulated_part(world).states(), start.states()) {
             limit = TransferLimit::Situation;
             break;
         }
@@ -735,7 +738,7 @@ fn replay(
         s.wrench_after = Some(wrench);
         if let Some(expect) = &draft.expect {
             let now = manipulated_part(world);
-            if &now != expect {
+            if !same_contact(now.states(), expect.states()) {
                 taught.replay_problems.push(format!("step {i}: ends in {now}, expected {expect}"));
             }
         }

@@ -14,7 +14,9 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::contact::{classify_with, ContactSituation, ContactState, Stability, StabilityParams, Tolerances};
+use crate::contact::{
+    classify_with, same_contact, ContactSituation, ContactState, Stability, StabilityParams, Tolerances,
+};
 use crate::scene::{FeatureRef, Scene};
 use crate::sim::{SimError, StepStatus, World, Wrench};
 
@@ -299,7 +301,7 @@ pub fn guarded_move(
         }
         if p.fixed_distance.is_none()
             && travelled >= p.min_distance - 1e-12
-            && part != start_part.as_slice()
+            && !same_contact(part, &start_part)
             && part.iter().all(|s| s.stability() == Stability::Stable)
         {
             outcome.status = MoveStatus::SituationChanged;
