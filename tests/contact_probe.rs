@@ -39,8 +39,10 @@ fn geometric_and_probed_stability_on_paper_block() {
             }
         }
     }
-    // The features the gripper can reach: all but those inside the bores.
-    assert!(checked >= 50, "only {checked} features probed");
+    // The features the gripper can reach: all but 23 inside the bores (their
+    // ceilings, back walls and the floor of bore B, where the straight cable
+    // from a gripper sphere outside cannot arrive), 54 of the 80.
+    assert!(checked >= 54, "only {checked} features probed");
     for (name, g, p) in &rows {
         let mark = if p.class == Some(*g) {
             "  "

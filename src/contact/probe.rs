@@ -20,9 +20,12 @@
 //!   convex edge and no equilibrium is found near the last one, even as a
 //!   snap-through; where the end lands is then not known.
 //!
-//! Arrivals whose start pose is out of reach (the 15 mm gripper sphere or the
-//! straight cable would be inside a solid, or the simulator fails to reach
-//! the start) are skipped; with none left the feature is not probed.
+//! Where the cable held straight at the feature is out of reach (the 15 mm
+//! gripper sphere or the straight cable would be inside a solid), its
+//! heading is turned about the face normal, 30° either way, and the end
+//! slides on toward the feature all the same. Arrivals with no start in
+//! reach, or whose start the simulator fails to reach, are skipped; with
+//! none left the feature is not probed.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -44,6 +47,10 @@ pub struct ProbeSettings {
     pub angle_offsets_deg: Vec<f64>,
     /// Sideways offsets of the start along the feature tried, m.
     pub side_offsets: Vec<f64>,
+    /// Turns of the cable's heading about the arrival face's normal, away
+    /// from straight at the feature, tried in order until a start is in
+    /// reach, degrees.
+    pub heading_turns_deg: Vec<f64>,
     /// How far before the feature the end is put down, m.
     pub run_up: f64,
     /// How far the gripper slides on once the end has left the arrival face, m.
@@ -62,6 +69,7 @@ impl ProbeSettings {
             grip_angle_deg: super::stability::NOMINAL_GRIP_ANGLE_DEG,
             angle_offsets_deg: vec![-10.0, 0.0, 10.0],
             side_offsets: vec![0.0],
+            heading_turns_deg: vec![0.0, 30.0, -30.0],
             run_up: 0.008,
             run_on: 0.004,
             press_depth: super::stability::NOMINAL_PRESS_DEPTH,
@@ -239,20 +247,26 @@ fn run_arrival(
     let model = RodModel::new(scene.cable(), s.grip)?;
     let r = model.dlo.radius;
     let psi = angle_deg.to_radians();
-    let tangent = u * psi.cos() - n * psi.sin();
     let lift = 0.003;
     let tip = start + n * (r + lift);
-    let grip = tip - tangent * s.grip.distance;
-    let rotation =
-        UnitQuaternion::rotation_between(&Vector3::x(), &tangent).unwrap_or_else(UnitQuaternion::identity);
-    let pose = Isometry3::from_parts(Translation3::from(grip.coords), rotation);
-    if gripper_collides(scene, &pose) {
-        return Ok(None);
-    }
-    let mut w = World::new(scene, model, &pose)?;
-    if w.state.nodes.iter().any(|x| scene.contains_point(&Point3::from(*x))) {
-        return Ok(None);
-    }
+    // The first heading in reach: straight at the feature, else turned
+    // about the face normal (the end then slides on toward the feature
+    // with the cable at an angle to its path).
+    let start_world = s.heading_turns_deg.iter().find_map(|&turn| {
+        let heading =
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*n), turn.to_radians()) * u;
+        let tangent = heading * psi.cos() - n * psi.sin();
+        let grip = tip - tangent * s.grip.distance;
+        let rotation = UnitQuaternion::rotation_between(&Vector3::x(), &tangent)
+            .unwrap_or_else(UnitQuaternion::identity);
+        let pose = Isometry3::from_parts(Translation3::from(grip.coords), rotation);
+        if gripper_collides(scene, &pose) {
+            return None;
+        }
+        let w = World::new(scene, model.clone(), &pose).ok()?;
+        (!w.state.nodes.iter().any(|x| scene.contains_point(&Point3::from(*x)))).then_some(w)
+    });
+    let Some(mut w) = start_world else { return Ok(None) };
     let end = s.grip.end;
     let tip_state = |w: &World<&Scene>| -> String {
         classify(w.env, &w.model, &w.state).end_state(end).map(ToString::to_string).unwrap_or_default()
