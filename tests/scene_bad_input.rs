@@ -286,3 +286,24 @@ fn the_valid_base_scene_passes() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_scene_folder_stands_for_its_scene_toml() {
+    let dir = temp_dir("folder");
+    let text = format!("{TABLE}\n[faces]\nF1 = [0.0, 0.0, 0.0]\n{CABLE}\n");
+    std::fs::write(dir.join("scene.toml"), &text).unwrap();
+    let json = |p: &Path| {
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_dlonet")).arg("scene").arg(p).arg("--json").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    assert_eq!(json(&dir), json(&dir.join("scene.toml")));
+    // A folder without one names the file it looked for.
+    std::fs::remove_file(dir.join("scene.toml")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_dlonet")).arg("scene").arg(&dir).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&dir.join("scene.toml").display().to_string()), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

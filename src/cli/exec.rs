@@ -15,7 +15,7 @@ use crate::pbd::Program;
 /// Arguments of `dlonet exec`.
 #[derive(Debug, clap::Args)]
 pub struct ExecArgs {
-    /// The scene file (TOML).
+    /// The scene file (TOML), or a folder holding its scene.toml.
     pub scene: PathBuf,
     /// The program file (JSON, as `dlonet teach` writes it).
     pub program: PathBuf,

@@ -11,7 +11,7 @@ use crate::scene::{FeatureRef, Scene};
 /// Arguments of `dlonet scene`.
 #[derive(Debug, clap::Args)]
 pub struct SceneArgs {
-    /// The scene file (TOML).
+    /// The scene file (TOML), or a folder holding its scene.toml.
     pub scene: PathBuf,
     /// Print JSON on stdout instead of tables.
     #[arg(long)]

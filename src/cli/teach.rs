@@ -22,7 +22,7 @@ use crate::skills::Slope;
 /// Arguments of `dlonet teach`.
 #[derive(Debug, clap::Args)]
 pub struct TeachArgs {
-    /// The scene file (TOML).
+    /// The scene file (TOML), or a folder holding its scene.toml.
     pub scene: PathBuf,
     /// The demonstration (CSV: t,x,y,z,qw,qx,qy,qz).
     pub demo: PathBuf,

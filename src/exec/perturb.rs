@@ -201,8 +201,9 @@ pub struct SceneSource {
 }
 
 impl SceneSource {
-    /// Reads a scene file and builds its nominal scene.
+    /// Reads a scene file (or a folder's `scene.toml`) and builds its nominal scene.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let path = &crate::scene::scene_file(path);
         let (spec, text) = SceneSpec::read(path)?;
         let file = path.display().to_string();
         let base_dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();

@@ -325,14 +325,27 @@ pub struct Scene {
 /// Tolerance for a face-name point's distance from its face, m.
 const NAME_TOL: f64 = 1e-6;
 
+/// The scene file a path names: the path itself, or for a folder (such as
+/// `scenes/paper_block`) the `scene.toml` in it.
+pub fn scene_file(path: &Path) -> std::path::PathBuf {
+    if path.is_dir() {
+        path.join("scene.toml")
+    } else {
+        path.to_path_buf()
+    }
+}
+
 impl Scene {
-    /// Reads and builds a scene file with the identity world transform.
+    /// Reads and builds a scene file (or a folder's `scene.toml`) with the
+    /// identity world transform.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         Scene::load_with(path, &Isometry3::identity())
     }
 
-    /// Reads and builds a scene file, the whole scene moved by `world`.
+    /// Reads and builds a scene file (or a folder's `scene.toml`), the whole
+    /// scene moved by `world`.
     pub fn load_with(path: &Path, world: &Isometry3<f64>) -> Result<Scene, SceneError> {
+        let path = &scene_file(path);
         let (spec, text) = SceneSpec::read(path)?;
         let base = path.parent().unwrap_or(Path::new("."));
         Scene::build(&spec, &text, &path.display().to_string(), base, world)
