@@ -35,7 +35,14 @@ fn fig7_rows_get_the_papers_transition_classes() {
         (b("V_E/F1"), b("V_E/E12^T"), vec![], Transient),
         (b("V_E/F1"), b("V_E/F2"), vec!["V_E/E12^T"], Transient),
         (b("V_E/F2"), b("V_E/F3"), vec!["V_E/E23^I"], Spontaneous),
+        // The same with E23 transient, as this cable has it (contact::stability).
+        (b("V_E/F2"), b("V_E/F3"), vec!["V_E/E23^T"], Transient),
         (b("V_E/F3"), b("E/F4 & V_E/E34^S"), vec![], Establishing),
+        // Fig. 7's establishing row in two moves: the end into the corner, then
+        // the body onto F4, which the end touches already; the body loses a
+        // degree of freedom, so this establishes a contact too.
+        (b("V_E/F3"), b("V_E/E34^S"), vec![], Establishing),
+        (b("V_E/E34^S"), b("E/F4 & V_E/E34^S"), vec![], Establishing),
         (b("E/F4 & V_E/E34^S"), b("E/E34^LS & V_E/E34^S"), vec![], PointLine),
         (b("E/E34^LS & V_E/E34^S"), b("E/E34^LS & V_E/E34^S"), vec![], Transfer),
         // The reverse directions and the other dimension change.
