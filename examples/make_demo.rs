@@ -31,12 +31,14 @@
 //! accidental touch the program must not keep. All random choices come from
 //! the seed.
 //!
-//! Seeds: for B (grip 0.12 m), seeds 1, 3, 4, 6, 7 and 15 give
-//! trajectories along which the simulator does not converge, mostly the end
-//! crossing E23; seeds 2, 5, 11, 12, 13 and 14 give programs that differ from
-//! Fig. 7 by a row (a short transfer cut off a move at a hand's hesitation,
-//! or the sloped move onto F4 pressing without a transition); seed 9 gives
-//! the rows tests/pbd_teach.rs expects.
+//! Seeds: for B (grip 0.12 m), of seeds 1 to 16, seeds 1, 3, 4, 6, 7, 8 and
+//! 15 give trajectories along which the simulator does not converge (mostly
+//! the end crossing E23); seeds 2, 5, 10, 11, 12, 13, 14 and 16 give programs
+//! that differ from tests/pbd_teach.rs's rows (a short transfer cut off a
+//! move at a hand's hesitation, the sloped move onto F4 pressing without a
+//! transition, a release; 10, 12, 13 and 16 also miss goal B in the
+//! replay); seed 9 gives those rows. So teaching B works from a careful
+//! demonstration, not from any.
 
 use std::f64::consts::PI;
 use std::path::Path;

@@ -10,7 +10,10 @@ use std::path::Path;
 fn geometric_and_probed_stability_on_paper_block() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
     let scene = Scene::load(&path).expect("paper_block");
-    // The paper's grip: 6 cm from the manipulated end.
+    // DESIGN §6's grip, task A's: 6 cm from the manipulated end. (At task
+    // B's 12 cm a review run found three more disagreements, E23, E24 and
+    // V3_5_16, from runs the simulator does not follow or that end on
+    // different neighbours per arrival; not asserted here.)
     let grip = Grip { end: CableEnd::End, distance: 0.06 };
     let params = StabilityParams::nominal(scene.cable(), grip.distance);
     let settings = ProbeSettings::nominal(grip);
@@ -35,14 +38,20 @@ fn geometric_and_probed_stability_on_paper_block() {
         if let Some(class) = p.class {
             if !known.contains(&name.as_str()) {
                 assert_eq!(class, *g, "{name}: probed {class:?}, geometric {g:?}: {:?}", p.arrivals);
-                checked += 1;
+                // Counted as checked only where the simulator followed some
+                // run to its end: a class from unfollowed runs alone (I by the
+                // probe's rule) is no evidence.
+                let followed = p.arrivals.iter().flat_map(|a| &a.outcomes).any(|o| !o.ends_with('?'));
+                checked += usize::from(followed);
             }
         }
     }
     // The features the gripper can reach: all but 23 inside the bores (their
     // ceilings, back walls and the floor of bore B, where the straight cable
-    // from a gripper sphere outside cannot arrive), 54 of the 80.
-    assert!(checked >= 54, "only {checked} features probed");
+    // from a gripper sphere outside cannot arrive). Of the 54 that agree, 51
+    // have a followed run (E48, E5_16 and E5_17 have none).
+    eprintln!("checked {checked} of {}", rows.len());
+    assert!(checked >= 51, "only {checked} features checked");
     for (name, g, p) in &rows {
         let mark = if p.class == Some(*g) {
             "  "

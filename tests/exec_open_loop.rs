@@ -7,10 +7,10 @@
 //!
 //! The fixtures tests/data/program_{a,b}_fig7.json are written by hand after
 //! tests/paper_example.rs (the motions this simulator executes): Fig. 7's
-//! rows with the situations the simulator produces. The turn of sub-task B
-//! toward E34 is a transfer whose shift and orientation were computed once
-//! from the nominal end position after the +y transfer, as the paper test
-//! computes it (orientation roll 0, pitch 20, yaw 18 degrees).
+//! rows with the situations the simulator produces. Sub-task B (12 cm grip)
+//! lays the body into the corner as the paper test does: +y and down at 45
+//! degrees onto F4, straight down into E34 (point to line), then 10 cm
+//! along E34.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -89,6 +89,9 @@ fn fig7_b_here() -> Vec<(Command, Option<TransitionClass>)> {
     // then +y and down at 45 degrees onto F4, each with its transfer. The
     // point-to-line row (straight down into the corner, E/E34^LS) and the
     // push along E34 follow as in Fig. 7.
+    // demo_b.csv is seed 9 of examples/make_demo.rs; other seeds give other
+    // rows or simulator failures (listed there): this shows that a
+    // demonstration gives Fig. 7's program, not that every one does.
     let mut expected = FIG7_B.to_vec();
     assert_eq!(expected[6], (Move, Some(Spontaneous)));
     expected[6] = (Move, Some(Transient));

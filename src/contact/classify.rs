@@ -267,7 +267,11 @@ fn feature_state(
             let e = &scene.edges()[i];
             let dir = (e.ends[1] - e.ends[0]).normalize();
             let along = tangent.normalize().dot(&dir).abs() >= tol.line_angle_deg.to_radians().cos();
-            if along {
+            if along && e.convex {
+                // Along a ridge the body may roll off to either side (Fig. 2's
+                // E/E^LI); the convex-edge rule of `stability` is about the end.
+                (EnvPrimitive::Edge(name), Stability::Instable, Dimension::Line)
+            } else if along {
                 (EnvPrimitive::Edge(name), stability, Dimension::Line)
             } else {
                 // A crossing rests on the edge: Fig. 2 lists it as stable.

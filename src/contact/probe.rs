@@ -22,7 +22,8 @@
 //!
 //! Where the cable held straight at the feature is out of reach (the 15 mm
 //! gripper sphere or the straight cable would be inside a solid), its
-//! heading is turned about the face normal, 30° either way, and the end
+//! heading is turned about the face normal, 30° either way (one heading for
+//! all runs of an arrival: the first at which any is in reach), and the end
 //! slides on toward the feature all the same. Arrivals with no start in
 //! reach, or whose start the simulator fails to reach, are skipped; with
 //! none left the feature is not probed.
@@ -131,17 +132,25 @@ pub fn probe_stability(
             .iter()
             .flat_map(|&da| s.side_offsets.iter().map(move |&ds| (da, ds)))
             .collect();
-        let results: Vec<Result<Option<Vec<String>>, SimError>> = runs
-            .par_iter()
-            .map(|&(da, ds)| {
-                let start = point - u * s.run_up + side * ds;
-                run_arrival(scene, s, &start, &u, &n, &side, s.grip_angle_deg + da)
-            })
-            .collect();
+        // One heading for all runs of the arrival: the first at which any
+        // run's start is in reach.
         let mut outcomes = Vec::new();
-        for r in results {
-            if let Some(o) = r? {
-                outcomes.extend(o);
+        for &turn in &s.heading_turns_deg {
+            let results: Vec<Result<Option<Vec<String>>, SimError>> = runs
+                .par_iter()
+                .map(|&(da, ds)| {
+                    let start = point - u * s.run_up + side * ds;
+                    let hold = Hold { angle_deg: s.grip_angle_deg + da, turn_deg: turn };
+                    run_arrival(scene, s, &start, &u, &n, &side, hold)
+                })
+                .collect();
+            for r in results {
+                if let Some(o) = r? {
+                    outcomes.extend(o);
+                }
+            }
+            if !outcomes.is_empty() {
+                break;
             }
         }
         if !outcomes.is_empty() {
@@ -233,8 +242,17 @@ fn approach_direction(
 /// The slide's increment, m.
 const STEP: f64 = 1e-3;
 
+/// How the cable is held at a run's start: at `angle_deg` to the arrival
+/// face, its heading turned `turn_deg` about the face normal (degrees).
+#[derive(Clone, Copy)]
+struct Hold {
+    angle_deg: f64,
+    turn_deg: f64,
+}
+
 /// One run: put the end down on the face before the feature, press, slide
-/// past it, then the small motions. None when the start is out of reach.
+/// past it, then the small motions, the cable held as `hold`. None when the
+/// start is out of reach.
 fn run_arrival(
     scene: &Scene,
     s: &ProbeSettings,
@@ -242,31 +260,30 @@ fn run_arrival(
     u: &Vector3<f64>,
     n: &Vector3<f64>,
     side: &Vector3<f64>,
-    angle_deg: f64,
+    hold: Hold,
 ) -> Result<Option<Vec<String>>, SimError> {
+    let Hold { angle_deg, turn_deg } = hold;
     let model = RodModel::new(scene.cable(), s.grip)?;
     let r = model.dlo.radius;
     let psi = angle_deg.to_radians();
     let lift = 0.003;
     let tip = start + n * (r + lift);
-    // The first heading in reach: straight at the feature, else turned
-    // about the face normal (the end then slides on toward the feature
-    // with the cable at an angle to its path).
-    let start_world = s.heading_turns_deg.iter().find_map(|&turn| {
-        let heading =
-            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*n), turn.to_radians()) * u;
-        let tangent = heading * psi.cos() - n * psi.sin();
-        let grip = tip - tangent * s.grip.distance;
-        let rotation = UnitQuaternion::rotation_between(&Vector3::x(), &tangent)
-            .unwrap_or_else(UnitQuaternion::identity);
-        let pose = Isometry3::from_parts(Translation3::from(grip.coords), rotation);
-        if gripper_collides(scene, &pose) {
-            return None;
-        }
-        let w = World::new(scene, model.clone(), &pose).ok()?;
-        (!w.state.nodes.iter().any(|x| scene.contains_point(&Point3::from(*x)))).then_some(w)
-    });
-    let Some(mut w) = start_world else { return Ok(None) };
+    // The heading turned about the face normal; the end still slides on
+    // toward the feature, with the cable at an angle to its path.
+    let heading =
+        UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*n), turn_deg.to_radians()) * u;
+    let tangent = heading * psi.cos() - n * psi.sin();
+    let grip = tip - tangent * s.grip.distance;
+    let rotation =
+        UnitQuaternion::rotation_between(&Vector3::x(), &tangent).unwrap_or_else(UnitQuaternion::identity);
+    let pose = Isometry3::from_parts(Translation3::from(grip.coords), rotation);
+    if gripper_collides(scene, &pose) {
+        return Ok(None);
+    }
+    let mut w = World::new(scene, model, &pose)?;
+    if w.state.nodes.iter().any(|x| scene.contains_point(&Point3::from(*x))) {
+        return Ok(None);
+    }
     let end = s.grip.end;
     let tip_state = |w: &World<&Scene>| -> String {
         classify(w.env, &w.model, &w.state).end_state(end).map(ToString::to_string).unwrap_or_default()

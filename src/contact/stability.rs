@@ -35,19 +35,24 @@
 //!
 //! # Convex edges
 //!
-//! At a convex edge face B falls away from A by the drop δ = α − 180°. The
-//! end leaves A along its tangent, β below A. If δ < β that line still meets
-//! B: the end, pressed toward the faces, lands on B right past the edge and
-//! slides on there, a known neighbour: transient, like a flat concave edge
-//! (the paper's 195° edge E23 for the paper's cable, β ≈ 31°). If δ ≥ β the
-//! tangent line clears B: the body comes down on the edge while the end
-//! hangs free or reaches B, depending on bending and friction, which is not
-//! known a priori: in-stable (every 270° edge). The paper calls every convex
-//! edge in-stable; that is this rule's limit β → 0, a cable lying flat.
+//! At a convex edge face B falls away from A by the drop δ = α − 180°.
+//! Once the end is just past the edge, on B, the straight stretch behind it
+//! rises back toward the grip at an angle between β (pressed) and ψ (the
+//! press relaxed as B falls away). If that angle exceeds δ the stretch
+//! clears the edge: only the end touches, it lands on B and slides on
+//! there, a known neighbour: transient, like a flat concave edge (the
+//! paper's 195° edge E23 for the paper's cable, β ≈ 31°). Otherwise the
+//! body comes down on the edge while the end hangs free or reaches B,
+//! depending on bending and friction, which is not known a priori:
+//! in-stable (every 270° edge). The rule takes the lower bound β, so it errs
+//! toward in-stable. The paper calls every convex edge in-stable; that is
+//! this rule's limit β → 0, a cable lying flat. The rule is about the end: a
+//! body lying along a convex edge stays in-stable (Fig. 2's E/E^LI), see
+//! [`super::classify`].
 //!
-//! A vertex with a convex edge is in-stable: the end may go on along any of
-//! its edges or faces. A vertex with only concave edges takes the class of
-//! its widest edge.
+//! A vertex with a convex edge is in-stable: where the end goes on from it
+//! (along which edge, onto which face) depends on the face it arrived from.
+//! A vertex with only concave edges takes the class of its widest edge.
 
 use super::state::Stability;
 
@@ -153,12 +158,14 @@ mod tests {
         // β = 45° − 3·0.01/(2·0.06) rad = 45° − 14.32° ; α_c = 90 + 16.70 + 30.68.
         let expected = 90.0 + 0.3f64.atan().to_degrees() + 45.0 - (0.25f64).to_degrees();
         assert!((critical_free_angle_deg(&p) - expected).abs() < 1e-9);
-        assert_eq!(edge_stability(165.0, false, &p), Stability::Transient); // E12
-                                                                            // E23 drops 15° < β = 30.68°: the end lands on F3.
+        // E12.
+        assert_eq!(edge_stability(165.0, false, &p), Stability::Transient);
+        // E23 drops 15° < β = 30.68°: the end lands on F3.
         assert_eq!(edge_stability(195.0, true, &p), Stability::Transient);
         assert_eq!(edge_stability(270.0, true, &p), Stability::Instable);
-        assert_eq!(edge_stability(90.0, false, &p), Stability::Stable); // E14, E24, E34
-                                                                        // V148: E14 and E18 concave at 90°, E48 convex at 270°.
+        // E14, E24, E34.
+        assert_eq!(edge_stability(90.0, false, &p), Stability::Stable);
+        // V148: E14 and E18 concave at 90°, E48 convex at 270°.
         assert_eq!(vertex_stability(&[(90.0, false), (90.0, false), (270.0, true)], &p), Stability::Instable);
         assert_eq!(vertex_stability(&[(90.0, false), (90.0, false), (90.0, false)], &p), Stability::Stable);
     }

@@ -383,44 +383,42 @@ impl std::str::FromStr for ContactSituation {
 }
 
 /// The states of a part of a situation that make its contact (the paper's
-/// §4): a body stretch lying on face F_k next to, in the same contact area,
-/// a body stretch on an edge or vertex of F_k adds neither a surface nor a
-/// type of contact (rules (a) to (c) there), so it is left out, and
-/// neighbouring equal states merge again. `E/F4 ∧ E/E34^LS ∧ V_E/E34^S` is
-/// the contact of `E/E34^LS ∧ V_E/E34^S`: a cable lying in a corner along
-/// E34 touches F4 over a little more or less of its length as it moves.
+/// §4): a body stretch on face F_k right beside a body stretch lying along
+/// an edge of F_k (E/E^L) adds neither a surface nor a type of contact
+/// (rules (a) to (c) there), so it is left out, and neighbouring equal
+/// states merge again. `E/F4 ∧ E/E34^LS ∧ V_E/E34^S` is the contact of
+/// `E/E34^LS ∧ V_E/E34^S`: a cable lying in a corner along E34 touches F4
+/// over a little more or less of its length as it moves. A crossing (E/E^P)
+/// or a vertex covers nothing: the body laid onto a face beyond it is a
+/// new surface.
 pub fn essential(part: &[ContactState]) -> Vec<ContactState> {
-    let body_on_feature = |s: &ContactState| {
-        s.cable == CablePrimitive::Edge && matches!(s.env, EnvPrimitive::Edge(_) | EnvPrimitive::Vertex(_))
+    let line_along = |s: &ContactState| -> Option<Vec<u32>> {
+        match &s.env {
+            EnvPrimitive::Edge(n) if s.cable == CablePrimitive::Edge && s.dimension == Dimension::Line => {
+                face_numbers(n)
+            }
+            _ => None,
+        }
+    };
+    let redundant = |k: usize| {
+        let s = &part[k];
+        let EnvPrimitive::Face(n) = &s.env else { return false };
+        if s.cable != CablePrimitive::Edge {
+            return false;
+        }
+        let Some(face) = face_numbers(n).and_then(|f| f.first().copied()) else { return false };
+        let beside = [k.checked_sub(1), Some(k + 1)];
+        beside
+            .into_iter()
+            .flatten()
+            .filter_map(|j| part.get(j))
+            .any(|t| line_along(t).is_some_and(|f| f.contains(&face)))
     };
     let mut out: Vec<ContactState> = Vec::with_capacity(part.len());
-    let mut start = 0;
-    while start < part.len() {
-        // One contact area: a run of states touching the environment (or a single other state).
-        let touching = part[start].touches_environment();
-        let mut end = start + 1;
-        while touching && end < part.len() && part[end].touches_environment() {
-            end += 1;
+    for (k, s) in part.iter().enumerate() {
+        if !redundant(k) && out.last() != Some(s) {
+            out.push(s.clone());
         }
-        let area = &part[start..end];
-        let covered: Vec<u32> = area
-            .iter()
-            .filter(|s| body_on_feature(s))
-            .filter_map(|s| match &s.env {
-                EnvPrimitive::Edge(n) | EnvPrimitive::Vertex(n) => face_numbers(n),
-                _ => None,
-            })
-            .flatten()
-            .collect();
-        for s in area {
-            let redundant = s.cable == CablePrimitive::Edge
-                && matches!(&s.env, EnvPrimitive::Face(n)
-                    if face_numbers(n).is_some_and(|f| f.iter().all(|k| covered.contains(k))));
-            if !redundant && out.last() != Some(s) {
-                out.push(s.clone());
-            }
-        }
-        start = end;
     }
     out
 }
@@ -536,5 +534,9 @@ mod tests {
             &part("E/G & E/F4 & E/N & E/E34^LS & V_E/E34^S"),
             &part("E/G & E/N & E/E34^LS & V_E/E34^S")
         ));
+        // A crossing covers nothing: the body laid onto both faces of a
+        // ridge, or from the floor onto the wall, touches new surfaces.
+        assert!(!same_contact(&part("E/G & E/N & E/E23^PS"), &part("E/G & E/N & E/F2 & E/E23^PS & E/F3")));
+        assert!(!same_contact(&part("E/G & E/N & E/F3 & E/E34^PS"), &part("E/G & E/N & E/E34^PS & E/F4")));
     }
 }

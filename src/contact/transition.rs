@@ -10,10 +10,10 @@ use std::collections::{BTreeMap, BTreeSet};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TransitionClass {
-    /// A contact is established: the cable touches faces it did not touch
-    /// before (translatory degrees of freedom are removed).
+    /// A contact is established: an end or the body touches faces it did
+    /// not touch before (translatory degrees of freedom are removed).
     Establishing,
-    /// A contact is released: the cable no longer touches some faces.
+    /// A contact is released: an end or the body no longer touches some faces.
     Releasing,
     /// A feature touched before and after changes between point and line contact.
     PointLine,

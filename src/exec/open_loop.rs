@@ -8,7 +8,8 @@
 //!   situation is recorded, not checked;
 //! - any other `move` is a guarded move along the step's direction that
 //!   stops only on the step's expected transition: the manipulated part of
-//!   the situation (gripper to manipulated end) equal to the step's target,
+//!   the situation (gripper to manipulated end) the same contact as the
+//!   step's target ([`crate::contact::same_contact`]),
 //!   and every transient or in-stable state of the target (or the step's
 //!   `passed` list, when given) passed on the way, in order. A target with
 //!   such a state is Fig. 7's row of a transient or spontaneous transition:

@@ -6,7 +6,7 @@
 //! - contact changes: a new run of samples starts whenever the manipulated
 //!   part of the situation (the gripper to the manipulated end, what Fig. 7
 //!   writes) changes: a contact area created or deleted, a surface added or
-//!   removed, a change of contact type;
+//!   removed, a change of contact type ([`same_contact`]);
 //! - motion changes: the trajectory is split into mostly linear pieces
 //!   (Douglas-Peucker on the poses, the rotation counted as the motion of
 //!   the manipulated end, [`SegmentSettings::lever`] times the angle), a
@@ -18,7 +18,7 @@
 //! Mistakes are filtered before the program is made of the runs: a stable
 //! situation whose samples span less than [`SegmentSettings::mistake_m`] of
 //! gripper motion (a touch, a flicker at the moment a contact is made) is
-//! not a step. Between two equal situations it is dropped and they merge
+//! not a step. Between two situations of the same contact it is dropped and they merge
 //! (an accidental touch); elsewhere it is a passing situation of the
 //! transition from its predecessor to its successor. A run of transient or
 //! in-stable states that comes back to the situation it left is dropped too.
@@ -241,7 +241,8 @@ fn extent(points: &[Vector6<f64>], first: usize, last: usize) -> f64 {
     points[first..=last].iter().map(|p| (p - points[first]).norm()).fold(0.0, f64::max)
 }
 
-/// The runs of equal situations of a trace, mistakes filtered (see the module docs).
+/// The runs of one contact ([`same_contact`]) of a trace, mistakes filtered
+/// (see the module docs).
 pub fn runs(trace: &Trace, s: &SegmentSettings) -> Vec<Run> {
     let points = motion_points(trace, s);
     let mut runs: Vec<Run> = Vec::new();

@@ -77,8 +77,9 @@ pub struct TeachSettings {
     /// N. 0.5 N is about three times the weight of paper_block's cable
     /// (0.157 N), so that the end's contact, not the cable's weight, rules
     /// when the next move drifts a little off the face; for that cable (EI
-    /// 0.004 N m^2, held 6 cm from its end) it is a 9 mm press, near the
-    /// paper's 1 cm.
+    /// 0.004 N m^2) held 6 cm from its end (task A) it is a 9 mm press, near
+    /// the paper's 1 cm; held 12 cm away (task B) it would be 72 mm, and
+    /// `max_transfer` caps it.
     pub target_force: f64,
     /// The longest transfer added after a contact, m (the cable and the
     /// robot are at risk beyond).
