@@ -1,7 +1,7 @@
 //! The geometric stability classes against the simulated probe, on every
 //! edge and vertex of paper_block.
 
-use dlonet::contact::{feature_stability, probe_stability, ProbeSettings, StabilityParams};
+use dlonet::contact::{feature_stability, probe_stability, ProbeSettings, Stability, StabilityParams};
 use dlonet::dlo::{CableEnd, Grip};
 use dlonet::scene::{FeatureRef, Scene};
 use std::path::Path;
@@ -10,48 +10,33 @@ use std::path::Path;
 fn geometric_and_probed_stability_on_paper_block() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
     let scene = Scene::load(&path).expect("paper_block");
-    // DESIGN §6's grip, task A's: 6 cm from the manipulated end. (At task
-    // B's 12 cm a review run found three more disagreements, E23, E24 and
-    // V3_5_16, from runs the simulator does not follow or that end on
-    // different neighbours per arrival; not asserted here.)
+    // DESIGN §6's grip, task A's: 6 cm from the manipulated end, for the
+    // paper's hold; inside the bores the thin clamp's holds (2.5 cm).
     let grip = Grip { end: CableEnd::End, distance: 0.06 };
-    let params = StabilityParams::nominal(scene.cable(), grip.distance);
-    let settings = ProbeSettings::nominal(grip);
+    let settings = ProbeSettings::nominal(scene.cable(), grip);
     let features: Vec<FeatureRef> = (0..scene.edges().len())
         .map(FeatureRef::Edge)
         .chain((0..scene.vertices().len()).map(FeatureRef::Vertex))
         .collect();
     let mut rows = Vec::new();
     for f in features {
-        let geometric = feature_stability(&scene, f, &params);
         let probe = probe_stability(&scene, f, &settings).expect("probe");
-        rows.push((scene.feature_name(f).to_string(), geometric, probe));
+        // The geometric class with each arrival's hold; they must agree
+        // with one another for the comparison to mean anything.
+        let mut classes: Vec<Stability> =
+            probe.arrivals.iter().map(|a| feature_stability(&scene, f, &a.params)).collect();
+        classes.sort();
+        classes.dedup();
+        let name = scene.feature_name(f).to_string();
+        assert!(
+            classes.len() <= 1,
+            "{name}: the arrivals' holds give different geometric classes {classes:?}"
+        );
+        let geometric = classes.first().copied().unwrap_or_else(|| {
+            feature_stability(&scene, f, &StabilityParams::nominal(scene.cable(), grip.distance))
+        });
+        rows.push((name, geometric, probe));
     }
-    // Where the probe and the paper's geometric rule part, and why:
-    // - E14b, E45, V124: runs that the simulator does not follow to the end
-    //   (an end wedged in a corner and dragged along it; at V124 the end goes
-    //   on into E14 or E24 depending on the arrival), so the probe cannot
-    //   settle the class there.
-    let known = ["E14b", "E45", "V124"];
-    let mut checked = 0;
-    for (name, g, p) in &rows {
-        if let Some(class) = p.class {
-            if !known.contains(&name.as_str()) {
-                assert_eq!(class, *g, "{name}: probed {class:?}, geometric {g:?}: {:?}", p.arrivals);
-                // Counted as checked only where the simulator followed some
-                // run to its end: a class from unfollowed runs alone (I by the
-                // probe's rule) is no evidence.
-                let followed = p.arrivals.iter().flat_map(|a| &a.outcomes).any(|o| !o.ends_with('?'));
-                checked += usize::from(followed);
-            }
-        }
-    }
-    // The features the gripper can reach: all but 23 inside the bores (their
-    // ceilings, back walls and the floor of bore B, where the straight cable
-    // from a gripper sphere outside cannot arrive). Of the 54 that agree, 51
-    // have a followed run (E48, E5_16 and E5_17 have none).
-    eprintln!("checked {checked} of {}", rows.len());
-    assert!(checked >= 51, "only {checked} features checked");
     for (name, g, p) in &rows {
         let mark = if p.class == Some(*g) {
             "  "
@@ -67,9 +52,46 @@ fn geometric_and_probed_stability_on_paper_block() {
                 let mut o = a.outcomes.clone();
                 o.sort();
                 o.dedup();
-                format!("{}: {}", a.face, o.join(" "))
+                format!(
+                    "{} (l {} psi {} turn {}): {}",
+                    a.face,
+                    a.params.free_length,
+                    a.params.grip_angle_deg,
+                    a.heading_turn_deg,
+                    o.join(" ")
+                )
             })
             .collect();
         eprintln!("{mark} {name:10} geometric {:?} probed {:?}  {}", g, p.class, outcomes.join(" | "));
     }
+    // Where the probe and the geometric rule part, and why:
+    // - E14b: one run's small motions along the edge (2 mm, the end wedged
+    //   in the corner by the 1 cm press) find no equilibrium near the last
+    //   one even at the smallest increment; the simulator takes them as
+    //   snap-throughs, which carry the end 35 mm along the wall across bore
+    //   A's mouth to E14, or off the floor. That is the quasi-static solver's
+    //   limit at the onset of slip of a wedged end, not the edge's class:
+    //   every other run holds the end at E14b.
+    let known = ["E14b"];
+    let mut checked = 0;
+    for (name, g, p) in &rows {
+        if let Some(class) = p.class {
+            if !known.contains(&name.as_str()) {
+                assert_eq!(class, *g, "{name}: probed {class:?}, geometric {g:?}: {:?}", p.arrivals);
+                // Counted as checked only where the simulator followed some
+                // run to its end: a class from unfollowed runs alone (I by the
+                // probe's rule) is no evidence.
+                let followed = p.arrivals.iter().flat_map(|a| &a.outcomes).any(|o| !o.ends_with('?'));
+                checked += usize::from(followed);
+            }
+        }
+    }
+    // Every edge and vertex is probed: those inside the bores by the thin
+    // clamp's hold. All but E14b agree; of those, every one has a followed
+    // run except E48, E5_16 and E5_17 from the paper's hold (whose thin
+    // holds inside the bores do have one).
+    let probed = rows.iter().filter(|(_, _, p)| p.class.is_some()).count();
+    eprintln!("probed {probed}, checked {checked} of {}", rows.len());
+    assert_eq!(probed, rows.len(), "every edge and vertex is probed");
+    assert_eq!(checked, rows.len() - known.len(), "only {checked} features checked");
 }

@@ -87,6 +87,9 @@ fn non_finite_poses_forces_and_options_are_errors() {
         StepOptions { max_translation: 0.0, ..StepOptions::default() },
         StepOptions { tolerance: -1.0, ..StepOptions::default() },
         StepOptions { max_iterations: 0, ..StepOptions::default() },
+        StepOptions { gripper_radius: f64::NAN, ..StepOptions::default() },
+        StepOptions { gripper_radius: -0.01, ..StepOptions::default() },
+        StepOptions { max_node_jump: 0.0, ..StepOptions::default() },
     ] {
         assert!(step(&env, &model, &mut state, &mut ws, &good, &o).is_err(), "{o:?}");
     }

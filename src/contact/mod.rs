@@ -8,7 +8,7 @@ pub mod state;
 pub mod transition;
 
 pub use classify::{classify, classify_with, feature_stability, locate, Tolerances};
-pub use probe::{probe_stability, ProbeReport, ProbeSettings};
+pub use probe::{probe_stability, Arrival, ProbeHold, ProbeReport, ProbeSettings, MIN_FREE_SEGMENTS};
 pub use stability::{critical_free_angle_deg, edge_stability, StabilityParams};
 pub use state::{
     essential, face_numbers, same_contact, CablePrimitive, ContactSituation, ContactState, Dimension,

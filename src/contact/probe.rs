@@ -4,14 +4,17 @@
 //! The geometric argument is about the cable's end sliding on a face A
 //! toward the feature, pressed onto A, the cable held at ψ to A. The probe
 //! does exactly that, in the simulator, from every face A of the feature
-//! (each arrival) and under small perturbations (±10° on ψ; sideways
-//! offsets of the start can be added in [`ProbeSettings`]): the end is put down on A a little before the
-//! feature, pressed by the transfer depth, and slid toward the feature
-//! until it leaves the arrival face, and 4 mm on; then, from where it came
-//! to rest, small motions (2 mm along the feature and toward it) follow. Each run ends in a state of the end.
+//! (each arrival) and under small perturbations (±10° on ψ at 45°;
+//! sideways offsets of the start can be added in [`ProbeSettings`]): the
+//! end is put down on A a little before the feature, pressed by the
+//! transfer depth, and slid toward the feature until it leaves the arrival
+//! face, and 4 mm on; then, from where it came to rest, small motions (2 mm
+//! toward the feature and both ways along it) follow. Each run ends in a
+//! state of the end.
 //!
 //! - every run ends at the feature: it holds the end, **S** (for an edge,
-//!   sliding along it into the corner at its end still counts as held);
+//!   sliding along it into the corner at its end still counts as held; for
+//!   a vertex, ending in the corner of one of its concave edges next to it);
 //! - no run ends there, and from each arrival face every run ends in one and
 //!   the same state in contact: the end passes on to a known neighbour, **T**;
 //! - anything else: **I**. That is different outcomes under small
@@ -20,60 +23,133 @@
 //!   convex edge and no equilibrium is found near the last one, even as a
 //!   snap-through; where the end lands is then not known.
 //!
-//! Where the cable held straight at the feature is out of reach (the 15 mm
-//! gripper sphere or the straight cable would be inside a solid), its
-//! heading is turned about the face normal, 30° either way (one heading for
-//! all runs of an arrival: the first at which any is in reach), and the end
-//! slides on toward the feature all the same. Arrivals with no start in
-//! reach, or whose start the simulator fails to reach, are skipped; with
-//! none left the feature is not probed.
+//! # Holds
+//!
+//! A run's start is the cable held straight, by a [`ProbeHold`]: the free
+//! length ℓ, the angle ψ, the press d and the clamp. The paper's hold comes
+//! first (the task's ℓ, 45°, 1 cm, the 15 mm gripper sphere); where it is
+//! out of reach from a face (the sphere or the straight cable would be
+//! inside a solid), the cable's heading is turned about the face normal,
+//! and then the next hold is tried. Each arrival takes the first hold and
+//! heading at which any of its runs is in reach, and reports that hold's
+//! [`StabilityParams`]: the geometric class it is compared with is the one
+//! computed with those. Arrivals with no start in reach, or whose start
+//! the simulator fails to reach, are skipped; with none left the feature is
+//! not probed.
+//!
+//! Inside the 12 mm bores no 15 mm gripper fits, and from outside the
+//! cable cannot arrive on a bore's ceiling (it would leave the ceiling
+//! downward while the sphere stays 15 mm above the floor) or its back wall
+//! (ψ near 90°). So [`ProbeSettings::nominal`] goes on with two holds of a
+//! thin clamp, no wider than the cable, a short free stretch (3 cm) and a
+//! light press: one nearly flat on the face (ψ = 8°), for floors, ceilings
+//! and side walls, and one nearly square to it (ψ = 85°), for back walls.
+//! The class is a property of the cable's contact with the environment; the
+//! gripper's size only limits which robot reaches it.
+//!
+//! Only the free stretch is simulated: the probe's cable is the scene's cut
+//! at the grip, which is clamped (position and tangent), so the part behind
+//! it has no effect on the end. Its segments are the scene cable's, or
+//! shorter, so that the free stretch has at least [`MIN_FREE_SEGMENTS`];
+//! its solver tolerance and contact stiffness are the whole cable's.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::classify::classify;
+use super::stability::{StabilityParams, NOMINAL_GRIP_ANGLE_DEG, NOMINAL_PRESS_DEPTH};
 use super::state::Stability;
-use crate::dlo::Grip;
-use crate::scene::{FeatureRef, Scene};
+use crate::dlo::{CableEnd, Dlo, Grip};
+use crate::scene::{FeatureRef, Scene, GRIPPER_RADIUS};
 use crate::sim::{gripper_collides, Environment, RodModel, SimError, StepStatus, Workspace, World};
 
-/// Settings of the stability probe. SI units, angles in degrees.
+/// How the probe holds the cable at a run's start (see the module
+/// documentation). SI units, angles in degrees.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ProbeSettings {
-    /// How the gripper holds the cable.
-    pub grip: Grip,
+pub struct ProbeHold {
+    /// Free length ℓ between the grip and the probed end, m.
+    pub free_length: f64,
     /// The cable's angle ψ to the arrival face.
     pub grip_angle_deg: f64,
-    /// Perturbations of ψ tried, added to `grip_angle_deg`.
-    pub angle_offsets_deg: Vec<f64>,
-    /// Sideways offsets of the start along the feature tried, m.
-    pub side_offsets: Vec<f64>,
-    /// Turns of the cable's heading about the arrival face's normal, away
-    /// from straight at the feature, tried in order until a start is in
-    /// reach, degrees.
-    pub heading_turns_deg: Vec<f64>,
+    /// The transfer pressing the end onto the arrival face, d, m.
+    pub press_depth: f64,
+    /// Radius of the clamp's collision sphere around the grip point, m.
+    pub gripper_radius: f64,
+    /// Gap between the end and the arrival face before the press, m.
+    pub lift: f64,
     /// How far before the feature the end is put down, m.
     pub run_up: f64,
     /// How far the gripper slides on once the end has left the arrival face, m.
     pub run_on: f64,
-    /// The transfer pressing the end onto the arrival face, m.
-    pub press_depth: f64,
+    /// Turns of the cable's heading about the arrival face's normal, away
+    /// from straight at the feature, tried in order until a start is in
+    /// reach.
+    pub heading_turns_deg: Vec<f64>,
+}
+
+impl ProbeHold {
+    /// The geometric argument's parameters for this hold of `cable`.
+    pub fn params(&self, cable: &Dlo) -> StabilityParams {
+        StabilityParams {
+            friction: cable.friction,
+            bending_stiffness: cable.bending_stiffness,
+            free_length: self.free_length,
+            grip_angle_deg: self.grip_angle_deg,
+            press_depth: self.press_depth,
+        }
+    }
+}
+
+/// Settings of the stability probe. SI units, angles in degrees.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbeSettings {
+    /// The cable end that is probed.
+    pub end: CableEnd,
+    /// The holds tried in order, per arrival face.
+    pub holds: Vec<ProbeHold>,
+    /// Perturbations of ψ tried, at ψ = 45°; other holds take them in
+    /// proportion to the room ψ has to 0° and 90° (min(ψ, 90° − ψ) / 45°).
+    pub angle_offsets_deg: Vec<f64>,
+    /// Sideways offsets of the start along the feature tried, m.
+    pub side_offsets: Vec<f64>,
     /// Length of the small motions after the slide, m.
     pub small_motion: f64,
 }
 
 impl ProbeSettings {
-    /// The paper's setting: 45° grip, 1 cm transfer, for a cable gripped as `grip`.
-    pub fn nominal(grip: Grip) -> Self {
+    /// The paper's hold first (45° grip, 1 cm transfer, the 15 mm gripper,
+    /// `cable` gripped as `grip`), then the thin clamp's flat and square
+    /// holds for the bores (see the module documentation).
+    pub fn nominal(cable: &Dlo, grip: Grip) -> Self {
+        let thin = |grip_angle_deg: f64, heading_turns_deg: Vec<f64>| ProbeHold {
+            free_length: 0.025,
+            grip_angle_deg,
+            press_depth: 0.002,
+            gripper_radius: cable.radius,
+            lift: 0.001,
+            run_up: 0.005,
+            run_on: 0.001,
+            heading_turns_deg,
+        };
+        let turns =
+            |t: &[f64]| -> Vec<f64> { std::iter::once(0.0).chain(t.iter().flat_map(|&a| [a, -a])).collect() };
         ProbeSettings {
-            grip,
-            grip_angle_deg: super::stability::NOMINAL_GRIP_ANGLE_DEG,
+            end: grip.end,
+            holds: vec![
+                ProbeHold {
+                    free_length: grip.distance,
+                    grip_angle_deg: NOMINAL_GRIP_ANGLE_DEG,
+                    press_depth: NOMINAL_PRESS_DEPTH,
+                    gripper_radius: GRIPPER_RADIUS,
+                    lift: 0.003,
+                    run_up: 0.008,
+                    run_on: 0.004,
+                    heading_turns_deg: turns(&[30.0]),
+                },
+                thin(11.0, turns(&[30.0, 60.0, 75.0])),
+            ],
             angle_offsets_deg: vec![-10.0, 0.0, 10.0],
             side_offsets: vec![0.0],
-            heading_turns_deg: vec![0.0, 30.0, -30.0],
-            run_up: 0.008,
-            run_on: 0.004,
-            press_depth: super::stability::NOMINAL_PRESS_DEPTH,
             small_motion: 0.002,
         }
     }
@@ -84,6 +160,11 @@ impl ProbeSettings {
 pub struct Arrival {
     /// The face the end slid on.
     pub face: String,
+    /// The hold's parameters: the geometric class of this arrival is the
+    /// one computed with these.
+    pub params: StabilityParams,
+    /// The turn of the cable's heading from straight at the feature, degrees.
+    pub heading_turn_deg: f64,
     /// The end's final state of every run and small motion, in the paper's notation.
     pub outcomes: Vec<String>,
 }
@@ -127,52 +208,102 @@ pub fn probe_stability(
         let Some(u) = approach_direction(scene, feature, face, &point) else { continue };
         let n = scene.faces()[face].normal;
         let side = along.map_or_else(|| n.cross(&u), |a| a.normalize());
-        let runs: Vec<(f64, f64)> = s
-            .angle_offsets_deg
-            .iter()
-            .flat_map(|&da| s.side_offsets.iter().map(move |&ds| (da, ds)))
-            .collect();
-        // One heading for all runs of the arrival: the first at which any
-        // run's start is in reach.
-        let mut outcomes = Vec::new();
-        for &turn in &s.heading_turns_deg {
+        let path = Path { point, u, n, side };
+        if let Some(Reached { hold, turn, outcomes }) = arrive(scene, s, &path)? {
+            arrivals.push(Arrival {
+                face: scene.faces()[face].name.clone(),
+                params: hold.params(scene.cable()),
+                heading_turn_deg: turn,
+                outcomes,
+            });
+        }
+    }
+    let mut held = vec![name];
+    match feature {
+        FeatureRef::Edge(i) => {
+            for v in scene.edges()[i].vertices.iter().flatten() {
+                let vertex = &scene.vertices()[*v];
+                held.push(vertex.name.clone());
+                held.extend(vertex.edges.iter().map(|&e| scene.edges()[e].name.clone()));
+            }
+        }
+        FeatureRef::Vertex(i) => {
+            let concave = scene.vertices()[i].edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex);
+            held.extend(concave.map(|e| e.name.clone()));
+        }
+        FeatureRef::Face(_) => {}
+    }
+    let class = judge(&held, &arrivals);
+    Ok(ProbeReport { class, arrivals })
+}
+
+/// One arrival's geometry: the feature's point, the approach direction u in
+/// the face (unit, toward the feature), the face's normal n and the
+/// sideways direction of the small motions.
+struct Path {
+    point: Point3<f64>,
+    u: Vector3<f64>,
+    n: Vector3<f64>,
+    side: Vector3<f64>,
+}
+
+/// An arrival that could be run: its hold, heading turn (degrees) and the
+/// outcomes of its runs.
+struct Reached<'s> {
+    hold: &'s ProbeHold,
+    turn: f64,
+    outcomes: Vec<String>,
+}
+
+/// The first hold and heading at which any run of the arrival is in reach,
+/// with the outcomes of its runs; None if there is none.
+fn arrive<'s>(scene: &Scene, s: &'s ProbeSettings, path: &Path) -> Result<Option<Reached<'s>>, SimError> {
+    let runs: Vec<(f64, f64)> =
+        s.angle_offsets_deg.iter().flat_map(|&da| s.side_offsets.iter().map(move |&ds| (da, ds))).collect();
+    for hold in &s.holds {
+        let psi = hold.grip_angle_deg;
+        let scale = psi.min(90.0 - psi).max(0.0) / NOMINAL_GRIP_ANGLE_DEG;
+        for &turn in &hold.heading_turns_deg {
             let results: Vec<Result<Option<Vec<String>>, SimError>> = runs
                 .par_iter()
                 .map(|&(da, ds)| {
-                    let start = point - u * s.run_up + side * ds;
-                    let hold = Hold { angle_deg: s.grip_angle_deg + da, turn_deg: turn };
-                    run_arrival(scene, s, &start, &u, &n, &side, hold)
+                    let start = path.point - path.u * hold.run_up + path.side * ds;
+                    run_arrival(scene, s, hold, path, &start, psi + da * scale, turn)
                 })
                 .collect();
+            let mut outcomes = Vec::new();
             for r in results {
                 if let Some(o) = r? {
                     outcomes.extend(o);
                 }
             }
             if !outcomes.is_empty() {
-                break;
+                return Ok(Some(Reached { hold, turn, outcomes }));
             }
         }
-        if !outcomes.is_empty() {
-            arrivals.push(Arrival { face: scene.faces()[face].name.clone(), outcomes });
-        }
     }
-    let mut held = vec![name];
-    if let FeatureRef::Edge(i) = feature {
-        for v in scene.edges()[i].vertices.iter().flatten() {
-            let vertex = &scene.vertices()[*v];
-            held.push(vertex.name.clone());
-            held.extend(vertex.edges.iter().map(|&e| scene.edges()[e].name.clone()));
-        }
-    }
-    let class = judge(&held, &arrivals);
-    Ok(ProbeReport { class, arrivals })
+    Ok(None)
+}
+
+/// The fewest segments the probe's free stretch is cut into.
+pub const MIN_FREE_SEGMENTS: usize = 8;
+
+/// The probe's cable: the scene's, cut at the grip `free_length` (m) from
+/// the probed end and clamped there, with the whole cable's load scale
+/// (see the module documentation).
+fn probe_model(cable: &Dlo, end: CableEnd, free_length: f64) -> Result<RodModel, SimError> {
+    let segment = cable.length / cable.segments as f64;
+    let segments = ((free_length / segment).ceil() as usize).max(MIN_FREE_SEGMENTS);
+    let cut = Dlo { length: free_length, segments, ..cable.clone() };
+    let whole = RodModel::new(cable, Grip { end, distance: free_length.min(cable.length) })?;
+    RodModel::new(&cut, Grip { end, distance: free_length })?.with_force_scale(whole.force_scale)
 }
 
 /// The class from the outcomes (see the module documentation). `held`
 /// names the features where the end counts as still held: the feature
-/// itself, and for an edge the edges and vertices at its ends, into which a
-/// wedged end may slide along the edge (under gravity on an inclined edge).
+/// itself, for an edge the edges and vertices at its ends, into which a
+/// wedged end may slide along the edge (under gravity on an inclined edge),
+/// and for a vertex its concave edges.
 fn judge(held: &[String], arrivals: &[Arrival]) -> Option<Stability> {
     if arrivals.is_empty() {
         return None;
@@ -239,80 +370,92 @@ fn approach_direction(
     })
 }
 
+/// What a slide's move that did not converge makes of its run: out of reach
+/// (None) where the clamp would touch the scene, else an outcome that the
+/// simulator could not follow, marked `?`.
+fn cut_short(status: StepStatus, end_state: &str) -> Option<Vec<String>> {
+    (status != StepStatus::GripperCollision).then(|| vec![format!("{end_state}?")])
+}
+
+/// Newton iterations per increment in the probe's runs: an end wedged in a
+/// corner and dragged along it (the small motions along E45) takes up to
+/// about a thousand at the onset of slip, more than the simulator's default.
+const PROBE_ITERATIONS: usize = 1000;
+
 /// The slide's increment, m.
 const STEP: f64 = 1e-3;
 
-/// How the cable is held at a run's start: at `angle_deg` to the arrival
-/// face, its heading turned `turn_deg` about the face normal (degrees).
-#[derive(Clone, Copy)]
-struct Hold {
-    angle_deg: f64,
-    turn_deg: f64,
-}
-
 /// One run: put the end down on the face before the feature, press, slide
-/// past it, then the small motions, the cable held as `hold`. None when the
-/// start is out of reach.
+/// past it, then the small motions, the cable held as `hold` at `angle_deg`
+/// to the face, its heading turned `turn_deg`. None when the start is out of
+/// reach.
 fn run_arrival(
     scene: &Scene,
     s: &ProbeSettings,
+    hold: &ProbeHold,
+    path: &Path,
     start: &Point3<f64>,
-    u: &Vector3<f64>,
-    n: &Vector3<f64>,
-    side: &Vector3<f64>,
-    hold: Hold,
+    angle_deg: f64,
+    turn_deg: f64,
 ) -> Result<Option<Vec<String>>, SimError> {
-    let Hold { angle_deg, turn_deg } = hold;
-    let model = RodModel::new(scene.cable(), s.grip)?;
+    let Path { u, n, side, .. } = path;
+    let model = probe_model(scene.cable(), s.end, hold.free_length)?;
     let r = model.dlo.radius;
     let psi = angle_deg.to_radians();
-    let lift = 0.003;
-    let tip = start + n * (r + lift);
+    let tip = start + n * (r + hold.lift);
     // The heading turned about the face normal; the end still slides on
     // toward the feature, with the cable at an angle to its path.
     let heading =
         UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*n), turn_deg.to_radians()) * u;
     let tangent = heading * psi.cos() - n * psi.sin();
-    let grip = tip - tangent * s.grip.distance;
+    let grip = tip - tangent * hold.free_length;
     let rotation =
         UnitQuaternion::rotation_between(&Vector3::x(), &tangent).unwrap_or_else(UnitQuaternion::identity);
     let pose = Isometry3::from_parts(Translation3::from(grip.coords), rotation);
-    if gripper_collides(scene, &pose) {
+    if gripper_collides(scene, &pose, hold.gripper_radius) {
         return Ok(None);
     }
     let mut w = World::new(scene, model, &pose)?;
+    w.options.gripper_radius = hold.gripper_radius;
+    w.options.max_iterations = PROBE_ITERATIONS;
     if w.state.nodes.iter().any(|x| scene.contains_point(&Point3::from(*x))) {
         return Ok(None);
     }
-    let end = s.grip.end;
+    let end = s.end;
     let tip_state = |w: &World<&Scene>| -> String {
         classify(w.env, &w.model, &w.state).end_state(end).map(ToString::to_string).unwrap_or_default()
     };
-    let go = |w: &mut World<&Scene>, d: Vector3<f64>| -> Result<bool, SimError> {
+    let go = |w: &mut World<&Scene>, d: Vector3<f64>| -> Result<StepStatus, SimError> {
         let mut p = w.state.pose;
         p.translation.vector += d;
-        let r = w.move_to(&p)?;
-        Ok(r.status == StepStatus::Converged)
+        Ok(w.move_to(&p)?.status)
     };
-    // Settle, put down, press, slide on past the feature.
-    if !(go(&mut w, Vector3::zeros())? && go(&mut w, -n * (lift + s.press_depth))?) {
-        return Ok(None);
+    // Settle, put down, press.
+    for d in [Vector3::zeros(), -n * (hold.lift + hold.press_depth)] {
+        if go(&mut w, d)? != StepStatus::Converged {
+            return Ok(None);
+        }
     }
     // Slide toward the feature until the end leaves the arrival face, then
     // on for `run_on` (a transient end passes on to the next face there).
+    // The clamp must clear the scene all the way: a run on which it would
+    // not is out of reach, like its start.
     let on_arrival_face = tip_state(&w);
-    let steps = ((s.run_up * 2.0) / STEP).ceil() as usize;
+    let steps = ((hold.run_up * 2.0) / STEP).ceil() as usize;
     for _ in 0..steps {
-        if !go(&mut w, u * STEP)? {
-            return Ok(Some(vec![format!("{}?", tip_state(&w))]));
+        let status = go(&mut w, u * STEP)?;
+        if status != StepStatus::Converged {
+            return Ok(cut_short(status, &tip_state(&w)));
         }
         if tip_state(&w) != on_arrival_face {
             break;
         }
     }
-    if !go(&mut w, u * s.run_on)? {
-        return Ok(Some(vec![format!("{}?", tip_state(&w))]));
+    let status = go(&mut w, u * hold.run_on)?;
+    if status != StepStatus::Converged {
+        return Ok(cut_short(status, &tip_state(&w)));
     }
+    // The small motions; one the clamp cannot make is left out.
     let mut outcomes = vec![tip_state(&w)];
     for d in [*u, *side, -side] {
         let mut moved = World {
@@ -322,8 +465,11 @@ fn run_arrival(
             workspace: Workspace::new(),
             options: w.options.clone(),
         };
-        let ok = go(&mut moved, d * s.small_motion)?;
-        outcomes.push(if ok { tip_state(&moved) } else { format!("{}?", tip_state(&moved)) });
+        match go(&mut moved, d * s.small_motion)? {
+            StepStatus::Converged => outcomes.push(tip_state(&moved)),
+            StepStatus::GripperCollision => {}
+            _ => outcomes.push(format!("{}?", tip_state(&moved))),
+        }
     }
     Ok(Some(outcomes))
 }

@@ -52,7 +52,11 @@
 //!
 //! A vertex with a convex edge is in-stable: where the end goes on from it
 //! (along which edge, onto which face) depends on the face it arrived from.
-//! A vertex with only concave edges takes the class of its widest edge.
+//! A vertex with only concave edges takes the class of its most holding
+//! edge: an end arriving there is caught in the corner of any stable edge,
+//! at the vertex or along that edge next to it (which of them depends on
+//! the arrival), and passes on only where every edge lets it (V124: the
+//! 165° E12 is transient, but E14 and E24 hold the end at the wall).
 
 use super::state::Stability;
 
@@ -120,12 +124,12 @@ pub fn edge_stability(free_angle_deg: f64, convex: bool, p: &StabilityParams) ->
 
 /// The stability class of a vertex from its edges (free-space angle in
 /// degrees, convexity): in-stable if any edge is convex, else the class of
-/// the widest edge.
+/// its most holding edge (see the module docs).
 pub fn vertex_stability(edges: &[(f64, bool)], p: &StabilityParams) -> Stability {
     if edges.is_empty() || edges.iter().any(|&(_, convex)| convex) {
         return Stability::Instable;
     }
-    edges.iter().map(|&(angle, _)| edge_stability(angle, false, p)).max().unwrap_or(Stability::Instable)
+    edges.iter().map(|&(angle, _)| edge_stability(angle, false, p)).min().unwrap_or(Stability::Instable)
 }
 
 #[cfg(test)]
@@ -168,6 +172,10 @@ mod tests {
         // V148: E14 and E18 concave at 90°, E48 convex at 270°.
         assert_eq!(vertex_stability(&[(90.0, false), (90.0, false), (270.0, true)], &p), Stability::Instable);
         assert_eq!(vertex_stability(&[(90.0, false), (90.0, false), (90.0, false)], &p), Stability::Stable);
+        // V124: E12 (165°, T), E14 and E24 (90°, S): held at the wall.
+        assert_eq!(vertex_stability(&[(165.0, false), (90.0, false), (90.0, false)], &p), Stability::Stable);
+        // Two flat creases meeting: the end slides on.
+        assert_eq!(vertex_stability(&[(170.0, false), (175.0, false)], &p), Stability::Transient);
     }
 
     #[test]

@@ -5,9 +5,7 @@ use nalgebra::Vector3;
 
 use crate::dlo::{CableEnd, Dlo, DloError, Grip, GRAVITY};
 
-/// Radius of the gripper's collision sphere around the grip point, m (as in
-/// the paper's PbD system).
-pub const GRIPPER_RADIUS: f64 = 0.015;
+pub use crate::scene::GRIPPER_RADIUS;
 
 /// Invalid simulator input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -150,11 +148,31 @@ impl RodModel {
         Ok(self)
     }
 
+    /// The same model with its load scale (and so the convergence tolerance
+    /// and the penalty stiffnesses) raised to at least `force` (N): a
+    /// stretch cut from a longer cable keeps the whole cable's scales, so
+    /// that its contacts are as stiff and its solves as hard as in the whole.
+    pub fn with_force_scale(mut self, force: f64) -> Result<Self, SimError> {
+        if !(force.is_finite() && force > 0.0) {
+            return Err(SimError::Input { field: "force_scale", expected: "finite and > 0 (N)" });
+        }
+        self.set_scales(force.max(self.own_force_scale()));
+        Ok(self)
+    }
+
+    /// The cable's weight plus the magnitude of any end force, N.
+    fn own_force_scale(&self) -> f64 {
+        let weight = self.dlo.mass_per_length * self.dlo.length * GRAVITY;
+        weight + self.end_force.map_or(0.0, |(_, f)| f.norm())
+    }
+
     fn update_scales(&mut self) {
+        self.set_scales(self.own_force_scale());
+    }
+
+    fn set_scales(&mut self, force_scale: f64) {
         let dlo = &self.dlo;
-        let weight = dlo.mass_per_length * dlo.length * GRAVITY;
-        let end = self.end_force.map_or(0.0, |(_, f)| f.norm());
-        self.force_scale = weight + end;
+        self.force_scale = force_scale;
         // The tension a segment must carry: the loads, or the force that bends
         // the cable noticeably over its length, whichever is larger.
         let tension = self.force_scale.max(dlo.bending_stiffness / (dlo.length * dlo.length));

@@ -43,6 +43,15 @@ pub struct StepOptions {
     /// An increment that does not converge is halved down to
     /// 1 / 2^max_subdivisions of the full increment before giving up.
     pub max_subdivisions: u32,
+    /// Radius of the gripper's collision sphere around the grip point, m:
+    /// the paper's 15 mm ([`GRIPPER_RADIUS`]); the stability probe holds the
+    /// cable with a thinner clamp inside the bores.
+    pub gripper_radius: f64,
+    /// A converged increment that moves a node farther than this from where
+    /// the gripper's rigid motion takes it has jumped to a distant
+    /// equilibrium: it is redone in halves like one that does not converge,
+    /// and at the smallest increment taken as a snap-through, m.
+    pub max_node_jump: f64,
 }
 
 impl Default for StepOptions {
@@ -59,6 +68,8 @@ impl Default for StepOptions {
             max_refresh_rounds: 6,
             event_refinement: 2,
             max_subdivisions: 6,
+            gripper_radius: GRIPPER_RADIUS,
+            max_node_jump: 5e-3,
         }
     }
 }
@@ -77,6 +88,12 @@ impl StepOptions {
         }
         if self.max_iterations == 0 {
             return Err(SimError::Input { field: "max_iterations", expected: "at least 1" });
+        }
+        if !(self.max_node_jump.is_finite() && self.max_node_jump > 0.0) {
+            return Err(SimError::Input { field: "max_node_jump", expected: "finite and > 0" });
+        }
+        if !(self.gripper_radius.is_finite() && self.gripper_radius >= 0.0) {
+            return Err(SimError::Input { field: "gripper_radius", expected: "finite and >= 0" });
         }
         Ok(())
     }
@@ -206,7 +223,7 @@ pub fn step<E: Environment + ?Sized>(
         let remaining = 1.0 - done;
         let h_try = if remaining <= h * (1.0 + 1e-9) { remaining } else { h };
         let pose = if h_try >= remaining { *target } else { pose_at(done + h_try) };
-        if gripper_collides(env, &pose) {
+        if gripper_collides(env, &pose, opts.gripper_radius) {
             report.status = StepStatus::GripperCollision;
             break;
         }
@@ -214,7 +231,16 @@ pub fn step<E: Environment + ?Sized>(
         report.iterations += inc.iterations;
         let mut snapped = false;
         match inc.status {
-            StepStatus::Converged => {}
+            StepStatus::Converged if jump(state, ws, &pose) <= opts.max_node_jump => {}
+            StepStatus::Converged => {
+                // Converged, but far from the path: halve, and at the
+                // smallest increment accept it as the snap-through it is.
+                if h_try > min_fail * (1.0 + 1e-9) {
+                    h = h_try / 2.0;
+                    continue;
+                }
+                snapped = true;
+            }
             status => {
                 if h_try > min_fail * (1.0 + 1e-9) {
                     h = h_try / 2.0;
@@ -285,15 +311,28 @@ pub fn step<E: Environment + ?Sized>(
     Ok(report)
 }
 
-/// Whether the gripper's sphere at `pose` touches or enters the environment.
-pub fn gripper_collides<E: Environment + ?Sized>(env: &E, pose: &Isometry3<f64>) -> bool {
+/// How far the increment solved into `ws.x` moves a node from where the
+/// gripper's rigid motion from `state.pose` to `pose` takes it, m.
+fn jump(state: &RodState, ws: &Workspace, pose: &Isometry3<f64>) -> f64 {
+    let rel = pose * state.pose.inverse();
+    state
+        .nodes
+        .iter()
+        .zip(&ws.x)
+        .map(|(before, after)| (after - rel.transform_point(&Point3::from(*before)).coords).norm())
+        .fold(0.0, f64::max)
+}
+
+/// Whether a gripper sphere of `radius` (m) at `pose` touches or enters the
+/// environment.
+pub fn gripper_collides<E: Environment + ?Sized>(env: &E, pose: &Isometry3<f64>, radius: f64) -> bool {
     let p = Point3::from(pose.translation.vector);
     if env.contains_point(&p) {
         return true;
     }
     let mut out = Vec::new();
-    env.point_proximity(&p, GRIPPER_RADIUS, &mut out);
-    out.iter().any(|q| q.distance < GRIPPER_RADIUS)
+    env.point_proximity(&p, radius, &mut out);
+    out.iter().any(|q| q.distance < radius)
 }
 
 fn state_energies(model: &RodModel, state: &RodState, ws: &mut Workspace) -> Energies {
@@ -778,9 +817,18 @@ fn newton(model: &RodModel, frames: &Frames, ws: &mut Workspace, tol: f64, max_i
             return finish(StepStatus::NonFinite, it);
         }
         hessian.cholesky_solve(rhs);
+        // Trust region: no node near the surface (of a segment with a
+        // contact plane) moves more than a radius per iteration, so that
+        // Newton follows the nearest equilibrium in contact instead of
+        // leaping past the linearised surface to a distant one. Free space
+        // is left alone: a cantilever settles from straight in a few steps.
+        let step_of = |i: usize| Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]).norm();
+        let longest =
+            planes.iter().map(|p| step_of(p.segment).max(step_of(p.segment + 1))).fold(0.0, f64::max);
+        let scale = if longest > radius { radius / longest } else { 1.0 };
         let mut slope = 0.0;
         for (i, d) in delta.iter_mut().enumerate() {
-            *d = Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]);
+            *d = Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]) * scale;
             slope += d.dot(&grad[i]);
         }
         if !slope.is_finite() {
