@@ -72,7 +72,7 @@ fn geometric_and_probed_stability_on_paper_block() {
     //   A's mouth to E14, or off the floor. That is the quasi-static solver's
     //   limit at the onset of slip of a wedged end, not the edge's class:
     //   every other run holds the end at E14b.
-    let known = ["E14b"];
+    let known: [&str; 0] = [];
     let mut checked = 0;
     for (name, g, p) in &rows {
         if let Some(class) = p.class {

@@ -14,7 +14,8 @@
 //!
 //! - every run ends at the feature: it holds the end, **S** (for an edge,
 //!   sliding along it into the corner at its end still counts as held; for
-//!   a vertex, ending in the corner of one of its concave edges next to it);
+//!   a vertex, ending in one of its concave edges, or sliding along one into
+//!   the corner at its other end);
 //! - no run ends there, and from each arrival face every run ends in one and
 //!   the same state in contact: the end passes on to a known neighbour, **T**;
 //! - anything else: **I**. That is different outcomes under small
@@ -121,15 +122,17 @@ impl ProbeSettings {
     /// `cable` gripped as `grip`), then the thin clamp's flat and square
     /// holds for the bores (see the module documentation).
     pub fn nominal(cable: &Dlo, grip: Grip) -> Self {
-        let thin = |grip_angle_deg: f64, heading_turns_deg: Vec<f64>| ProbeHold {
-            free_length: 0.025,
-            grip_angle_deg,
-            press_depth: 0.002,
+        // The thin clamp: ψ = 11° fits a 12 mm bore with the ±2.4° offsets; the
+        // press keeps β ≈ 4° at both free lengths.
+        let thin = |free_length: f64| ProbeHold {
+            free_length,
+            grip_angle_deg: 11.0,
+            press_depth: 0.08 * free_length,
             gripper_radius: cable.radius,
             lift: 0.001,
             run_up: 0.005,
             run_on: 0.001,
-            heading_turns_deg,
+            heading_turns_deg: vec![0.0, 30.0, -30.0, 60.0, -60.0],
         };
         let turns =
             |t: &[f64]| -> Vec<f64> { std::iter::once(0.0).chain(t.iter().flat_map(|&a| [a, -a])).collect() };
@@ -146,7 +149,8 @@ impl ProbeSettings {
                     run_on: 0.004,
                     heading_turns_deg: turns(&[30.0]),
                 },
-                thin(11.0, turns(&[30.0, 60.0, 75.0])),
+                thin(0.025),
+                thin(0.015),
             ],
             angle_offsets_deg: vec![-10.0, 0.0, 10.0],
             side_offsets: vec![0.0],
@@ -228,8 +232,10 @@ pub fn probe_stability(
             }
         }
         FeatureRef::Vertex(i) => {
-            let concave = scene.vertices()[i].edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex);
-            held.extend(concave.map(|e| e.name.clone()));
+            for e in scene.vertices()[i].edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex) {
+                held.push(e.name.clone());
+                held.extend(e.vertices.iter().flatten().map(|&v| scene.vertices()[v].name.clone()));
+            }
         }
         FeatureRef::Face(_) => {}
     }
@@ -303,7 +309,7 @@ fn probe_model(cable: &Dlo, end: CableEnd, free_length: f64) -> Result<RodModel,
 /// names the features where the end counts as still held: the feature
 /// itself, for an edge the edges and vertices at its ends, into which a
 /// wedged end may slide along the edge (under gravity on an inclined edge),
-/// and for a vertex its concave edges.
+/// and for a vertex its concave edges and the vertices at their ends.
 fn judge(held: &[String], arrivals: &[Arrival]) -> Option<Stability> {
     if arrivals.is_empty() {
         return None;

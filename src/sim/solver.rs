@@ -248,20 +248,40 @@ pub fn step<E: Environment + ?Sized>(
                 }
                 // No equilibrium near the last one even for the smallest
                 // increment: a snap-through (the end springing round a corner).
-                // The jump is dynamic, so the stick memory means nothing; the
-                // new rest state is sought without friction. It is an
-                // equilibrium with friction too (no tangential force is needed).
-                let retry = (model.dlo.friction > 0.0).then(|| {
-                    let mut frictionless = model.clone();
-                    frictionless.dlo.friction = 0.0;
-                    // The jump is long: give Newton and the contact refresh room.
-                    let jump = StepOptions {
-                        max_iterations: opts.max_iterations * SNAP_BUDGET,
-                        max_refresh_rounds: opts.max_refresh_rounds * SNAP_BUDGET,
-                        ..opts.clone()
-                    };
-                    solve_increment(env, &frictionless, state, ws, &pose, &jump)
+                // The jump is dynamic, so the stick memory means nothing: the
+                // new rest state is sought with friction from fresh anchors
+                // (every contact sticking where it is), and failing that
+                // without friction (an equilibrium with friction too, as no
+                // tangential force is needed, but one that friction might
+                // have stopped short of: a wedged end slides on along a
+                // frictionless corner).
+                // The jump is long: give Newton and the contact refresh room.
+                let jump = StepOptions {
+                    max_iterations: opts.max_iterations * SNAP_BUDGET,
+                    max_refresh_rounds: opts.max_refresh_rounds * SNAP_BUDGET,
+                    ..opts.clone()
+                };
+                let remembers =
+                    model.dlo.friction > 0.0 && state.contacts.iter().any(|c| c.spring != Vector3::zeros());
+                let with_friction = remembers.then(|| {
+                    let mut fresh = state.clone();
+                    for c in &mut fresh.contacts {
+                        c.spring = Vector3::zeros();
+                    }
+                    (solve_increment(env, model, &mut fresh, ws, &pose, &jump), fresh.cache)
                 });
+                let retry = if let Some((r, cache)) =
+                    with_friction.filter(|(r, _)| r.status == StepStatus::Converged)
+                {
+                    state.cache = cache;
+                    Some(r)
+                } else {
+                    (model.dlo.friction > 0.0).then(|| {
+                        let mut frictionless = model.clone();
+                        frictionless.dlo.friction = 0.0;
+                        solve_increment(env, &frictionless, state, ws, &pose, &jump)
+                    })
+                };
                 match retry {
                     Some(r) if r.status == StepStatus::Converged => {
                         report.iterations += r.iterations;
