@@ -11,7 +11,8 @@
 //! nodes, an axial penalty for inextensibility, the clamp as boundary
 //! half-cells; each gripper increment is solved by Newton's method on the
 //! banded Hessian (own banded Cholesky), each step turning edges rather than
-//! moving nodes linearly, with an energy line search. Contacts are
+//! moving nodes linearly, with an energy line search and a trust region of
+//! one radius for nodes near the surface. Contacts are
 //! linearised as planes from the environment's proximities (queried only for
 //! segments that may have reached the surface), with a penalty normal force
 //! stiffened per contact until no capsule penetrates more than 1 % of the

@@ -154,8 +154,8 @@ pub struct StepReport {
     pub max_penetration: f64,
     /// Largest relative segment-length error at any accepted increment.
     pub max_strain: f64,
-    /// Increments that found no equilibrium near the last one and were
-    /// solved as a snap-through (without friction, see [`step`]).
+    /// Increments that found no equilibrium near the last one, or only a
+    /// distant one, and were taken as a snap-through (see [`step`]).
     pub snaps: usize,
 }
 
@@ -166,9 +166,14 @@ pub struct StepReport {
 /// `max_rotation` (position interpolated linearly, orientation along the
 /// shortest rotation); a zero motion is one static solve at the current pose.
 /// Each increment is solved to equilibrium from the previous one; it is
-/// halved when it fails to converge and (down to `event_refinement` levels)
-/// when a contact is made, lost or starts slipping. Errors are for invalid
-/// input only; solver outcomes are in [`StepReport::status`].
+/// halved when it fails to converge, or converges with a node farther than
+/// `max_node_jump` from where the gripper's rigid motion takes it, and (down
+/// to `event_refinement` levels) when a contact is made, lost or starts
+/// slipping. At the smallest increment, a distant equilibrium is accepted
+/// and no equilibrium at all is sought again with the stick memory dropped
+/// (with friction, and failing that without): both count as snap-throughs.
+/// Errors are for invalid input only; solver outcomes are in
+/// [`StepReport::status`].
 pub fn step<E: Environment + ?Sized>(
     env: &E,
     model: &RodModel,
