@@ -167,7 +167,8 @@ pub struct StepReport {
 /// shortest rotation); a zero motion is one static solve at the current pose.
 /// Each increment is solved to equilibrium from the previous one; it is
 /// halved when it fails to converge, or converges with a node farther than
-/// `max_node_jump` from where the gripper's rigid motion takes it, and (down
+/// `max_node_jump` from where the gripper's rigid motion takes it (from an
+/// equilibrium, not from a straight start), and (down
 /// to `event_refinement` levels) when a contact is made, lost or starts
 /// slipping. At the smallest increment, a distant equilibrium is accepted
 /// and no equilibrium at all is sought again with the stick memory dropped
@@ -236,7 +237,7 @@ pub fn step<E: Environment + ?Sized>(
         report.iterations += inc.iterations;
         let mut snapped = false;
         match inc.status {
-            StepStatus::Converged if jump(state, ws, &pose) <= opts.max_node_jump => {}
+            StepStatus::Converged if !state.at_rest || jump(state, ws, &pose) <= opts.max_node_jump => {}
             StepStatus::Converged => {
                 // Converged, but far from the path: halve, and at the
                 // smallest increment accept it as the snap-through it is.
@@ -557,6 +558,7 @@ fn solve_increment<E: Environment + ?Sized>(
 fn commit(_model: &RodModel, state: &mut RodState, ws: &mut Workspace, pose: &Isometry3<f64>) {
     state.nodes.copy_from_slice(&ws.x);
     state.pose = *pose;
+    state.at_rest = true;
     std::mem::swap(&mut state.contacts, &mut ws.contacts);
 }
 

@@ -79,6 +79,10 @@ pub struct RodState {
     /// Contacts at the last equilibrium, with their friction memory.
     pub contacts: Vec<Contact>,
     pub(crate) cache: Vec<QueryCache>,
+    /// Whether the nodes are an equilibrium the solver reached (not a
+    /// straight start): only then does an increment that moves them far
+    /// count as a jump to a distant equilibrium.
+    pub(crate) at_rest: bool,
 }
 
 fn check_pose(pose: &Isometry3<f64>) -> Result<(), SimError> {
@@ -107,6 +111,7 @@ impl RodState {
             pose: *pose,
             contacts: Vec::new(),
             cache: vec![QueryCache::UNKNOWN; model.segments()],
+            at_rest: false,
         })
     }
 
