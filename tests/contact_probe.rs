@@ -8,11 +8,23 @@ use std::path::Path;
 
 #[test]
 fn geometric_and_probed_stability_on_paper_block() {
+    // DESIGN §6's grip, task A's: 6 cm from the manipulated end, for the
+    // paper's hold; inside the bores the thin clamp's holds (2.5, 1.5 cm).
+    agree_on_every_edge_and_vertex(0.06);
+}
+
+/// The same at task B's 12 cm grip (about 3 min on two cores, so out of CI:
+/// `cargo test --release --test contact_probe -- --ignored`).
+#[test]
+#[ignore]
+fn geometric_and_probed_stability_at_task_b_grip() {
+    agree_on_every_edge_and_vertex(0.12);
+}
+
+fn agree_on_every_edge_and_vertex(grip_distance: f64) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
     let scene = Scene::load(&path).expect("paper_block");
-    // DESIGN §6's grip, task A's: 6 cm from the manipulated end, for the
-    // paper's hold; inside the bores the thin clamp's holds (2.5 cm).
-    let grip = Grip { end: CableEnd::End, distance: 0.06 };
+    let grip = Grip { end: CableEnd::End, distance: grip_distance };
     let settings = ProbeSettings::nominal(scene.cable(), grip);
     let features: Vec<FeatureRef> = (0..scene.edges().len())
         .map(FeatureRef::Edge)
