@@ -106,7 +106,17 @@ fn sub_task_b(frame: &Isometry3<f64>) -> Vec<String> {
         run(&mut w, MotionPrimitive::guarded(d([1.0, 0.0, 0.0]), 0.0, 0.10).with_slope(Slope::FollowFace));
     seen.push(format!("passed {}", names(&o).join(", ")));
     seen.push(part(&w));
-    // +y: the end into the corner of F3 and F4, then pressed 1 cm on.
+    // +y: the end into the corner of F3 and F4, then pressed 1 cm on. The
+    // issue (after Fig. 7) has the body come onto F4 in this same move; it
+    // cannot here. Before the end touches F4 the only sideways load on the
+    // free stretch is friction at the end on F3, at most 0.3 of its 0.2-0.3 N
+    // normal force, which bends the 12 cm stretch sideways by at most
+    // F l^3 / (6 EI) = 3-6 mm; for the body to lie on F4 as the end arrives,
+    // the gripper would have to be 12.5 mm closer to F4 than the end (its
+    // 15 mm sphere against the cable's 2.5 mm radius). Measured over grip
+    // lengths 12-20 cm, pitches 15-45 and yaws 8-45 degrees, the body is at
+    // least 0.7 mm off F4 when the end reaches E34, and F4 takes 15-40 mm
+    // more +y to bend it on.
     run(&mut w, MotionPrimitive::guarded(d([0.0, 1.0, 0.0]), 0.0, 0.06));
     seen.push(part(&w));
     run(&mut w, MotionPrimitive::transfer(d([0.0, 1.0, 0.0]), 0.01));

@@ -83,10 +83,13 @@ fn fig7_b_here() -> Vec<(Command, Option<TransitionClass>)> {
     // inclination, so the end lands on F3, a known neighbour: V_E/E23^T and a
     // transient transition where Fig. 7 writes spontaneous
     // (contact::stability, "Convex edges").
-    // Departure 2: +y stops when the end reaches the corner, V_E/E34^S; the
-    // body comes onto the wall F4 only on the next, sloped move, so Fig. 7's
-    // establishing row (E/F4 ∧ V_E/E34^S) is two here: +y into the corner,
-    // then +y and down at 45 degrees onto F4, each with its transfer. The
+    // Departure 2 (mechanics of this cable and gripper): +y stops when the
+    // end reaches the corner, V_E/E34^S; the body comes onto the wall F4 only
+    // on the next, sloped move, so Fig. 7's establishing row (E/F4 ∧
+    // V_E/E34^S) is two here: +y into the corner, then +y and down at 45
+    // degrees onto F4, each with its transfer. End friction alone cannot
+    // bend the stretch the 12.5 mm that the 15 mm gripper sphere needs
+    // (tests/paper_example.rs, sub-task B, has the figures). The
     // point-to-line row (straight down into the corner, E/E34^LS) and the
     // push along E34 follow as in Fig. 7.
     // demo_b.csv is seed 9 of examples/make_demo.rs; other seeds give other
