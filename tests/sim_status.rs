@@ -174,3 +174,55 @@ fn non_finite_numbers_are_caught_and_rolled_back() {
     assert_eq!(r.nodes, state.nodes);
     assert!(state.pose.translation.z < before.pose.translation.z && state.pose.translation.z > 0.0);
 }
+
+#[test]
+fn turning_the_gripper_over_a_cable_lying_on_the_floor_is_no_snap() {
+    // The 0.3 m cantilever, lowered until its end rests on the floor with
+    // high friction (mu = 2); turning the gripper 10 degrees about z in 2
+    // degree increments, the end sticks and lags its rigid motion by about
+    // 0.28 m x 2 degrees = 9.8 mm per increment, more than max_node_jump,
+    // yet the path is smooth: no increment may be halved or count as a
+    // snap-through.
+    let m = model(2.0);
+    let floor = Solids::floor();
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let high = Isometry3::translation(0.0, 0.0, clear_height());
+    let (mut state, hang) = RodState::new_hanging(&m, &high, &mut ws, &opts).expect("valid");
+    assert_eq!(hang.status, StepStatus::Converged);
+    let low = Isometry3::translation(0.0, 0.0, 0.02);
+    let down = step(&floor, &m, &mut state, &mut ws, &low, &opts).expect("valid");
+    assert_eq!(down.status, StepStatus::Converged);
+    assert!(state.contacts.iter().any(|c| c.segment + 1 == m.segments()), "the end rests on the floor");
+    let end = m.segments();
+    let before = state.nodes[end];
+    let turned = Isometry3::new(low.translation.vector, Vector3::z() * 10f64.to_radians());
+    let coarse = StepOptions { max_rotation: 2f64.to_radians(), ..opts };
+    let r = step(&floor, &m, &mut state, &mut ws, &turned, &coarse).expect("valid");
+    assert_eq!(r.status, StepStatus::Converged);
+    let rigid = turned.transform_point(&low.inverse_transform_point(&Point3::from(before))).coords;
+    assert!(
+        (state.nodes[end] - before).norm() < 0.1 * (rigid - before).norm(),
+        "the end lags: moved {:.4} m of {:.4}",
+        (state.nodes[end] - before).norm(),
+        (rigid - before).norm()
+    );
+    // Five increments of 2 degrees, none halved as a jump, none a snap.
+    assert_eq!((r.increments, r.snaps), (5, 0));
+}
+
+#[test]
+fn a_force_scale_floor_survives_an_end_force_and_never_lowers_the_scale() {
+    let m = model(0.3);
+    let weight = m.dlo.mass_per_length * m.dlo.length * 9.81;
+    assert!((m.force_scale - weight).abs() < 1e-12);
+    let raised = m.clone().with_force_scale(2.0 * weight).expect("valid");
+    assert!((raised.force_scale - 2.0 * weight).abs() < 1e-12);
+    // Higher scale, stiffer contacts (they are proportional).
+    assert!((raised.contact_stiffness / m.contact_stiffness - 2.0).abs() < 1e-12);
+    let kept = m.clone().with_force_scale(0.5 * weight).expect("valid");
+    assert!((kept.force_scale - weight).abs() < 1e-12, "a floor below the weight changes nothing");
+    let loaded = raised.with_end_force(CableEnd::End, Vector3::new(0.0, 0.0, -0.1 * weight)).expect("valid");
+    assert!((loaded.force_scale - 2.0 * weight).abs() < 1e-12, "the floor outlives a later end force");
+    assert!(m.clone().with_force_scale(f64::NAN).is_err() && m.with_force_scale(0.0).is_err());
+}

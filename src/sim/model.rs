@@ -61,8 +61,11 @@ pub struct RodModel {
     /// contact when a contact penetrates more than 1 % of the radius.
     pub contact_stiffness: f64,
     /// The load scale the convergence tolerance refers to: the cable's
-    /// weight plus the magnitude of any applied end force, N.
+    /// weight plus the magnitude of any applied end force, or the floor set
+    /// by [`RodModel::with_force_scale`] if larger, N.
     pub force_scale: f64,
+    /// The floor of `force_scale`, N (0 unless set).
+    min_force_scale: f64,
     /// An optional constant force applied at a cable end (node 0 or n), N,
     /// world frame: the tip load of the validation cases.
     pub end_force: Option<(CableEnd, Vector3<f64>)>,
@@ -131,6 +134,7 @@ impl RodModel {
             axial_stiffness: 0.0,
             contact_stiffness: 0.0,
             force_scale: 0.0,
+            min_force_scale: 0.0,
             end_force: None,
         };
         model.update_scales();
@@ -156,23 +160,16 @@ impl RodModel {
         if !(force.is_finite() && force > 0.0) {
             return Err(SimError::Input { field: "force_scale", expected: "finite and > 0 (N)" });
         }
-        self.set_scales(force.max(self.own_force_scale()));
+        self.min_force_scale = force;
+        self.update_scales();
         Ok(self)
     }
 
-    /// The cable's weight plus the magnitude of any end force, N.
-    fn own_force_scale(&self) -> f64 {
-        let weight = self.dlo.mass_per_length * self.dlo.length * GRAVITY;
-        weight + self.end_force.map_or(0.0, |(_, f)| f.norm())
-    }
-
     fn update_scales(&mut self) {
-        self.set_scales(self.own_force_scale());
-    }
-
-    fn set_scales(&mut self, force_scale: f64) {
         let dlo = &self.dlo;
-        self.force_scale = force_scale;
+        let weight = dlo.mass_per_length * dlo.length * GRAVITY;
+        let end = self.end_force.map_or(0.0, |(_, f)| f.norm());
+        self.force_scale = (weight + end).max(self.min_force_scale);
         // The tension a segment must carry: the loads, or the force that bends
         // the cable noticeably over its length, whichever is larger.
         let tension = self.force_scale.max(dlo.bending_stiffness / (dlo.length * dlo.length));

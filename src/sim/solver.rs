@@ -27,7 +27,7 @@ pub struct StepOptions {
     pub max_iterations: usize,
     /// Convergence: the largest residual force on a free node must fall
     /// below this fraction of `RodModel::force_scale` (the cable's weight
-    /// plus any end force).
+    /// plus any end force, or the floor set for a cut stretch).
     pub tolerance: f64,
     /// Segments whose capsule is within this distance of the surface get a
     /// linearised contact (active once it penetrates), m.
@@ -47,10 +47,11 @@ pub struct StepOptions {
     /// the paper's 15 mm ([`GRIPPER_RADIUS`]); the stability probe holds the
     /// cable with a thinner clamp inside the bores.
     pub gripper_radius: f64,
-    /// A converged increment that moves a node farther than this from where
-    /// the gripper's rigid motion takes it has jumped to a distant
-    /// equilibrium: it is redone in halves like one that does not converge,
-    /// and at the smallest increment taken as a snap-through, m.
+    /// A converged increment (from an equilibrium, the gripper moving) that
+    /// puts a node farther than this from where the gripper's rigid motion
+    /// takes it, beyond that rigid displacement itself, has jumped to a
+    /// distant equilibrium: it is redone in halves like one that does not
+    /// converge, and at the smallest increment taken as a snap-through, m.
     pub max_node_jump: f64,
 }
 
@@ -172,7 +173,8 @@ pub struct StepReport {
 /// to `event_refinement` levels) when a contact is made, lost or starts
 /// slipping. At the smallest increment, a distant equilibrium is accepted
 /// and no equilibrium at all is sought again with the stick memory dropped
-/// (with friction, and failing that without): both count as snap-throughs.
+/// (with friction where there is memory to drop, and failing that without):
+/// both count as snap-throughs.
 /// Errors are for invalid input only; solver outcomes are in
 /// [`StepReport::status`].
 pub fn step<E: Environment + ?Sized>(
@@ -199,6 +201,8 @@ pub fn step<E: Environment + ?Sized>(
         return Err(SimError::Input { field: "target_pose", expected: "a reachable pose (motion too long)" });
     }
     let base = 1.0 / count;
+    // A jump needs a motion to follow: a static solve may settle anywhere.
+    let moving = dist > 0.0 || angle > 0.0;
     let min_fail = base / f64::from(1u32 << opts.max_subdivisions.min(30));
     let min_event = base / f64::from(1u32 << opts.event_refinement.min(30));
     let pose_at = |s: f64| -> Isometry3<f64> {
@@ -237,7 +241,8 @@ pub fn step<E: Environment + ?Sized>(
         report.iterations += inc.iterations;
         let mut snapped = false;
         match inc.status {
-            StepStatus::Converged if !state.at_rest || jump(state, ws, &pose) <= opts.max_node_jump => {}
+            StepStatus::Converged
+                if !(moving && state.at_rest && jumped(state, ws, &pose, opts.max_node_jump)) => {}
             StepStatus::Converged => {
                 // Converged, but far from the path: halve, and at the
                 // smallest increment accept it as the snap-through it is.
@@ -254,15 +259,17 @@ pub fn step<E: Environment + ?Sized>(
                 }
                 // No equilibrium near the last one even for the smallest
                 // increment: a snap-through (the end springing round a corner).
-                // The jump is dynamic, so the stick memory means nothing: the
-                // new rest state is sought with friction from fresh anchors
-                // (every contact sticking where it is), and failing that
-                // without friction (an equilibrium with friction too, as no
-                // tangential force is needed, but one that friction might
-                // have stopped short of: a wedged end slides on along a
-                // frictionless corner).
+                // The jump is dynamic, so the stick memory means nothing: where
+                // some contact remembers a stick spring, the new rest state is
+                // sought with friction from fresh anchors (every contact
+                // sticking where it is; on a clone, so that a double failure
+                // leaves the state as it was), and failing that without
+                // friction (an equilibrium with friction too, as no tangential
+                // force is needed, but one that friction might have stopped
+                // short of: a wedged end slides on along a frictionless
+                // corner). A cable without friction has no retry.
                 // The jump is long: give Newton and the contact refresh room.
-                let jump = StepOptions {
+                let snap_opts = StepOptions {
                     max_iterations: opts.max_iterations * SNAP_BUDGET,
                     max_refresh_rounds: opts.max_refresh_rounds * SNAP_BUDGET,
                     ..opts.clone()
@@ -274,7 +281,7 @@ pub fn step<E: Environment + ?Sized>(
                     for c in &mut fresh.contacts {
                         c.spring = Vector3::zeros();
                     }
-                    (solve_increment(env, model, &mut fresh, ws, &pose, &jump), fresh.cache)
+                    (solve_increment(env, model, &mut fresh, ws, &pose, &snap_opts), fresh.cache)
                 });
                 let retry = if let Some((r, cache)) =
                     with_friction.filter(|(r, _)| r.status == StepStatus::Converged)
@@ -285,7 +292,7 @@ pub fn step<E: Environment + ?Sized>(
                     (model.dlo.friction > 0.0).then(|| {
                         let mut frictionless = model.clone();
                         frictionless.dlo.friction = 0.0;
-                        solve_increment(env, &frictionless, state, ws, &pose, &jump)
+                        solve_increment(env, &frictionless, state, ws, &pose, &snap_opts)
                     })
                 };
                 match retry {
@@ -337,16 +344,17 @@ pub fn step<E: Environment + ?Sized>(
     Ok(report)
 }
 
-/// How far the increment solved into `ws.x` moves a node from where the
-/// gripper's rigid motion from `state.pose` to `pose` takes it, m.
-fn jump(state: &RodState, ws: &Workspace, pose: &Isometry3<f64>) -> f64 {
+/// Whether the increment solved into `ws.x` moves some node more than
+/// `limit` (m) farther from where the gripper's rigid motion from
+/// `state.pose` to `pose` takes it than that rigid motion itself moves it: a
+/// node may lag the whole rigid displacement (a tail lying on the table
+/// while the gripper turns), but not more, on a path that goes on smoothly.
+fn jumped(state: &RodState, ws: &Workspace, pose: &Isometry3<f64>, limit: f64) -> bool {
     let rel = pose * state.pose.inverse();
-    state
-        .nodes
-        .iter()
-        .zip(&ws.x)
-        .map(|(before, after)| (after - rel.transform_point(&Point3::from(*before)).coords).norm())
-        .fold(0.0, f64::max)
+    state.nodes.iter().zip(&ws.x).any(|(before, after)| {
+        let rigid = rel.transform_point(&Point3::from(*before)).coords;
+        (after - rigid).norm() > limit + (rigid - before).norm()
+    })
 }
 
 /// Whether a gripper sphere of `radius` (m) at `pose` touches or enters the

@@ -71,7 +71,8 @@ impl QueryCache {
 /// positions, the gripper pose, the contacts with their friction memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RodState {
-    /// Node positions x_0..x_n, m (world).
+    /// Node positions x_0..x_n, m (world). After setting them by hand,
+    /// call [`RodState::forget_environment`].
     pub nodes: Vec<Vector3<f64>>,
     /// The gripper pose: translation = grip point (m), +x axis = cable
     /// tangent toward the manipulated end.
@@ -132,12 +133,14 @@ impl RodState {
         Ok((state, report))
     }
 
-    /// Forgets what the contact search knows about the environment; call it
-    /// before using this state with a different environment.
+    /// Forgets what the contact search knows about the environment, and that
+    /// the nodes are an equilibrium; call it before using this state with a
+    /// different environment or after setting its nodes by hand.
     pub fn forget_environment(&mut self) {
         for c in &mut self.cache {
             *c = QueryCache::UNKNOWN;
         }
+        self.at_rest = false;
         self.contacts.clear();
     }
 
