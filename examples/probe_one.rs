@@ -7,7 +7,8 @@
 //! ```
 //!
 //! The grip distance (default 0.06 m, task A's) is the paper hold's free
-//! length; the thin clamp's holds inside the bores keep theirs.
+//! length; the thin clamp's holds inside the bores keep theirs. The probed
+//! end is V_E; the scene's cable is uniform, so V_S behaves the same.
 
 use anyhow::{anyhow, bail, Context, Result};
 use dlonet::contact::{feature_stability, probe_stability, ProbeSettings};

@@ -65,45 +65,54 @@ fn agree_on_every_edge_and_vertex(grip_distance: f64) {
                 o.sort();
                 o.dedup();
                 format!(
-                    "{} (l {} psi {} turn {}): {}",
+                    "{} (l {} psi {} turn {}, {} runs): {}",
                     a.face,
                     a.params.free_length,
                     a.params.grip_angle_deg,
                     a.heading_turn_deg,
+                    a.runs,
                     o.join(" ")
                 )
             })
             .collect();
         eprintln!("{mark} {name:10} geometric {:?} probed {:?}  {}", g, p.class, outcomes.join(" | "));
     }
-    // Where the probe and the geometric rule part, and why:
-    // - E14b: one run's small motions along the edge (2 mm, the end wedged
-    //   in the corner by the 1 cm press) find no equilibrium near the last
-    //   one even at the smallest increment; the simulator takes them as
-    //   snap-throughs, which carry the end 35 mm along the wall across bore
-    //   A's mouth to E14, or off the floor. That is the quasi-static solver's
-    //   limit at the onset of slip of a wedged end, not the edge's class:
-    //   every other run holds the end at E14b.
-    let known: [&str; 0] = [];
     let mut checked = 0;
     for (name, g, p) in &rows {
         if let Some(class) = p.class {
-            if !known.contains(&name.as_str()) {
-                assert_eq!(class, *g, "{name}: probed {class:?}, geometric {g:?}: {:?}", p.arrivals);
-                // Counted as checked only where the simulator followed some
-                // run to its end: a class from unfollowed runs alone (I by the
-                // probe's rule) is no evidence.
-                let followed = p.arrivals.iter().flat_map(|a| &a.outcomes).any(|o| !o.ends_with('?'));
-                checked += usize::from(followed);
-            }
+            assert_eq!(class, *g, "{name}: probed {class:?}, geometric {g:?}: {:?}", p.arrivals);
+            // Counted as checked only where the simulator followed some run
+            // to its end: a class from unfollowed runs alone (I by the
+            // probe's rule) is no evidence.
+            let followed = p.arrivals.iter().flat_map(|a| &a.outcomes).any(|o| !o.ends_with('?'));
+            checked += usize::from(followed);
         }
     }
-    // Every edge and vertex is probed: those inside the bores by the thin
-    // clamp's hold. All but E14b agree; of those, every one has a followed
-    // run except E48, E5_16 and E5_17 from the paper's hold (whose thin
-    // holds inside the bores do have one).
+    // Every edge and vertex is probed (those inside the bores by the thin
+    // clamp's holds), agrees, and has at least one run the simulator followed.
     let probed = rows.iter().filter(|(_, _, p)| p.class.is_some()).count();
     eprintln!("probed {probed}, checked {checked} of {}", rows.len());
     assert_eq!(probed, rows.len(), "every edge and vertex is probed");
-    assert_eq!(checked, rows.len() - known.len(), "only {checked} features checked");
+    assert_eq!(checked, rows.len(), "only {checked} features checked");
+}
+
+#[test]
+fn a_hold_out_of_range_is_an_error_naming_its_field() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
+    let scene = Scene::load(&path).expect("paper_block");
+    let e14 = scene.feature_by_name("E14").expect("E14");
+    let nominal = ProbeSettings::nominal(scene.cable(), Grip { end: CableEnd::End, distance: 0.06 });
+    let with_first_hold = |edit: &dyn Fn(&mut dlonet::contact::ProbeHold)| {
+        let mut s = nominal.clone();
+        edit(&mut s.holds[0]);
+        match probe_stability(&scene, e14, &s) {
+            Err(dlonet::sim::SimError::Input { field, .. }) => field,
+            other => panic!("expected an input error, got {other:?}"),
+        }
+    };
+    // Longer than the 0.40 m cable.
+    assert_eq!(with_first_hold(&|h| h.free_length = 0.5), "free_length");
+    assert_eq!(with_first_hold(&|h| h.press_depth = -0.01), "probe hold");
+    assert_eq!(with_first_hold(&|h| h.lift = f64::NAN), "probe hold");
+    assert_eq!(with_first_hold(&|h| h.grip_angle_deg = 95.0), "grip_angle_deg");
 }

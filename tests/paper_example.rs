@@ -108,12 +108,15 @@ fn sub_task_b(frame: &Isometry3<f64>) -> Vec<String> {
     seen.push(part(&w));
     // +y: the end into the corner of F3 and F4, then pressed 1 cm on. The
     // issue (after Fig. 7) has the body come onto F4 in this same move; it
-    // cannot here. Before the end touches F4 the only sideways load on the
-    // free stretch is friction at the end on F3, at most 0.3 of its 0.2-0.3 N
-    // normal force, which bends the 12 cm stretch sideways by at most
-    // F l^3 / (6 EI) = 3-6 mm; for the body to lie on F4 as the end arrives,
-    // the gripper would have to be 12.5 mm closer to F4 than the end (its
-    // 15 mm sphere against the cable's 2.5 mm radius). Measured over grip
+    // cannot here. For the body to lie on F4 as the end arrives, the cable's
+    // tangent at the end must be parallel to F4, while the gripper stays
+    // 12.5 mm farther from F4 than the end's axis (its 15 mm sphere against
+    // the cable's 2.5 mm radius). Before the end touches F4 the only
+    // sideways load on the free stretch is friction at the end on F3, F at
+    // most 0.3 of its 0.2-0.3 N normal force; a cantilever loaded so that its
+    // tip tangent turns parallel is offset sideways by the tip slope times
+    // the length less the tip deflection, F l^3 / (2 EI) - F l^3 / (3 EI) =
+    // F l^3 / (6 EI) = 3-6 mm at l = 12 cm, not 12.5. Measured over grip
     // lengths 12-20 cm, pitches 15-45 and yaws 8-45 degrees, the body is at
     // least 0.7 mm off F4 when the end reaches E34, and F4 takes 15-40 mm
     // more +y to bend it on.

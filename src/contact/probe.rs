@@ -8,7 +8,7 @@
 //! sideways offsets of the start can be added in [`ProbeSettings`]): the
 //! end is put down on A a little before the feature, pressed by the
 //! transfer depth, and slid toward the feature until it leaves the arrival
-//! face, and 4 mm on; then, from where it came to rest, small motions (2 mm
+//! face, and a little on (4 mm in the paper's hold); then, from where it came to rest, small motions (2 mm
 //! toward the feature and both ways along it) follow. Each run ends in a
 //! state of the end.
 //!
@@ -41,12 +41,26 @@
 //! Inside the 12 mm bores no 15 mm gripper fits, and from outside the
 //! cable cannot arrive on a bore's ceiling (it would leave the ceiling
 //! downward while the sphere stays 15 mm above the floor) or its back wall
-//! (ψ near 90°). So [`ProbeSettings::nominal`] goes on with two holds of a
-//! thin clamp, no wider than the cable, a short free stretch (3 cm) and a
-//! light press: one nearly flat on the face (ψ = 8°), for floors, ceilings
-//! and side walls, and one nearly square to it (ψ = 85°), for back walls.
-//! The class is a property of the cable's contact with the environment; the
-//! gripper's size only limits which robot reaches it.
+//! (ψ near 90°). So [`ProbeSettings::nominal`] goes on with a thin clamp, no
+//! wider than the cable, nearly flat on the face (ψ = 11°, which fits a
+//! 12 mm bore with its perturbations), at free lengths of 2.5 and 1.5 cm
+//! (the shorter fits the 15 mm bore B with the heading turned 60°), pressed
+//! by 8 % of the free length (β ≈ 4° at both), sliding 1 mm on. Back walls
+//! are then reached only from the faces beside them. The class is a
+//! property of the cable's contact with the environment; the gripper's size
+//! only limits which robot reaches it. The flat hold's β differs from the
+//! paper's 31°, but every edge in the bores is a right angle, concave or
+//! convex, whose class is the same for any β between 0 and ψ (α_c is at
+//! least 106.7°, above 90°; a 90° drop exceeds ψ), so the agreement there
+//! holds for the paper's hold too.
+//!
+//! What "held" means is shared with the geometric rule: the end stays in
+//! the corner of the feature, or slides from it along a concave edge into
+//! the next corner (an edge's end into the vertex at its end and on along
+//! that vertex's concave edges; a vertex's end along one of its concave
+//! edges to the vertex at its other end). By the paper's strict wording a
+//! small motion that moves the end from V124 into E24 changes the state;
+//! here it stays held, as an end sliding along E14 stays held.
 //!
 //! Only the free stretch is simulated: the probe's cable is the scene's cut
 //! at the grip, which is clamped (position and tangent), so the part behind
@@ -60,7 +74,7 @@ use rayon::prelude::*;
 use super::classify::classify;
 use super::stability::{StabilityParams, NOMINAL_GRIP_ANGLE_DEG, NOMINAL_PRESS_DEPTH};
 use super::state::Stability;
-use crate::dlo::{CableEnd, Dlo, Grip};
+use crate::dlo::{CableEnd, Dlo, Grip, GRAVITY};
 use crate::scene::{FeatureRef, Scene, GRIPPER_RADIUS};
 use crate::sim::{gripper_collides, Environment, RodModel, SimError, StepStatus, Workspace, World};
 
@@ -122,6 +136,8 @@ impl ProbeSettings {
     /// `cable` gripped as `grip`), then the thin clamp's flat and square
     /// holds for the bores (see the module documentation).
     pub fn nominal(cable: &Dlo, grip: Grip) -> Self {
+        let turns =
+            |t: &[f64]| -> Vec<f64> { std::iter::once(0.0).chain(t.iter().flat_map(|&a| [a, -a])).collect() };
         // The thin clamp: ψ = 11° fits a 12 mm bore with the ±2.4° offsets; the
         // press keeps β ≈ 4° at both free lengths.
         let thin = |free_length: f64| ProbeHold {
@@ -132,10 +148,8 @@ impl ProbeSettings {
             lift: 0.001,
             run_up: 0.005,
             run_on: 0.001,
-            heading_turns_deg: vec![0.0, 30.0, -30.0, 60.0, -60.0],
+            heading_turns_deg: turns(&[30.0, 60.0]),
         };
-        let turns =
-            |t: &[f64]| -> Vec<f64> { std::iter::once(0.0).chain(t.iter().flat_map(|&a| [a, -a])).collect() };
         ProbeSettings {
             end: grip.end,
             holds: vec![
@@ -169,6 +183,10 @@ pub struct Arrival {
     pub params: StabilityParams,
     /// The turn of the cable's heading from straight at the feature, degrees.
     pub heading_turn_deg: f64,
+    /// How many of the perturbed runs were in reach at that hold and
+    /// heading (the others are left out; one alone cannot show outcomes
+    /// that differ under perturbation).
+    pub runs: usize,
     /// The end's final state of every run and small motion, in the paper's notation.
     pub outcomes: Vec<String>,
 }
@@ -213,11 +231,12 @@ pub fn probe_stability(
         let n = scene.faces()[face].normal;
         let side = along.map_or_else(|| n.cross(&u), |a| a.normalize());
         let path = Path { point, u, n, side };
-        if let Some(Reached { hold, turn, outcomes }) = arrive(scene, s, &path)? {
+        if let Some(Reached { hold, turn, runs, outcomes }) = arrive(scene, s, &path)? {
             arrivals.push(Arrival {
                 face: scene.faces()[face].name.clone(),
                 params: hold.params(scene.cable()),
                 heading_turn_deg: turn,
+                runs,
                 outcomes,
             });
         }
@@ -228,7 +247,8 @@ pub fn probe_stability(
             for v in scene.edges()[i].vertices.iter().flatten() {
                 let vertex = &scene.vertices()[*v];
                 held.push(vertex.name.clone());
-                held.extend(vertex.edges.iter().map(|&e| scene.edges()[e].name.clone()));
+                let concave = vertex.edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex);
+                held.extend(concave.map(|e| e.name.clone()));
             }
         }
         FeatureRef::Vertex(i) => {
@@ -253,11 +273,12 @@ struct Path {
     side: Vector3<f64>,
 }
 
-/// An arrival that could be run: its hold, heading turn (degrees) and the
-/// outcomes of its runs.
+/// An arrival that could be run: its hold, heading turn (degrees), how many
+/// of its perturbed runs were in reach and their outcomes.
 struct Reached<'s> {
     hold: &'s ProbeHold,
     turn: f64,
+    runs: usize,
     outcomes: Vec<String>,
 }
 
@@ -267,6 +288,7 @@ fn arrive<'s>(scene: &Scene, s: &'s ProbeSettings, path: &Path) -> Result<Option
     let runs: Vec<(f64, f64)> =
         s.angle_offsets_deg.iter().flat_map(|&da| s.side_offsets.iter().map(move |&ds| (da, ds))).collect();
     for hold in &s.holds {
+        check_hold(hold)?;
         let psi = hold.grip_angle_deg;
         let scale = psi.min(90.0 - psi).max(0.0) / NOMINAL_GRIP_ANGLE_DEG;
         for &turn in &hold.heading_turns_deg {
@@ -278,13 +300,15 @@ fn arrive<'s>(scene: &Scene, s: &'s ProbeSettings, path: &Path) -> Result<Option
                 })
                 .collect();
             let mut outcomes = Vec::new();
+            let mut in_reach = 0;
             for r in results {
                 if let Some(o) = r? {
                     outcomes.extend(o);
+                    in_reach += 1;
                 }
             }
-            if !outcomes.is_empty() {
-                return Ok(Some(Reached { hold, turn, outcomes }));
+            if in_reach > 0 {
+                return Ok(Some(Reached { hold, turn, runs: in_reach, outcomes }));
             }
         }
     }
@@ -298,18 +322,41 @@ pub const MIN_FREE_SEGMENTS: usize = 8;
 /// the probed end and clamped there, with the whole cable's load scale
 /// (see the module documentation).
 fn probe_model(cable: &Dlo, end: CableEnd, free_length: f64) -> Result<RodModel, SimError> {
+    if !(free_length > 0.0 && free_length <= cable.length) {
+        return Err(SimError::Input {
+            field: "free_length",
+            expected: "a hold's free length within the cable",
+        });
+    }
     let segment = cable.length / cable.segments as f64;
     let segments = ((free_length / segment).ceil() as usize).max(MIN_FREE_SEGMENTS);
     let cut = Dlo { length: free_length, segments, ..cable.clone() };
-    let whole = RodModel::new(cable, Grip { end, distance: free_length.min(cable.length) })?;
-    RodModel::new(&cut, Grip { end, distance: free_length })?.with_force_scale(whole.force_scale)
+    let whole_weight = cable.mass_per_length * cable.length * GRAVITY;
+    RodModel::new(&cut, Grip { end, distance: free_length })?.with_force_scale(whole_weight)
+}
+
+/// Checks a hold's numbers: finite, positive where they are lengths.
+fn check_hold(hold: &ProbeHold) -> Result<(), SimError> {
+    let lengths = [hold.press_depth, hold.lift, hold.run_up, hold.run_on];
+    let finite = lengths.iter().chain([&hold.grip_angle_deg, &hold.gripper_radius]).all(|v| v.is_finite());
+    if !finite || lengths.iter().any(|&v| v < 0.0) || hold.gripper_radius < 0.0 {
+        return Err(SimError::Input { field: "probe hold", expected: "finite, non-negative lengths" });
+    }
+    if !(0.0..90.0).contains(&hold.grip_angle_deg) {
+        return Err(SimError::Input {
+            field: "grip_angle_deg",
+            expected: "a hold's angle in [0, 90) degrees",
+        });
+    }
+    Ok(())
 }
 
 /// The class from the outcomes (see the module documentation). `held`
 /// names the features where the end counts as still held: the feature
-/// itself, for an edge the edges and vertices at its ends, into which a
-/// wedged end may slide along the edge (under gravity on an inclined edge),
-/// and for a vertex its concave edges and the vertices at their ends.
+/// itself, for an edge the vertices at its ends and their concave edges,
+/// into which a wedged end may slide along the edge (under gravity on an
+/// inclined edge), and for a vertex its concave edges and the vertices at
+/// their ends.
 fn judge(held: &[String], arrivals: &[Arrival]) -> Option<Stability> {
     if arrivals.is_empty() {
         return None;

@@ -11,8 +11,12 @@
 //! nodes, an axial penalty for inextensibility, the clamp as boundary
 //! half-cells; each gripper increment is solved by Newton's method on the
 //! banded Hessian (own banded Cholesky), each step turning edges rather than
-//! moving nodes linearly, with an energy line search and a trust region of
-//! one radius for nodes near the surface. Contacts are
+//! moving nodes linearly, with an energy line search and a step-length cap
+//! (the whole step scaled so that no node of a segment with a contact plane
+//! moves more than one cable radius per iteration). An increment that finds
+//! no equilibrium near the last one, or only one that a node reaches by a
+//! jump beyond its rigid motion, is halved, and at the smallest increment
+//! taken as a snap-through (see [`step`]). Contacts are
 //! linearised as planes from the environment's proximities (queried only for
 //! segments that may have reached the surface), with a penalty normal force
 //! stiffened per contact until no capsule penetrates more than 1 % of the

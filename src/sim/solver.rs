@@ -852,11 +852,13 @@ fn newton(model: &RodModel, frames: &Frames, ws: &mut Workspace, tol: f64, max_i
             return finish(StepStatus::NonFinite, it);
         }
         hessian.cholesky_solve(rhs);
-        // Trust region: no node near the surface (of a segment with a
-        // contact plane) moves more than a radius per iteration, so that
-        // Newton follows the nearest equilibrium in contact instead of
-        // leaping past the linearised surface to a distant one. Free space
-        // is left alone: a cantilever settles from straight in a few steps.
+        // Step-length cap: no node near the surface (of a segment with a
+        // contact plane) moves more than a cable radius per iteration (the
+        // whole step is scaled, to stay a descent direction), so that Newton
+        // follows the nearest equilibrium in contact instead of leaping past
+        // the linearised surface to a distant one. A cable with no contact
+        // plane is left alone: a cantilever settles from straight in a few
+        // steps.
         let step_of = |i: usize| Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]).norm();
         let longest =
             planes.iter().map(|p| step_of(p.segment).max(step_of(p.segment + 1))).fold(0.0, f64::max);
