@@ -133,8 +133,8 @@ pub struct ProbeSettings {
 
 impl ProbeSettings {
     /// The paper's hold first (45° grip, 1 cm transfer, the 15 mm gripper,
-    /// `cable` gripped as `grip`), then the thin clamp's flat and square
-    /// holds for the bores (see the module documentation).
+    /// `cable` gripped as `grip`), then the thin clamp's holds for the bores
+    /// at 2.5 and 1.5 cm (see the module documentation).
     pub fn nominal(cable: &Dlo, grip: Grip) -> Self {
         let turns =
             |t: &[f64]| -> Vec<f64> { std::iter::once(0.0).chain(t.iter().flat_map(|&a| [a, -a])).collect() };
@@ -224,6 +224,7 @@ pub fn probe_stability(
             (v.position, None, v.faces.clone())
         }
     };
+    s.holds.iter().try_for_each(check_hold)?;
     let name = scene.feature_name(feature).to_string();
     let mut arrivals = Vec::new();
     for &face in &faces {
@@ -242,17 +243,17 @@ pub fn probe_stability(
         }
     }
     let mut held = vec![name];
+    let concave_edges =
+        |v: usize| scene.vertices()[v].edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex);
     match feature {
         FeatureRef::Edge(i) => {
-            for v in scene.edges()[i].vertices.iter().flatten() {
-                let vertex = &scene.vertices()[*v];
-                held.push(vertex.name.clone());
-                let concave = vertex.edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex);
-                held.extend(concave.map(|e| e.name.clone()));
+            for &v in scene.edges()[i].vertices.iter().flatten() {
+                held.push(scene.vertices()[v].name.clone());
+                held.extend(concave_edges(v).map(|e| e.name.clone()));
             }
         }
         FeatureRef::Vertex(i) => {
-            for e in scene.vertices()[i].edges.iter().map(|&e| &scene.edges()[e]).filter(|e| !e.convex) {
+            for e in concave_edges(i) {
                 held.push(e.name.clone());
                 held.extend(e.vertices.iter().flatten().map(|&v| scene.vertices()[v].name.clone()));
             }
@@ -288,7 +289,6 @@ fn arrive<'s>(scene: &Scene, s: &'s ProbeSettings, path: &Path) -> Result<Option
     let runs: Vec<(f64, f64)> =
         s.angle_offsets_deg.iter().flat_map(|&da| s.side_offsets.iter().map(move |&ds| (da, ds))).collect();
     for hold in &s.holds {
-        check_hold(hold)?;
         let psi = hold.grip_angle_deg;
         let scale = psi.min(90.0 - psi).max(0.0) / NOMINAL_GRIP_ANGLE_DEG;
         for &turn in &hold.heading_turns_deg {

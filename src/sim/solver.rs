@@ -239,73 +239,29 @@ pub fn step<E: Environment + ?Sized>(
         }
         let mut inc = solve_increment(env, model, state, ws, &pose, opts);
         report.iterations += inc.iterations;
-        let mut snapped = false;
-        match inc.status {
-            StepStatus::Converged
-                if !(moving && state.at_rest && jumped(state, ws, &pose, opts.max_node_jump)) => {}
-            StepStatus::Converged => {
-                // Converged, but far from the path: halve, and at the
-                // smallest increment accept it as the snap-through it is.
-                if h_try > min_fail * (1.0 + 1e-9) {
-                    h = h_try / 2.0;
-                    continue;
+        // Converged, but far from the path: a jump to a distant equilibrium.
+        let far = inc.status == StepStatus::Converged
+            && moving
+            && state.at_rest
+            && jumped(state, ws, &pose, opts.max_node_jump);
+        if (inc.status != StepStatus::Converged || far) && h_try > min_fail * (1.0 + 1e-9) {
+            h = h_try / 2.0;
+            continue;
+        }
+        // At the smallest increment a jump is accepted as the snap-through
+        // it is; no equilibrium at all is sought again as one.
+        let mut snapped = far;
+        if inc.status != StepStatus::Converged {
+            match snap_through(env, model, state, ws, &pose, opts) {
+                Some(r) => {
+                    report.iterations += r.iterations;
+                    inc = r;
+                    snapped = true;
                 }
-                snapped = true;
-            }
-            status => {
-                if h_try > min_fail * (1.0 + 1e-9) {
-                    h = h_try / 2.0;
-                    continue;
-                }
-                // No equilibrium near the last one even for the smallest
-                // increment: a snap-through (the end springing round a corner).
-                // The jump is dynamic, so the stick memory means nothing: where
-                // some contact remembers a stick spring, the new rest state is
-                // sought with friction from fresh anchors (every contact
-                // sticking where it is; on a clone, so that a double failure
-                // leaves the state as it was), and failing that without
-                // friction (an equilibrium with friction too, as no tangential
-                // force is needed, but one that friction might have stopped
-                // short of: a wedged end slides on along a frictionless
-                // corner). A cable without friction has no retry.
-                // The jump is long: give Newton and the contact refresh room.
-                let snap_opts = StepOptions {
-                    max_iterations: opts.max_iterations * SNAP_BUDGET,
-                    max_refresh_rounds: opts.max_refresh_rounds * SNAP_BUDGET,
-                    ..opts.clone()
-                };
-                let remembers =
-                    model.dlo.friction > 0.0 && state.contacts.iter().any(|c| c.spring != Vector3::zeros());
-                let with_friction = remembers.then(|| {
-                    let mut fresh = state.clone();
-                    for c in &mut fresh.contacts {
-                        c.spring = Vector3::zeros();
-                    }
-                    (solve_increment(env, model, &mut fresh, ws, &pose, &snap_opts), fresh.cache)
-                });
-                let retry = if let Some((r, cache)) =
-                    with_friction.filter(|(r, _)| r.status == StepStatus::Converged)
-                {
-                    state.cache = cache;
-                    Some(r)
-                } else {
-                    (model.dlo.friction > 0.0).then(|| {
-                        let mut frictionless = model.clone();
-                        frictionless.dlo.friction = 0.0;
-                        solve_increment(env, &frictionless, state, ws, &pose, &snap_opts)
-                    })
-                };
-                match retry {
-                    Some(r) if r.status == StepStatus::Converged => {
-                        report.iterations += r.iterations;
-                        inc = r;
-                        snapped = true;
-                    }
-                    _ => {
-                        report.status = status;
-                        report.residual = inc.residual;
-                        break;
-                    }
+                None => {
+                    report.status = inc.status;
+                    report.residual = inc.residual;
+                    break;
                 }
             }
         }
@@ -342,6 +298,50 @@ pub fn step<E: Environment + ?Sized>(
         report.gravitational_energy = e.gravity;
     }
     Ok(report)
+}
+
+/// Solves an increment that found no equilibrium near the last one even at
+/// the smallest size as a snap-through (the end springing round a corner);
+/// None if that fails too. The jump is dynamic, so the stick memory means
+/// nothing: where some contact remembers a stick spring, the new rest state
+/// is sought with friction from fresh anchors (every contact sticking where
+/// it is; on a clone, so that a double failure leaves the state as it was),
+/// and failing that without friction (an equilibrium with friction too, as
+/// no tangential force is needed, but one that friction might have stopped
+/// short of: a wedged end slides on along a frictionless corner). A cable
+/// without friction has no retry.
+fn snap_through<E: Environment + ?Sized>(
+    env: &E,
+    model: &RodModel,
+    state: &mut RodState,
+    ws: &mut Workspace,
+    pose: &Isometry3<f64>,
+    opts: &StepOptions,
+) -> Option<Increment> {
+    if model.dlo.friction <= 0.0 {
+        return None;
+    }
+    // The jump is long: give Newton and the contact refresh room.
+    let snap_opts = StepOptions {
+        max_iterations: opts.max_iterations * SNAP_BUDGET,
+        max_refresh_rounds: opts.max_refresh_rounds * SNAP_BUDGET,
+        ..opts.clone()
+    };
+    if state.contacts.iter().any(|c| c.spring != Vector3::zeros()) {
+        let mut fresh = state.clone();
+        for c in &mut fresh.contacts {
+            c.spring = Vector3::zeros();
+        }
+        let r = solve_increment(env, model, &mut fresh, ws, pose, &snap_opts);
+        if r.status == StepStatus::Converged {
+            state.cache = fresh.cache;
+            return Some(r);
+        }
+    }
+    let mut frictionless = model.clone();
+    frictionless.dlo.friction = 0.0;
+    let r = solve_increment(env, &frictionless, state, ws, pose, &snap_opts);
+    (r.status == StepStatus::Converged).then_some(r)
 }
 
 /// Whether the increment solved into `ws.x` moves some node more than
