@@ -1,13 +1,14 @@
 //! How a step ends and how it is split: adaptive sub-steps where a contact
-//! is made or lost or starts to slip, and the reported statuses (converged,
-//! iteration limit, non-finite caught and rolled back).
+//! is made or lost or starts to slip (when asked for), and the reported
+//! statuses (converged, iteration limit, non-finite caught and rolled back).
 
 mod common;
 
 use common::{Convex, HalfSpace, Solids};
 use dlonet::dlo::{CableEnd, Dlo, Grip};
 use dlonet::sim::{
-    step, Environment, FreeSpace, FrictionState, Proximity, RodModel, RodState, StepOptions, StepStatus,
+    step, EdgeCandidate, Environment, FreeSpace, FrictionState, Proximity, RodModel, RodState, StepOptions,
+    StepStatus,
     Workspace,
 };
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -30,7 +31,7 @@ fn model(mu: f64) -> RodModel {
 fn lower<E: Environment>(env: &E, mu: f64, z0: f64, dz: f64) -> (usize, StepStatus, RodState) {
     let m = model(mu);
     let mut ws = Workspace::new();
-    let opts = StepOptions::default();
+    let opts = refining();
     let start = Isometry3::translation(0.0, 0.0, z0);
     let (mut state, hang) = RodState::new_hanging(&m, &start, &mut ws, &opts).expect("valid");
     assert_eq!(hang.status, StepStatus::Converged);
@@ -48,6 +49,11 @@ fn clear_height() -> f64 {
             .expect("valid");
     let low = hang.nodes.iter().map(|x| x.z).fold(f64::INFINITY, f64::min);
     -low + m.dlo.radius + 0.002
+}
+
+/// Options that refine increments at contact events (off by default).
+fn refining() -> StepOptions {
+    StepOptions { event_refinement: 2, ..StepOptions::default() }
 }
 
 #[test]
@@ -70,7 +76,7 @@ fn increments_are_refined_where_contact_is_made_or_lost() {
     // Lifting it off again: contact lost, refined again.
     let m = model(0.3);
     let mut ws = Workspace::new();
-    let opts = StepOptions::default();
+    let opts = refining();
     let mut s = state.clone();
     let up = Isometry3::translation(0.0, 0.0, z0 + 0.002);
     let r = step(&floor, &m, &mut s, &mut ws, &up, &opts).expect("valid");
@@ -94,7 +100,7 @@ fn slip_onset_refines_the_increments() {
     };
     let m = model(0.3);
     let mut ws = Workspace::new();
-    let opts = StepOptions::default();
+    let opts = refining();
     let pose = Isometry3::translation(0.0, 0.0, m.dlo.radius);
     let mut s = RodState::new_straight(&m, &pose).expect("valid");
     let r = step(&floor, &m, &mut s, &mut ws, &pose, &opts).expect("valid");
@@ -114,7 +120,10 @@ fn iteration_limit_is_reported_and_the_state_kept() {
     let mut state = RodState::new_straight(&m, &pose).expect("valid");
     let before = state.clone();
     let mut ws = Workspace::new();
-    let opts = StepOptions { max_iterations: 1, max_subdivisions: 0, ..StepOptions::default() };
+    // From straight the cable needs five Newton iterations to reach 1e-12
+    // of its weight; one (four at the smallest increment, the retry's
+    // budget) cannot.
+    let opts = StepOptions { max_iterations: 1, max_subdivisions: 0, tolerance: 1e-12, ..StepOptions::default() };
     let r = step(&FreeSpace, &m, &mut state, &mut ws, &pose, &opts).expect("valid");
     assert_eq!(r.status, StepStatus::IterationLimit);
     assert!(r.residual > opts.tolerance * m.force_scale);
@@ -134,23 +143,27 @@ fn iteration_limit_is_reported_and_the_state_kept() {
 struct Poison;
 
 impl Environment for Poison {
-    fn segment_proximity(&self, a: &Point3<f64>, _: &Point3<f64>, _: f64, out: &mut Vec<Proximity>) {
-        self.point_proximity(a, 0.0, out);
-    }
     fn point_proximity(&self, p: &Point3<f64>, _: f64, out: &mut Vec<Proximity>) {
         if p.z < 0.01 {
-            out.push(Proximity {
-                t: 0.5,
-                surface_point: Point3::new(p.x, p.y, 1e300),
-                normal: Vector3::z(),
-                distance: 0.0,
-                piece: 0,
-                rounded: false,
-            });
+            out.push(self.piece_proximity(0, p));
         }
     }
+    fn piece_proximity(&self, _: usize, p: &Point3<f64>) -> Proximity {
+        Proximity {
+            piece: 0,
+            surface_point: Point3::new(p.x, p.y, 1e300),
+            normal: Vector3::z(),
+            distance: if p.z < 0.01 { -1e300 } else { 1.0 },
+            rounded: false,
+            edge: Vector3::zeros(),
+        }
+    }
+    fn edges_near(&self, _: &Point3<f64>, _: &Point3<f64>, _: f64, _: &mut Vec<EdgeCandidate>) {}
     fn contains_point(&self, _: &Point3<f64>) -> bool {
         false
+    }
+    fn clearance(&self, p: &Point3<f64>) -> f64 {
+        p.z.max(0.0)
     }
 }
 
@@ -159,10 +172,11 @@ fn non_finite_numbers_are_caught_and_rolled_back() {
     let m = model(0.3);
     let mut ws = Workspace::new();
     let opts = StepOptions::default();
-    let start = Isometry3::translation(0.0, 0.0, 0.1);
+    // The cantilever sags by about 0.1 m: from 0.15 m up it hangs clear of
+    // the poisoned layer z < 0.01, and moving down brings it there.
+    let start = Isometry3::translation(0.0, 0.0, 0.15);
     let (mut state, _) = RodState::new_hanging(&m, &start, &mut ws, &opts).expect("valid");
-    // Moving down brings the cable within 1 cm of z = 0, where the poisoned
-    // surface answers.
+    assert!(state.nodes.iter().all(|x| x.z > 0.02), "the start is clear of the poison");
     let before = state.clone();
     let r =
         step(&Poison, &m, &mut state, &mut ws, &Isometry3::translation(0.0, 0.0, 0.0), &opts).expect("valid");

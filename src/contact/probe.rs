@@ -8,7 +8,13 @@
 //! sideways offsets of the start can be added in [`ProbeSettings`]): the
 //! end is put down on A a little before the feature, pressed by the
 //! transfer depth, and slid toward the feature until it leaves the arrival
-//! face, and a little on (4 mm in the paper's hold); then, from where it came to rest, small motions (2 mm
+//! face, and on: a little (4 mm in the paper's hold), and further while
+//! the end rests in a state that is not stable, as a guarded move carries
+//! it on, until it leaves that state, the gripper's force passes
+//! [`ProbeSettings::force_limit`] or the run-up is used up twice over (an
+//! end perched on a convex edge goes over it: pressed, the cable first
+//! takes up centimetres of the motion by bending before friction lets it
+//! slide over). Then, from where it came to rest, small motions (2 mm
 //! toward the feature and both ways along it) follow. Each run ends in a
 //! state of the end.
 //!
@@ -76,7 +82,7 @@ use super::stability::{StabilityParams, NOMINAL_GRIP_ANGLE_DEG, NOMINAL_PRESS_DE
 use super::state::Stability;
 use crate::dlo::{CableEnd, Dlo, Grip, GRAVITY};
 use crate::scene::{FeatureRef, Scene, GRIPPER_RADIUS};
-use crate::sim::{gripper_collides, Environment, RodModel, SimError, StepStatus, Workspace, World};
+use crate::sim::{gripper_collides, RodModel, SimError, StepStatus, Workspace, World};
 
 /// How the probe holds the cable at a run's start (see the module
 /// documentation). SI units, angles in degrees.
@@ -94,7 +100,8 @@ pub struct ProbeHold {
     pub lift: f64,
     /// How far before the feature the end is put down, m.
     pub run_up: f64,
-    /// How far the gripper slides on once the end has left the arrival face, m.
+    /// How far the gripper slides on at least once the end has left the
+    /// arrival face, m (see the module documentation for further).
     pub run_on: f64,
     /// Turns of the cable's heading about the arrival face's normal, away
     /// from straight at the feature, tried in order until a start is in
@@ -129,6 +136,9 @@ pub struct ProbeSettings {
     pub side_offsets: Vec<f64>,
     /// Length of the small motions after the slide, m.
     pub small_motion: f64,
+    /// The gripper force at which a feature blocks the run on past it, N
+    /// (the guarded moves' 5 N).
+    pub force_limit: f64,
 }
 
 impl ProbeSettings {
@@ -169,6 +179,7 @@ impl ProbeSettings {
             angle_offsets_deg: vec![-10.0, 0.0, 10.0],
             side_offsets: vec![0.0],
             small_motion: 0.002,
+            force_limit: 5.0,
         }
     }
 }
@@ -295,8 +306,10 @@ fn arrive<'s>(scene: &Scene, s: &'s ProbeSettings, path: &Path) -> Result<Option
             let results: Vec<Result<Option<Vec<String>>, SimError>> = runs
                 .par_iter()
                 .map(|&(da, ds)| {
-                    let start = path.point - path.u * hold.run_up + path.side * ds;
-                    run_arrival(scene, s, hold, path, &start, psi + da * scale, turn)
+                    let angle = psi + da * scale;
+                    let start = path.point - path.u * (hold.run_up + press_slide(hold, angle, turn))
+                        + path.side * ds;
+                    run_arrival(scene, s, hold, path, &start, angle, turn)
                 })
                 .collect();
             let mut outcomes = Vec::new();
@@ -438,6 +451,13 @@ const PROBE_ITERATIONS: usize = 1000;
 /// The slide's increment, m.
 const STEP: f64 = 1e-3;
 
+/// How far the press slides the end toward the feature, m: d tan ψ along
+/// the cable's heading (see the module documentation), its part along the
+/// path for a heading turned `turn_deg`.
+fn press_slide(hold: &ProbeHold, angle_deg: f64, turn_deg: f64) -> f64 {
+    hold.press_depth * angle_deg.to_radians().tan() * turn_deg.to_radians().cos()
+}
+
 /// One run: put the end down on the face before the feature, press, slide
 /// past it, then the small motions, the cable held as `hold` at `angle_deg`
 /// to the face, its heading turned `turn_deg`. None when the start is out of
@@ -478,23 +498,30 @@ fn run_arrival(
     let tip_state = |w: &World<&Scene>| -> String {
         classify(w.env, &w.model, &w.state).end_state(end).map(ToString::to_string).unwrap_or_default()
     };
-    let go = |w: &mut World<&Scene>, d: Vector3<f64>| -> Result<StepStatus, SimError> {
+    // The gripper moved by d: the simulator's status and the gripper force (N).
+    let push = |w: &mut World<&Scene>, d: Vector3<f64>| -> Result<(StepStatus, f64), SimError> {
         let mut p = w.state.pose;
         p.translation.vector += d;
-        Ok(w.move_to(&p)?.status)
+        let r = w.move_to(&p)?;
+        Ok((r.status, r.wrench.force.norm()))
     };
+    let go = |w: &mut World<&Scene>, d: Vector3<f64>| -> Result<StepStatus, SimError> { Ok(push(w, d)?.0) };
     // Settle, put down, press.
     for d in [Vector3::zeros(), -n * (hold.lift + hold.press_depth)] {
         if go(&mut w, d)? != StepStatus::Converged {
             return Ok(None);
         }
     }
+    let on_arrival_face = tip_state(&w);
+    let on_a_face = classify(w.env, &w.model, &w.state)
+        .end_state(end)
+        .is_some_and(|st| matches!(st.env(), crate::contact::EnvPrimitive::Face(_)));
     // Slide toward the feature until the end leaves the arrival face, then
     // on for `run_on` (a transient end passes on to the next face there).
     // The clamp must clear the scene all the way: a run on which it would
     // not is out of reach, like its start.
-    let on_arrival_face = tip_state(&w);
-    let steps = ((hold.run_up * 2.0) / STEP).ceil() as usize;
+    let reach = 2.0 * (hold.run_up + press_slide(hold, angle_deg, turn_deg));
+    let steps = if on_a_face { (reach / STEP).ceil() as usize } else { 0 };
     for _ in 0..steps {
         let status = go(&mut w, u * STEP)?;
         if status != StepStatus::Converged {
@@ -507,6 +534,25 @@ fn run_arrival(
     let status = go(&mut w, u * hold.run_on)?;
     if status != StepStatus::Converged {
         return Ok(cut_short(status, &tip_state(&w)));
+    }
+    // On from there while the end rests in a state that is not stable (an
+    // end perched on a convex edge), as a guarded move carries it on (it
+    // cannot stop there), until the end leaves it, the feature blocks the
+    // gripper (its force passes the limit) or the reach is used up.
+    let arrived = tip_state(&w);
+    let unstable = |w: &World<&Scene>| {
+        classify(w.env, &w.model, &w.state).end_state(end).is_some_and(|st| st.stability() != Stability::Stable)
+    };
+    let mut on = hold.run_on;
+    while on < reach && unstable(&w) && tip_state(&w) == arrived {
+        let (status, force) = push(&mut w, u * STEP)?;
+        if status != StepStatus::Converged {
+            return Ok(cut_short(status, &tip_state(&w)));
+        }
+        on += STEP;
+        if force > s.force_limit {
+            break;
+        }
     }
     // The small motions; one the clamp cannot make is left out.
     let mut outcomes = vec![tip_state(&w)];

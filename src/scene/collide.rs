@@ -1,44 +1,38 @@
-//! Collision geometry: every parry call and every conversion between
-//! nalgebra and parry's glam types lives here.
+//! Collision geometry: exact distances from a point to each convex piece of
+//! the scene, and the convex edges a cable segment can lie across.
 //!
-//! Each solid is one convex piece or one mesh piece:
-//! - boxes are parry `Cuboid`s, convex solids `ConvexPolyhedron`s. Outside
-//!   a piece, parry gives the closest point. Inside (penetration) parry's
-//!   answer for a `ConvexPolyhedron` is unreliable, so the piece's own face
-//!   planes decide: the signed distance is the largest plane distance, the
-//!   normal that plane's. For a segment the deepest point minimises a
-//!   maximum of affine functions of the segment parameter: it lies at an
-//!   end or where two of them cross, and all those candidates are tried.
-//! - non-convex meshes are one oriented parry `TriMesh` each. A TriMesh is
-//!   hollow for parry's queries, so "inside" comes from `contains_point`
-//!   (pseudo-normals) and sets the sign. We chose a TriMesh over a convex
-//!   decomposition because a decomposition (V-HACD) only approximates the
-//!   surface, and the features the contact classifier names must be the
-//!   mesh's own. The cost: one candidate per mesh (its closest point), so a
-//!   segment touching two walls of a mesh's slot at once sees only the
-//!   nearer; and a segment that crosses a mesh's surface is resolved by
-//!   sampling the signed point distance along it (17 samples, then a
-//!   golden-section refinement), which is approximate for a non-convex mesh.
+//! The simulator evaluates these inside every energy evaluation of its
+//! Newton solves, so they are written here for speed (tens of nanoseconds
+//! for a box) and exactness, without a general collision library:
+//! - a box is its centre, axes and half extents: the closest point is the
+//!   query clamped to the box in its frame;
+//! - a convex hull is its face planes and polygons: outside, the closest
+//!   point lies on a face the point sees (positive plane distance), in that
+//!   face's polygon or on its border; inside, the signed distance is the
+//!   largest plane distance (the shallowest way out);
+//! - a closed triangle mesh (which need not be convex) is split into its
+//!   triangles, each a piece of its own: a point in a concave corner of the
+//!   mesh then sees both walls, as it sees two boxes in a corner. The sign
+//!   comes from the side of the triangle's plane (outward normals).
 //!
-//! A bounding-box test per piece comes first, so far pieces cost nothing.
+//! Outside a convex piece the distance is continuously differentiable, its
+//! gradient the unit normal from the closest point: the simulator's contact
+//! penalty is a smooth function of the node positions.
 //!
-//! Each piece answers on its own, one candidate per piece. At a concave
-//! edge between two pieces (a floor box and a wall box) both faces are thus
-//! reported; inside one mesh piece only the nearer is (see above). Near a
-//! seam between flush pieces (two stacked boxes making one face) both
-//! pieces answer too: on the seam line with the same distance and normal,
-//! a little off it the neighbour through its edge, farther and with a
-//! tilted normal. A caller summing penalty forces over candidates counts
-//! such a contact twice there; tests/scene_collide.rs checks the cases
-//! against hand-computed distances.
+//! Every piece also lists its convex edges (all edges of a box or a hull;
+//! the edges of a mesh where its surface turns outward, each once), for the
+//! simulator's test of a cable segment lying across an edge between its
+//! nodes.
+//!
+//! parry3d-f64 is used only to build convex hulls and to tell whether a
+//! point is inside a mesh.
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Matrix3, Point3, Vector3};
 use parry3d_f64::math::{Pose, Vector as PVec};
-use parry3d_f64::query::{self, ClosestPoints, PointQuery};
-use parry3d_f64::shape::{ConvexPolyhedron, Cuboid, Segment, Shape, TriMesh, TriMeshFlags};
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 
 use super::solid::{Solid, SolidShape};
-use crate::sim::{Environment, Proximity};
 
 fn pv(p: &Point3<f64>) -> PVec {
     PVec::new(p.x, p.y, p.z)
@@ -60,320 +54,491 @@ pub(crate) fn convex_hull(points: &[Point3<f64>]) -> Result<(Vec<Point3<f64>>, V
     ))
 }
 
-enum PieceShape {
-    Cuboid(Cuboid),
-    Convex(ConvexPolyhedron),
-    Mesh(TriMesh),
+/// Where on a piece's surface a closest point lies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SurfaceFeature {
+    /// Inside a face: the normal is the face's.
+    Face,
+    /// On an edge: the normal turns about the edge as the point moves.
+    Edge,
+    /// On a vertex.
+    Vertex,
 }
 
+/// The answer of a point query against one piece.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    /// Signed distance from the query point to the piece's surface, m
+    /// (negative inside).
+    pub distance: f64,
+    /// The closest point of the surface, m (world).
+    pub point: Point3<f64>,
+    /// Unit normal into free space there (toward the query point when it
+    /// is outside).
+    pub normal: Vector3<f64>,
+    /// The feature the closest point lies on.
+    pub feature: SurfaceFeature,
+    /// Unit direction of that edge when the feature is an edge (zero
+    /// otherwise): the distance grows along it at second order only.
+    pub edge: Vector3<f64>,
+}
+
+/// An edge where a piece's surface turns outward, m (world).
+pub type ConvexEdge = [Vector3<f64>; 2];
+
+/// One face of a convex hull: its outward plane and its polygon
+/// (counter-clockwise seen from outside).
+#[derive(Clone, Debug)]
+struct HullFace {
+    normal: Vector3<f64>,
+    offset: f64,
+    polygon: Vec<Vector3<f64>>,
+}
+
+/// How a mesh triangle shares its edges and vertices (piece indices).
+#[derive(Clone, Debug)]
+struct TriangleVoronoi {
+    /// The triangle across edge k (from vertex k to k + 1).
+    neighbour: [usize; 3],
+    /// Whether this triangle answers for edge k: a convex edge, reported by
+    /// one of its two triangles.
+    owns_edge: [bool; 3],
+    /// For a vertex this triangle answers for (one per vertex), every
+    /// triangle around it.
+    fan: [Vec<usize>; 3],
+}
+
+#[derive(Clone, Debug)]
+enum Shape {
+    Box { center: Vector3<f64>, axes: Matrix3<f64>, half: Vector3<f64> },
+    Hull { faces: Vec<HullFace> },
+    /// A triangle of the closed mesh `meshes[mesh]`, with what it needs to
+    /// answer only in its own part of the mesh's Voronoi regions (see
+    /// [`Collision::surface_point`]).
+    Triangle { v: [Vector3<f64>; 3], normal: Vector3<f64>, mesh: usize, voronoi: Box<TriangleVoronoi> },
+}
+
+#[derive(Clone, Debug)]
 struct Piece {
-    pose: Pose,
-    shape: PieceShape,
-    lo: Point3<f64>,
-    hi: Point3<f64>,
-    /// Outward face planes (n, d) with n.x = d on the face (convex pieces).
-    planes: Vec<(Vector3<f64>, f64)>,
-    /// Triangle normals (mesh pieces), for points exactly on the surface.
-    tri_normals: Vec<(Point3<f64>, Vector3<f64>)>,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    shape: Shape,
+    edges: Vec<ConvexEdge>,
 }
 
-/// The collision representation of a scene's solids.
+/// Closest point to `p` on the segment [a, b] and its parameter.
+fn closest_on_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> (Vector3<f64>, f64) {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (a + ab * t, t)
+}
+
+/// Closest point to `p` on a convex polygon lying in the plane with unit
+/// normal `n` (vertices counter-clockwise about n), the feature it lies on
+/// and, on an edge, the edge's unit direction.
+/// The index is that of the edge (from vertex i to i + 1) or the vertex.
+fn closest_on_polygon(
+    p: &Vector3<f64>,
+    n: &Vector3<f64>,
+    poly: &[Vector3<f64>],
+) -> (Vector3<f64>, SurfaceFeature, Vector3<f64>, usize) {
+    let m = poly.len();
+    let inside = (0..m).all(|i| {
+        let (a, b) = (poly[i], poly[(i + 1) % m]);
+        (b - a).cross(&(p - a)).dot(n) >= 0.0
+    });
+    if inside {
+        let q = p - n * n.dot(&(p - poly[0]));
+        return (q, SurfaceFeature::Face, Vector3::zeros(), 0);
+    }
+    let mut best = (f64::INFINITY, poly[0], SurfaceFeature::Vertex, Vector3::zeros(), 0);
+    for i in 0..m {
+        let (a, b) = (poly[i], poly[(i + 1) % m]);
+        let (q, t) = closest_on_segment(p, &a, &b);
+        let d2 = (p - q).norm_squared();
+        if d2 < best.0 {
+            best = if t > 0.0 && t < 1.0 {
+                (d2, q, SurfaceFeature::Edge, (b - a).normalize(), i)
+            } else {
+                (d2, q, SurfaceFeature::Vertex, Vector3::zeros(), if t <= 0.0 { i } else { (i + 1) % m })
+            };
+        }
+    }
+    (best.1, best.2, best.3, best.4)
+}
+
+impl Piece {
+    fn point_query(&self, p: &Vector3<f64>) -> SurfacePoint {
+        match &self.shape {
+            Shape::Box { center, axes, half } => {
+                let q = axes.tr_mul(&(p - center));
+                let mut clamped = q;
+                let mut outside = 0;
+                for k in 0..3 {
+                    if q[k] > half[k] {
+                        clamped[k] = half[k];
+                        outside += 1;
+                    } else if q[k] < -half[k] {
+                        clamped[k] = -half[k];
+                        outside += 1;
+                    }
+                }
+                if outside == 0 {
+                    let (k, depth) =
+                        (0..3).map(|k| (k, q[k].abs() - half[k])).fold((0, f64::NEG_INFINITY), |a, b| {
+                            if b.1 > a.1 {
+                                b
+                            } else {
+                                a
+                            }
+                        });
+                    let normal = axes.column(k) * q[k].signum();
+                    return SurfacePoint {
+                        distance: depth,
+                        point: Point3::from(p - normal * depth),
+                        normal,
+                        feature: SurfaceFeature::Face,
+                        edge: Vector3::zeros(),
+                    };
+                }
+                let w = q - clamped;
+                let d = w.norm();
+                let (feature, edge) = match outside {
+                    1 => (SurfaceFeature::Face, Vector3::zeros()),
+                    2 => {
+                        // The one axis along which the point is within the box.
+                        let k = (0..3).find(|&k| q[k].abs() <= half[k]).unwrap_or(0);
+                        (SurfaceFeature::Edge, axes.column(k).into_owned())
+                    }
+                    _ => (SurfaceFeature::Vertex, Vector3::zeros()),
+                };
+                SurfacePoint {
+                    distance: d,
+                    point: Point3::from(center + axes * clamped),
+                    normal: axes * (w / d),
+                    feature,
+                    edge,
+                }
+            }
+            Shape::Hull { faces } => {
+                let (i_max, s_max) = faces
+                    .iter()
+                    .enumerate()
+                    .map(|(i, f)| (i, f.normal.dot(p) - f.offset))
+                    .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+                if s_max <= 0.0 {
+                    let normal = faces[i_max].normal;
+                    return SurfacePoint {
+                        distance: s_max,
+                        point: Point3::from(p - normal * s_max),
+                        normal,
+                        feature: SurfaceFeature::Face,
+                        edge: Vector3::zeros(),
+                    };
+                }
+                let mut best = (f64::INFINITY, *p, SurfaceFeature::Face, Vector3::zeros(), faces[i_max].normal);
+                for f in faces.iter().filter(|f| f.normal.dot(p) - f.offset > 0.0) {
+                    let (q, feature, edge, _) = closest_on_polygon(p, &f.normal, &f.polygon);
+                    let d2 = (p - q).norm_squared();
+                    if d2 < best.0 {
+                        best = (d2, q, feature, edge, f.normal);
+                    }
+                }
+                let (d2, q, feature, edge, face_normal) = best;
+                let d = d2.sqrt();
+                let normal = if d > 0.0 && feature != SurfaceFeature::Face { (p - q) / d } else { face_normal };
+                SurfacePoint { distance: d, point: Point3::from(q), normal, feature, edge }
+            }
+            Shape::Triangle { v, normal, .. } => {
+                // Unsigned here: whether a point behind the triangle is inside
+                // the mesh is for the whole mesh to say (Collision::surface_point).
+                let (q, feature, edge, _) = closest_on_polygon(p, normal, v);
+                let w = p - q;
+                let d = w.norm();
+                let normal = if d > 0.0 && feature != SurfaceFeature::Face { w / d } else { *normal };
+                SurfacePoint { distance: d, point: Point3::from(q), normal, feature, edge }
+            }
+        }
+    }
+
+    /// Lower bound on the distance from `p` to the piece (its bounding box).
+    fn box_distance(&self, p: &Vector3<f64>) -> f64 {
+        let mut d2 = 0.0;
+        for k in 0..3 {
+            let e = (self.lo[k] - p[k]).max(p[k] - self.hi[k]).max(0.0);
+            d2 += e * e;
+        }
+        d2.sqrt()
+    }
+
+    fn near_box(&self, lo: &Vector3<f64>, hi: &Vector3<f64>, margin: f64) -> bool {
+        (0..3).all(|k| lo[k] <= self.hi[k] + margin && hi[k] >= self.lo[k] - margin)
+    }
+
+    fn plane_contains(&self, p: &Vector3<f64>) -> bool {
+        match &self.shape {
+            Shape::Box { center, axes, half } => {
+                let q = axes.tr_mul(&(p - center));
+                (0..3).all(|k| q[k].abs() <= half[k])
+            }
+            Shape::Hull { faces } => faces.iter().all(|f| f.normal.dot(p) - f.offset <= 0.0),
+            Shape::Triangle { .. } => false,
+        }
+    }
+}
+
+/// A closed mesh solid, kept whole for inside tests (its triangles are pieces).
+struct MeshSolid {
+    mesh: TriMesh,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+}
+
+/// The collision representation of a scene's solids: its pieces.
 pub(crate) struct Collision {
     pieces: Vec<Piece>,
+    meshes: Vec<MeshSolid>,
 }
 
 impl std::fmt::Debug for Collision {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Collision {{ {} pieces }}", self.pieces.len())
+        write!(f, "Collision {{ {} pieces, {} meshes }}", self.pieces.len(), self.meshes.len())
     }
 }
 
-/// One signed-distance answer of a piece.
-struct Hit {
-    t: f64,
-    surface: Point3<f64>,
-    normal: Vector3<f64>,
-    distance: f64,
+fn bounds(points: impl Iterator<Item = Vector3<f64>>) -> (Vector3<f64>, Vector3<f64>) {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in points {
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
+    }
+    (lo, hi)
 }
 
-impl Piece {
-    fn shape(&self) -> &dyn Shape {
-        match &self.shape {
-            PieceShape::Cuboid(c) => c,
-            PieceShape::Convex(c) => c,
-            PieceShape::Mesh(m) => m,
-        }
-    }
-
-    fn near_box(&self, lo: &Point3<f64>, hi: &Point3<f64>, margin: f64) -> bool {
-        (0..3).all(|k| lo[k] <= self.hi[k] + margin && hi[k] >= self.lo[k] - margin)
-    }
-
-    /// Largest plane distance and its plane (convex pieces).
-    fn plane_distance(&self, p: &Point3<f64>) -> (f64, usize) {
-        self.planes
-            .iter()
-            .enumerate()
-            .map(|(i, (n, d))| (n.dot(&p.coords) - d, i))
-            .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a })
-    }
-
-    fn contains(&self, p: &Point3<f64>) -> bool {
-        match &self.shape {
-            PieceShape::Mesh(m) => m.contains_point(&self.pose, pv(p)),
-            _ => self.plane_distance(p).0 <= 0.0,
-        }
-    }
-
-    /// Signed distance from `p` to the surface, the closest surface point
-    /// and the unit normal into free space there.
-    fn point_hit(&self, p: &Point3<f64>) -> Hit {
-        if let PieceShape::Mesh(m) = &self.shape {
-            let q = np(m.project_point(&self.pose, pv(p), false).point);
-            let inside = m.contains_point(&self.pose, pv(p));
-            let w = p - q;
-            let d = w.norm();
-            let normal = if d > 1e-12 {
-                if inside {
-                    -w / d
-                } else {
-                    w / d
-                }
-            } else {
-                self.mesh_normal_at(&q)
-            };
-            return Hit { t: 0.0, surface: q, normal, distance: if inside { -d } else { d } };
-        }
-        let (sd, i) = self.plane_distance(p);
-        if sd <= 0.0 {
-            let n = self.planes[i].0;
-            return Hit { t: 0.0, surface: p - n * sd, normal: n, distance: sd };
-        }
-        let q = np(self.shape().project_point(&self.pose, pv(p), false).point);
-        let w = p - q;
-        let d = w.norm();
-        let normal = if d > 1e-12 { w / d } else { self.planes[i].0 };
-        Hit { t: 0.0, surface: q, normal, distance: d }
-    }
-
-    /// Whether a hit's normal is not a face normal: the closest point is on
-    /// an edge or a vertex of the piece.
-    fn is_rounded(&self, h: &Hit) -> bool {
-        if h.distance <= 0.0 {
-            return false;
-        }
-        let face_normal = match &self.shape {
-            PieceShape::Mesh(_) => self.mesh_normal_at(&h.surface),
-            _ => self.planes[self.plane_distance(&(h.surface + h.normal * 1e-9)).1].0,
-        };
-        face_normal.dot(&h.normal) < 1.0 - 1e-9
-    }
-
-    fn mesh_normal_at(&self, q: &Point3<f64>) -> Vector3<f64> {
-        // Rare path: a query exactly on the surface. The triangle whose
-        // plane passes nearest the point gives the normal.
-        self.tri_normals
-            .iter()
-            .min_by(|a, b| (q - a.0).dot(&a.1).abs().total_cmp(&(q - b.0).dot(&b.1).abs()))
-            .map(|x| x.1)
-            .unwrap_or_else(Vector3::z)
-    }
-
-    fn segment_hit(&self, a: &Point3<f64>, b: &Point3<f64>, max_dist: f64) -> Option<Hit> {
-        let seg = Segment::new(pv(a), pv(b));
-        let ab = b - a;
-        let t_of = |p: &Point3<f64>| {
-            let l2 = ab.norm_squared();
-            if l2 > 0.0 {
-                ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            }
-        };
-        let separated = match query::closest_points(&Pose::IDENTITY, &seg, &self.pose, self.shape(), max_dist)
-        {
-            Ok(ClosestPoints::Disjoint) => return None,
-            Ok(ClosestPoints::WithinMargin(p1, p2)) => Some((np(p1), np(p2))),
-            Ok(ClosestPoints::Intersecting) | Err(_) => None,
-        };
-        if let Some((p1, p2)) = separated {
-            let w = p1 - p2;
-            let d = w.norm();
-            let inside = matches!(self.shape, PieceShape::Mesh(_)) && self.contains(&p1);
-            if d > 1e-12 && !inside {
-                return Some(Hit { t: t_of(&p1), surface: p2, normal: w / d, distance: d });
+/// The unique edges of polygons given by vertex indices.
+fn polygon_edges(polygons: &[Vec<usize>]) -> Vec<(usize, usize)> {
+    let mut edges: Vec<(usize, usize)> = Vec::new();
+    for poly in polygons {
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let e = (a.min(b), a.max(b));
+            if !edges.contains(&e) {
+                edges.push(e);
             }
         }
-        let hit = match &self.shape {
-            PieceShape::Mesh(_) => self.deepest_on_mesh(a, b),
-            _ => self.deepest_on_convex(a, b),
-        };
-        (hit.distance <= max_dist).then_some(hit)
     }
-
-    fn deepest_on_convex(&self, a: &Point3<f64>, b: &Point3<f64>) -> Hit {
-        let ab = b - a;
-        let lines: Vec<(f64, f64)> =
-            self.planes.iter().map(|(n, d)| (n.dot(&a.coords) - d, n.dot(&ab))).collect();
-        let f = |t: f64| lines.iter().map(|(al, be)| al + be * t).fold(f64::NEG_INFINITY, f64::max);
-        let mut best = (f(0.0), 0.0);
-        let mut consider = |t: f64| {
-            if (0.0..=1.0).contains(&t) {
-                let v = f(t);
-                if v < best.0 {
-                    best = (v, t);
-                }
-            }
-        };
-        consider(1.0);
-        for i in 0..lines.len() {
-            for j in i + 1..lines.len() {
-                let db = lines[i].1 - lines[j].1;
-                if db.abs() > 1e-15 {
-                    consider((lines[j].0 - lines[i].0) / db);
-                }
-            }
-        }
-        let (_, t) = best;
-        let x = a + ab * t;
-        let mut h = self.point_hit(&x);
-        h.t = t;
-        h
-    }
-
-    fn deepest_on_mesh(&self, a: &Point3<f64>, b: &Point3<f64>) -> Hit {
-        let at = |t: f64| {
-            let mut h = self.point_hit(&(a + (b - a) * t));
-            h.t = t;
-            h
-        };
-        let n = 16;
-        let mut best = at(0.0);
-        for k in 1..=n {
-            let h = at(k as f64 / n as f64);
-            if h.distance < best.distance {
-                best = h;
-            }
-        }
-        let (mut lo, mut hi) = ((best.t - 1.0 / n as f64).max(0.0), (best.t + 1.0 / n as f64).min(1.0));
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        for _ in 0..30 {
-            let (x1, x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-            if at(x1).distance < at(x2).distance {
-                hi = x2;
-            } else {
-                lo = x1;
-            }
-        }
-        let h = at((lo + hi) / 2.0);
-        if h.distance < best.distance {
-            h
-        } else {
-            best
-        }
-    }
+    edges
 }
 
 impl Collision {
     /// Builds the pieces of `solids` (world frame).
     pub(crate) fn new(solids: &[Solid]) -> Result<Collision, String> {
         let mut pieces = Vec::new();
+        let mut meshes = Vec::new();
         for (si, s) in solids.iter().enumerate() {
-            let mut lo = Point3::from(Vector3::repeat(f64::INFINITY));
-            let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
-            for p in &s.vertices {
-                lo = lo.inf(p);
-                hi = hi.sup(p);
-            }
-            let planes = s
-                .polygons
-                .iter()
-                .map(|p| (p.normal, p.normal.dot(&s.vertices[p.vertices[0]].coords)))
-                .collect();
-            let (pose, shape, planes, tri_normals) = match &s.shape {
+            let verts: Vec<Vector3<f64>> = s.vertices.iter().map(|p| p.coords).collect();
+            match &s.shape {
                 SolidShape::Box { half_extents, pose } => {
-                    let q = pose.rotation;
-                    let rot = parry3d_f64::math::Rotation::from_xyzw(q.i, q.j, q.k, q.w);
-                    let t = pose.translation.vector;
-                    let pose = Pose::from_parts(PVec::new(t.x, t.y, t.z), rot);
-                    let he = PVec::new(half_extents.x, half_extents.y, half_extents.z);
-                    (pose, PieceShape::Cuboid(Cuboid::new(he)), planes, Vec::new())
+                    let axes = *pose.rotation.to_rotation_matrix().matrix();
+                    let center = pose.translation.vector;
+                    let corner = |i: usize| {
+                        let sgn = |b: usize| if i >> b & 1 == 1 { 1.0 } else { -1.0 };
+                        center
+                            + axes
+                                * Vector3::new(
+                                    sgn(0) * half_extents.x,
+                                    sgn(1) * half_extents.y,
+                                    sgn(2) * half_extents.z,
+                                )
+                    };
+                    let mut edges = Vec::with_capacity(12);
+                    for i in 0..8usize {
+                        for b in 0..3 {
+                            if i >> b & 1 == 0 {
+                                edges.push([corner(i), corner(i | 1 << b)]);
+                            }
+                        }
+                    }
+                    let (lo, hi) = bounds((0..8).map(corner));
+                    pieces.push(Piece { lo, hi, shape: Shape::Box { center, axes, half: *half_extents }, edges });
                 }
                 SolidShape::Convex => {
-                    let pts: Vec<PVec> = s.vertices.iter().map(pv).collect();
-                    let c = ConvexPolyhedron::from_convex_hull(&pts)
-                        .ok_or_else(|| format!("solid {} ({}): no convex hull", si, s.name))?;
-                    (Pose::IDENTITY, PieceShape::Convex(c), planes, Vec::new())
-                }
-                SolidShape::Mesh => {
-                    let v: Vec<PVec> = s.vertices.iter().map(pv).collect();
-                    let idx: Vec<[u32; 3]> = s
+                    let faces: Vec<HullFace> = s
                         .polygons
                         .iter()
-                        .map(|p| [p.vertices[0] as u32, p.vertices[1] as u32, p.vertices[2] as u32])
+                        .map(|p| HullFace {
+                            normal: p.normal,
+                            offset: p.normal.dot(&verts[p.vertices[0]]),
+                            polygon: p.vertices.iter().map(|&i| verts[i]).collect(),
+                        })
                         .collect();
-                    let m = TriMesh::with_flags(v, idx, TriMeshFlags::ORIENTED)
-                        .map_err(|e| format!("solid {} ({}): {e:?}", si, s.name))?;
-                    let tn = s.polygons.iter().map(|p| (s.vertices[p.vertices[0]], p.normal)).collect();
-                    (Pose::IDENTITY, PieceShape::Mesh(m), Vec::new(), tn)
+                    if faces.len() < 4 {
+                        return Err(format!("solid {} ({}): a convex solid needs at least 4 faces", si, s.name));
+                    }
+                    let idx: Vec<Vec<usize>> = s.polygons.iter().map(|p| p.vertices.clone()).collect();
+                    let edges = polygon_edges(&idx).into_iter().map(|(a, b)| [verts[a], verts[b]]).collect();
+                    let (lo, hi) = bounds(verts.iter().cloned());
+                    pieces.push(Piece { lo, hi, shape: Shape::Hull { faces }, edges });
                 }
-            };
-            pieces.push(Piece { pose, shape, lo, hi, planes, tri_normals });
+                SolidShape::Mesh => {
+                    let tris: Vec<[usize; 3]> =
+                        s.polygons.iter().map(|p| [p.vertices[0], p.vertices[1], p.vertices[2]]).collect();
+                    let first = pieces.len();
+                    let across = |a: usize, b: usize| {
+                        tris.iter().position(|u| (0..3).any(|m| u[m] == b && u[(m + 1) % 3] == a))
+                    };
+                    for (ti, t) in tris.iter().enumerate() {
+                        let normal = s.polygons[ti].normal;
+                        let mut edges = Vec::new();
+                        let mut voronoi =
+                            TriangleVoronoi { neighbour: [0; 3], owns_edge: [false; 3], fan: Default::default() };
+                        for k in 0..3 {
+                            let (a, b) = (t[k], t[(k + 1) % 3]);
+                            let other = across(a, b)
+                                .ok_or_else(|| format!("solid {} ({}): mesh not closed at an edge", si, s.name))?;
+                            voronoi.neighbour[k] = first + other;
+                            // Convex when the neighbour's far vertex lies below
+                            // this triangle's plane; one triangle answers for it.
+                            let far = tris[other].iter().find(|&&w| w != a && w != b).copied().unwrap_or(a);
+                            let convex = normal.dot(&(verts[far] - verts[a])) < -1e-9 * (verts[b] - verts[a]).norm();
+                            if convex && a < b {
+                                voronoi.owns_edge[k] = true;
+                                edges.push([verts[a], verts[b]]);
+                            }
+                            // The lowest-numbered triangle around a vertex answers for it.
+                            let around: Vec<usize> =
+                                (0..tris.len()).filter(|&u| tris[u].contains(&t[k])).collect();
+                            if around.first() == Some(&ti) {
+                                voronoi.fan[k] = around.into_iter().map(|u| first + u).collect();
+                            }
+                        }
+                        let v = [verts[t[0]], verts[t[1]], verts[t[2]]];
+                        let (lo, hi) = bounds(v.iter().cloned());
+                        let shape = Shape::Triangle { v, normal, mesh: meshes.len(), voronoi: Box::new(voronoi) };
+                        pieces.push(Piece { lo, hi, shape, edges });
+                    }
+                    let pts: Vec<PVec> = s.vertices.iter().map(pv).collect();
+                    let idx: Vec<[u32; 3]> = tris.iter().map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect();
+                    let mesh = TriMesh::with_flags(pts, idx, TriMeshFlags::ORIENTED)
+                        .map_err(|e| format!("solid {} ({}): {e:?}", si, s.name))?;
+                    let (lo, hi) = bounds(verts.iter().cloned());
+                    meshes.push(MeshSolid { mesh, lo, hi });
+                }
+            }
         }
-        Ok(Collision { pieces })
+        Ok(Collision { pieces, meshes })
+    }
+
+    /// Number of pieces.
+    pub(crate) fn piece_count(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// The point query against one piece.
+    ///
+    /// A mesh triangle answers only in its own part of the mesh's Voronoi
+    /// regions, so that a point near a mesh sees each face, convex edge and
+    /// vertex once (and both walls of a concave corner): in front of its
+    /// face; beside a convex edge it owns, when the point is not in front of
+    /// the neighbour's face either; off a vertex it owns, when every
+    /// triangle around the vertex has the vertex as its closest point.
+    /// Elsewhere its distance is infinite. The distance to the mesh is then
+    /// continuously differentiable in free space, as a convex piece's is,
+    /// and a flat face made of several triangles is as flat as one.
+    pub(crate) fn surface_point(&self, piece: usize, p: &Point3<f64>) -> SurfacePoint {
+        let pc = &self.pieces[piece];
+        let mut q = pc.point_query(&p.coords);
+        let Shape::Triangle { v, normal, mesh, voronoi } = &pc.shape else { return q };
+        let (_, feature, _, k) = closest_on_polygon(&p.coords, normal, v);
+        let answers = match feature {
+            SurfaceFeature::Face => true,
+            SurfaceFeature::Edge => {
+                voronoi.owns_edge[k] && self.pieces[voronoi.neighbour[k]].point_query(&p.coords).feature != SurfaceFeature::Face
+            }
+            SurfaceFeature::Vertex => {
+                !voronoi.fan[k].is_empty()
+                    && voronoi.fan[k].iter().all(|&u| {
+                        let a = self.pieces[u].point_query(&p.coords);
+                        (a.point.coords - v[k]).norm() <= 1e-12 * (1.0 + v[k].norm())
+                    })
+            }
+        };
+        if !answers {
+            q.distance = f64::INFINITY;
+            return q;
+        }
+        // Behind a triangle's face the point is inside the mesh if the mesh
+        // says so, and sees the face from inside; otherwise (behind a far
+        // wall) the triangle does not face it at all.
+        if q.feature == SurfaceFeature::Face && normal.dot(&(p - q.point)) < 0.0 {
+            if self.meshes[*mesh].mesh.contains_point(&Pose::IDENTITY, pv(p)) {
+                q.distance = -q.distance;
+                q.normal = *normal;
+            } else {
+                q.distance = f64::INFINITY;
+            }
+        }
+        q
+    }
+
+    /// Calls `f(piece, answer)` for every piece whose surface lies within
+    /// `max_dist` (m) of `p`.
+    pub(crate) fn surfaces_near(&self, p: &Point3<f64>, max_dist: f64, mut f: impl FnMut(usize, SurfacePoint)) {
+        for (i, pc) in self.pieces.iter().enumerate() {
+            if pc.box_distance(&p.coords) > max_dist {
+                continue;
+            }
+            let q = self.surface_point(i, p);
+            if q.distance <= max_dist {
+                f(i, q);
+            }
+        }
+    }
+
+    /// Calls `f(piece, edge index, edge)` for every convex edge whose
+    /// bounding box comes within `max_dist` (m) of the segment [a, b]'s.
+    pub(crate) fn edges_near(
+        &self,
+        a: &Point3<f64>,
+        b: &Point3<f64>,
+        max_dist: f64,
+        mut f: impl FnMut(usize, usize, &ConvexEdge),
+    ) {
+        let (lo, hi) = (a.coords.inf(&b.coords), a.coords.sup(&b.coords));
+        for (i, pc) in self.pieces.iter().enumerate() {
+            if !pc.near_box(&lo, &hi, max_dist) {
+                continue;
+            }
+            for (k, e) in pc.edges.iter().enumerate() {
+                let (elo, ehi) = (e[0].inf(&e[1]), e[0].sup(&e[1]));
+                if (0..3).all(|c| lo[c] <= ehi[c] + max_dist && hi[c] >= elo[c] - max_dist) {
+                    f(i, k, e);
+                }
+            }
+        }
     }
 
     /// Whether `p` is inside (or on) a solid.
     pub(crate) fn contains(&self, p: &Point3<f64>) -> bool {
-        self.pieces.iter().any(|pc| pc.near_box(p, p, 0.0) && pc.contains(p))
+        let c = p.coords;
+        let inside_box = |lo: &Vector3<f64>, hi: &Vector3<f64>| (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]);
+        self.pieces.iter().any(|pc| inside_box(&pc.lo, &pc.hi) && pc.plane_contains(&c))
+            || self.meshes.iter().any(|m| inside_box(&m.lo, &m.hi) && m.mesh.contains_point(&Pose::IDENTITY, pv(p)))
     }
 
     /// Signed distance from `p` to the environment, m (negative inside).
     pub(crate) fn distance(&self, p: &Point3<f64>) -> f64 {
-        self.pieces.iter().map(|pc| pc.point_hit(p).distance).fold(f64::INFINITY, f64::min)
-    }
-}
-
-impl Environment for super::Scene {
-    fn segment_proximity(&self, a: &Point3<f64>, b: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
-        let (lo, hi) = (a.inf(b), a.sup(b));
-        for (i, pc) in self.collision.pieces.iter().enumerate() {
-            if !pc.near_box(&lo, &hi, max_dist) {
-                continue;
-            }
-            if let Some(h) = pc.segment_hit(a, b, max_dist) {
-                out.push(Proximity {
-                    t: h.t,
-                    surface_point: h.surface,
-                    normal: h.normal,
-                    distance: h.distance,
-                    piece: i,
-                    rounded: pc.is_rounded(&h),
-                });
+        let mut best = f64::INFINITY;
+        for (i, pc) in self.pieces.iter().enumerate() {
+            if pc.box_distance(&p.coords) < best.abs() {
+                let d = self.surface_point(i, p).distance;
+                if d < best {
+                    best = d;
+                }
             }
         }
-    }
-
-    fn point_proximity(&self, p: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
-        for (i, pc) in self.collision.pieces.iter().enumerate() {
-            if !pc.near_box(p, p, max_dist) {
-                continue;
-            }
-            let h = pc.point_hit(p);
-            if h.distance <= max_dist {
-                out.push(Proximity {
-                    t: 0.0,
-                    surface_point: h.surface,
-                    normal: h.normal,
-                    distance: h.distance,
-                    piece: i,
-                    rounded: pc.is_rounded(&h),
-                });
-            }
-        }
-    }
-
-    fn contains_point(&self, p: &Point3<f64>) -> bool {
-        self.collision.contains(p)
+        best
     }
 }

@@ -18,6 +18,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::dlo::{CableEnd, Dlo, Grip};
+pub use collide::{ConvexEdge, SurfaceFeature, SurfacePoint};
 pub use solid::{Solid, SolidPolygon, SolidShape};
 pub use spec::{SceneSpec, SolidKind};
 
@@ -852,6 +853,46 @@ impl Scene {
             self.tasks.push(Task { name: name.clone(), start, grip, goal });
         }
         Ok(())
+    }
+
+    /// Number of collision pieces: each box and convex solid is one, a
+    /// mesh solid is one per triangle.
+    pub fn piece_count(&self) -> usize {
+        self.collision.piece_count()
+    }
+
+    /// The exact distance from `p` to collision piece `piece` (signed,
+    /// negative inside), its closest surface point and normal.
+    pub fn surface_point(&self, piece: usize, p: &Point3<f64>) -> SurfacePoint {
+        self.collision.surface_point(piece, p)
+    }
+
+    /// Calls `f(piece, answer)` for every piece whose surface is within
+    /// `max_dist` (m) of `p`.
+    pub fn surfaces_near(&self, p: &Point3<f64>, max_dist: f64, f: impl FnMut(usize, SurfacePoint)) {
+        self.collision.surfaces_near(p, max_dist, f)
+    }
+
+    /// Calls `f(piece, edge index, edge)` for every convex edge of a piece
+    /// that may come within `max_dist` (m) of the segment [a, b].
+    pub fn convex_edges_near(
+        &self,
+        a: &Point3<f64>,
+        b: &Point3<f64>,
+        max_dist: f64,
+        f: impl FnMut(usize, usize, &ConvexEdge),
+    ) {
+        self.collision.edges_near(a, b, max_dist, f)
+    }
+
+    /// Whether `p` lies inside (or on) a solid.
+    pub fn contains_point(&self, p: &Point3<f64>) -> bool {
+        self.collision.contains(p)
+    }
+
+    /// Signed distance from `p` to the environment, m (negative inside).
+    pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        self.collision.distance(p)
     }
 
     /// The scene's name.

@@ -108,21 +108,12 @@ impl BandedMatrix {
         self.data[k] = 1.0;
     }
 
-    /// Adds `shift` times the diagonal entry's magnitude floor `floor` to
-    /// each diagonal entry: A_ii += shift * max(|A_ii|, floor).
-    pub fn shift_diagonal(&mut self, shift: f64, floor: f64) {
+    /// Adds `shift` to every diagonal entry (A + shift I).
+    pub fn add_identity(&mut self, shift: f64) {
         for i in 0..self.dim {
             let k = self.idx(i, i);
-            self.data[k] += shift * self.data[k].abs().max(floor);
+            self.data[k] += shift;
         }
-    }
-
-    /// Mean absolute diagonal entry (a scale for shifts).
-    pub fn mean_diagonal(&self) -> f64 {
-        if self.dim == 0 {
-            return 0.0;
-        }
-        (0..self.dim).map(|i| self.data[self.idx(i, i)].abs()).sum::<f64>() / self.dim as f64
     }
 
     /// Copies `other` into `self` (same shape afterwards), reusing storage.

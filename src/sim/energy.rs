@@ -2,10 +2,9 @@
 //!
 //! Terms: discrete-elastic-rod bending (Bergou et al. 2008, isotropic and
 //! twist-free) relative to a rest curvature, the gripper clamp as two
-//! boundary half-cells, an axial penalty for inextensibility, gravity, an
-//! optional end force, and the linearised contacts (a normal penalty against
-//! a plane and a Huber-regularised Coulomb friction potential about an
-//! anchor, with the normal force lagged by one Newton iteration).
+//! boundary half-cells, an axial penalty for inextensibility, gravity and an
+//! optional end force. The contact and friction terms are in
+//! [`super::contacts`].
 //!
 //! Bending at an interior node i with edges a = x_i - x_{i-1}, b = x_{i+1} - x_i:
 //! the curvature binormal kb = 2 a x b / (|a||b| + a.b), |kb| = 2 tan(phi/2),
@@ -116,91 +115,6 @@ pub(crate) fn bend_term(
     Some(BendTerm { energy, ga, gb, haa, hab, hbb })
 }
 
-/// A contact linearised as a plane, as the solver tracks it during one
-/// increment.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct ContactPlane {
-    /// Segment (between nodes `segment` and `segment + 1`).
-    pub segment: usize,
-    /// Parameter of the cable's contact point along the segment, in [0, 1].
-    pub t: f64,
-    /// A point of the plane (the environment's surface point), m.
-    pub point: Vector3<f64>,
-    /// Unit normal into free space (at linearisation; see [`Self::normal_at`]).
-    pub normal: Vector3<f64>,
-    /// The environment's point is on an edge or a vertex: the contact is with
-    /// that point (normal along the line to the cable), not with a plane, so
-    /// that the normal turns as the cable slides round the edge.
-    pub rounded: bool,
-    /// The environment's convex piece.
-    pub piece: usize,
-    /// Normal and tangential penalty stiffness, N/m.
-    pub stiffness: f64,
-    /// Friction anchor: where the contact point would sit with no
-    /// tangential force, m (world). Fixed during an increment.
-    pub anchor: Vector3<f64>,
-    /// Tangential spring vector inherited at the start of the increment, m.
-    pub spring0: Vector3<f64>,
-    /// The normal force the friction cap uses in the current iteration, N.
-    pub lagged_normal: f64,
-    /// Whether this contact was stuck at the end of the previous increment
-    /// (`None`: a new contact).
-    pub was_stick: Option<bool>,
-}
-
-impl ContactPlane {
-    /// Position of the cable's contact point.
-    #[inline]
-    pub fn material_point(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
-        x[self.segment] * (1.0 - self.t) + x[self.segment + 1] * self.t
-    }
-
-    /// Gap between the capsule surface and the plane, m (negative: penetration).
-    #[inline]
-    pub fn gap(&self, x: &[Vector3<f64>], radius: f64) -> f64 {
-        let d = self.material_point(x) - self.point;
-        if self.rounded {
-            d.norm() - radius
-        } else {
-            self.normal.dot(&d) - radius
-        }
-    }
-
-    /// Unit normal into free space at configuration `x`.
-    #[inline]
-    pub fn normal_at(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
-        if self.rounded {
-            let d = self.material_point(x) - self.point;
-            let l = d.norm();
-            if l > 1e-12 {
-                return d / l;
-            }
-        }
-        self.normal
-    }
-
-    /// Tangential displacement of the contact point from its anchor, m.
-    #[inline]
-    pub fn slip_vector(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
-        // In the plane of the linearisation, also for a rounded contact: the
-        // friction spring then has a fixed potential within a refresh round.
-        let d = self.material_point(x) - self.anchor;
-        d - self.normal * self.normal.dot(&d)
-    }
-}
-
-/// Friction potential about the anchor for a normal force `n` (Huber form:
-/// a stiff spring up to the Coulomb limit, then constant force mu n).
-/// Returns (energy, force magnitude along the slip direction, sticking).
-#[inline]
-pub(crate) fn friction_potential(slip: f64, k: f64, mu_n: f64) -> (f64, f64, bool) {
-    if k * slip <= mu_n {
-        (0.5 * k * slip * slip, k * slip, true)
-    } else {
-        (mu_n * slip - mu_n * mu_n / (2.0 * k), mu_n, false)
-    }
-}
-
 /// Everything the energy needs besides node positions, for one gripper pose.
 pub(crate) struct Context<'a> {
     pub model: &'a RodModel,
@@ -210,8 +124,6 @@ pub(crate) struct Context<'a> {
     pub rest_kb: &'a [Vector3<f64>],
     /// Rest binormals of the clamp half-cells: [before the grip, after it].
     pub rest_kb_clamp: [Vector3<f64>; 2],
-    /// Linearised contacts.
-    pub contacts: &'a [ContactPlane],
 }
 
 /// The parts of the energy, J.
@@ -247,18 +159,11 @@ pub(crate) struct Derivatives<'a> {
     pub hessian: Option<&'a mut BandedMatrix>,
 }
 
-fn add_pair_blocks(h: &mut BandedMatrix, i: usize, j: usize, wi: f64, wj: f64, m: &Matrix3<f64>) {
-    // Adds (w w^T) (x) m over nodes i < j with weights wi, wj.
-    h.add_block(i, i, &(m * (wi * wi)));
-    h.add_block(j, j, &(m * (wj * wj)));
-    h.add_block(j, i, &(m * (wi * wj)));
-}
-
-/// Energy of `x` and, when `der` is given, its gradient and Hessian.
+/// Elastic, gravitational and external energy of `x` and, when `der` is
+/// given, its gradient and Hessian (contact and friction are zero here).
+/// The Hessian is exact and may be indefinite far from equilibrium.
 /// Returns `None` for a degenerate configuration (a zero-length or folded
-/// edge). Compressed edges contribute no negative geometric stiffness, so the
-/// Hessian of the elastic part stays positive semi-definite after the bending
-/// terms (whose Hessian is exact and may be indefinite: the solver shifts).
+/// edge).
 pub(crate) fn evaluate(
     ctx: &Context,
     x: &[Vector3<f64>],
@@ -359,10 +264,10 @@ pub(crate) fn evaluate(
             d.grad[j + 1] += f;
             if let Some(h) = d.hessian.as_deref_mut() {
                 let uu = u * u.transpose();
-                let mut hee = uu * (ks / l);
-                if strain > 0.0 {
-                    hee += (Matrix3::identity() - uu) * (ks * strain / len);
-                }
+                // Exact, compression included: a pushed cable's softest mode
+                // is its buckling mode, which the compression term softens
+                // (without it Newton converges only linearly there).
+                let hee = uu * (ks / l) + (Matrix3::identity() - uu) * (ks * strain / len);
                 h.add_block(j, j, &hee);
                 h.add_block(j + 1, j + 1, &hee);
                 h.add_block(j + 1, j, &(-hee));
@@ -388,54 +293,6 @@ pub(crate) fn evaluate(
         }
     }
 
-    // Contacts.
-    let r = dlo.radius;
-    let mu = dlo.friction;
-    for c in ctx.contacts {
-        let j = c.segment;
-        let (w0, w1) = (1.0 - c.t, c.t);
-        let gap = c.gap(x, r);
-        let normal = c.normal_at(x);
-        if gap < 0.0 {
-            en.contact += 0.5 * c.stiffness * gap * gap;
-            if let Some(d) = der.as_deref_mut() {
-                let f = normal * (c.stiffness * gap);
-                d.grad[j] += f * w0;
-                d.grad[j + 1] += f * w1;
-                if let Some(h) = d.hessian.as_deref_mut() {
-                    // For a rounded contact the exact Hessian adds
-                    // k gap / |d| (I - n n^T), negative in contact: left out
-                    // to keep the system positive definite.
-                    let nn = normal * normal.transpose() * c.stiffness;
-                    add_pair_blocks(h, j, j + 1, w0, w1, &nn);
-                }
-            }
-        }
-        let mu_n = mu * c.lagged_normal;
-        if mu_n > 0.0 {
-            let s = c.slip_vector(x);
-            let slip = s.norm();
-            let (e, fmag, stick) = friction_potential(slip, c.stiffness, mu_n);
-            en.friction += e;
-            if slip > 0.0 {
-                if let Some(d) = der.as_deref_mut() {
-                    let dir = s / slip;
-                    let f = dir * fmag;
-                    d.grad[j] += f * w0;
-                    d.grad[j + 1] += f * w1;
-                    if let Some(h) = d.hessian.as_deref_mut() {
-                        let p = Matrix3::identity() - c.normal * c.normal.transpose();
-                        let hf =
-                            if stick { p * c.stiffness } else { (p - dir * dir.transpose()) * (mu_n / slip) };
-                        add_pair_blocks(h, j, j + 1, w0, w1, &hf);
-                    }
-                }
-            } else if let Some(h) = der.as_deref_mut().and_then(|d| d.hessian.as_deref_mut()) {
-                let p = Matrix3::identity() - c.normal * c.normal.transpose();
-                add_pair_blocks(h, j, j + 1, w0, w1, &(p * c.stiffness));
-            }
-        }
-    }
     let total = en.total();
     if total.is_finite() {
         Some(en)
@@ -611,8 +468,8 @@ mod tests {
     }
 
     /// A bent, slightly stretched configuration (so that every edge has its
-    /// exact Hessian) with three contacts: stuck, sliding and penetrating.
-    fn test_config(model: &RodModel) -> (Vec<Vector3<f64>>, Vec<ContactPlane>) {
+    /// exact Hessian).
+    fn test_config(model: &RodModel) -> Vec<Vector3<f64>> {
         let mut x = vec![Vector3::zeros()];
         for (j, l) in model.rest_lengths.iter().enumerate() {
             let a = 0.3 * j as f64;
@@ -620,34 +477,7 @@ mod tests {
             let p = x[j] + dir * (l * 1.0003);
             x.push(p);
         }
-        let plane = |segment: usize,
-                     t: f64,
-                     normal: Vector3<f64>,
-                     depth: f64,
-                     anchor_off: Vector3<f64>,
-                     n_lag: f64| {
-            let normal = normal.normalize();
-            let xc = x[segment] * (1.0 - t) + x[segment + 1] * t;
-            ContactPlane {
-                segment,
-                t,
-                point: xc - normal * (model.dlo.radius - depth),
-                normal,
-                rounded: false,
-                piece: 0,
-                stiffness: 500.0,
-                anchor: xc + anchor_off,
-                spring0: Vector3::zeros(),
-                lagged_normal: n_lag,
-                was_stick: None,
-            }
-        };
-        let planes = vec![
-            plane(1, 0.3, Vector3::new(0.1, 0.2, 1.0), 1e-4, Vector3::new(1e-5, -2e-5, 0.0), 0.05),
-            plane(3, 0.0, Vector3::new(-0.3, 0.1, 1.0), 2e-4, Vector3::new(1e-3, 2e-3, 0.0), 0.1),
-            plane(5, 1.0, Vector3::new(0.0, 1.0, 0.2), 3e-4, Vector3::new(0.0, 0.0, 0.0), 0.0),
-        ];
-        (x, planes)
+        x
     }
 
     #[test]
@@ -655,7 +485,7 @@ mod tests {
         for grip_distance in [0.05, 0.0, 0.1] {
             let model = test_model(grip_distance);
             let n1 = model.nodes();
-            let (x, planes) = test_config(&model);
+            let x = test_config(&model);
             let rest_kb: Vec<Vector3<f64>> =
                 (0..n1).map(|i| Vector3::new(0.01 * i as f64, -0.02, 0.015 * (i % 2) as f64)).collect();
             let tangent = Vector3::new(1.0, 0.1, -0.2).normalize();
@@ -664,12 +494,15 @@ mod tests {
                 tangent,
                 rest_kb: &rest_kb,
                 rest_kb_clamp: [Vector3::new(0.0, 0.02, 0.01), Vector3::new(-0.01, 0.0, 0.03)],
-                contacts: &planes,
             };
             let mut grad = vec![Vector3::zeros(); n1];
             let mut h = BandedMatrix::default();
             let mut der =
-                Derivatives { grad: &mut grad, clamp_tangent_grad: Vector3::zeros(), hessian: Some(&mut h) };
+                Derivatives {
+                grad: &mut grad,
+                clamp_tangent_grad: Vector3::zeros(),
+                hessian: Some(&mut h),
+            };
             evaluate(&ctx, &x, Some(&mut der)).expect("regular");
             let tgrad = der.clamp_tangent_grad;
             let eps = 1e-7;

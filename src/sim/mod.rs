@@ -25,14 +25,16 @@
 
 pub mod banded;
 pub mod cantilever;
+pub(crate) mod contacts;
 pub(crate) mod energy;
 pub mod env;
+pub(crate) mod increment;
 pub mod model;
 pub mod solver;
 pub mod state;
 
 pub use energy::Energies;
-pub use env::{Environment, FreeSpace, Proximity};
+pub use env::{EdgeCandidate, Environment, FreeSpace, Proximity};
 pub use model::{RodModel, SimError, GRIPPER_RADIUS};
 pub use solver::{gripper_collides, step, StepOptions, StepReport, StepStatus, Wrench};
 pub use state::{Contact, FrictionState, RodState, Workspace, World};

@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::banded::BandedMatrix;
-use super::energy::ContactPlane;
+use super::contacts::{PairMemory, Pairs};
 use super::model::{RodModel, SimError};
 use super::{step, Environment, FreeSpace, StepOptions, StepReport};
 
@@ -48,23 +48,13 @@ pub struct Contact {
     pub stiffness: f64,
 }
 
-/// What the contact search remembers per segment to skip segments that
-/// cannot have reached the surface: a lower bound on the distance from the
-/// segment's axis to the surface at the last query, and the segment's end
-/// points then.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct QueryCache {
-    pub clearance: f64,
-    pub a: Vector3<f64>,
-    pub b: Vector3<f64>,
-}
-
-impl QueryCache {
-    pub(crate) const UNKNOWN: QueryCache = QueryCache {
-        clearance: f64::NEG_INFINITY,
-        a: Vector3::new(0.0, 0.0, 0.0),
-        b: Vector3::new(0.0, 0.0, 0.0),
-    };
+/// One accepted increment: the gripper's motion (translation, m; rotation
+/// vector in the gripper frame, rad) and every node's displacement (m).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LastStep {
+    pub translation: Vector3<f64>,
+    pub rotation: Vector3<f64>,
+    pub nodes: Vec<Vector3<f64>>,
 }
 
 /// Everything about a simulated cable that changes (MuJoCo's mjData): node
@@ -77,9 +67,13 @@ pub struct RodState {
     /// The gripper pose: translation = grip point (m), +x axis = cable
     /// tangent toward the manipulated end.
     pub pose: Isometry3<f64>,
-    /// Contacts at the last equilibrium, with their friction memory.
+    /// Contacts at the last equilibrium.
     pub contacts: Vec<Contact>,
-    pub(crate) cache: Vec<QueryCache>,
+    /// The friction memory of those contacts.
+    pub(crate) memory: Vec<PairMemory>,
+    /// How the last accepted increment moved the gripper and the nodes:
+    /// the secant predictor of the next one.
+    pub(crate) last_step: Option<LastStep>,
     /// Whether the nodes are an equilibrium the solver reached (not a
     /// straight start): only then does an increment that moves them far
     /// count as a jump to a distant equilibrium.
@@ -111,7 +105,8 @@ impl RodState {
             nodes,
             pose: *pose,
             contacts: Vec::new(),
-            cache: vec![QueryCache::UNKNOWN; model.segments()],
+            memory: Vec::new(),
+            last_step: None,
             at_rest: false,
         })
     }
@@ -137,16 +132,15 @@ impl RodState {
     /// the nodes are an equilibrium; call it before using this state with a
     /// different environment or after setting its nodes by hand.
     pub fn forget_environment(&mut self) {
-        for c in &mut self.cache {
-            *c = QueryCache::UNKNOWN;
-        }
         self.at_rest = false;
         self.contacts.clear();
+        self.memory.clear();
+        self.last_step = None;
     }
 
     /// Checks that the state fits `model` and holds finite numbers.
     pub fn validate(&self, model: &RodModel) -> Result<(), SimError> {
-        if self.nodes.len() != model.nodes() || self.cache.len() != model.segments() {
+        if self.nodes.len() != model.nodes() {
             return Err(SimError::StateMismatch { expected: model.nodes(), found: self.nodes.len() });
         }
         if !self.nodes.iter().all(|v| v.iter().all(|c| c.is_finite())) {
@@ -185,11 +179,10 @@ pub struct Workspace {
     pub(crate) hessian: BandedMatrix,
     pub(crate) spare: BandedMatrix,
     pub(crate) contacts: Vec<Contact>,
+    pub(crate) memory: Vec<PairMemory>,
     pub(crate) rest_kb: Vec<Vector3<f64>>,
-    pub(crate) planes: Vec<ContactPlane>,
-    pub(crate) old_planes: Vec<ContactPlane>,
-    pub(crate) used: Vec<bool>,
-    pub(crate) search: super::solver::SearchScratch,
+    pub(crate) rest_kb_old: Vec<Vector3<f64>>,
+    pub(crate) pairs: Pairs,
 }
 
 impl Workspace {
@@ -205,7 +198,9 @@ impl Workspace {
             &mut self.x_trial,
             &mut self.delta,
             &mut self.grad,
+            &mut self.grad_trial,
             &mut self.rest_kb,
+            &mut self.rest_kb_old,
         ] {
             v.resize(nodes, Vector3::zeros());
         }

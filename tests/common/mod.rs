@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use dlonet::scene::{Scene, SolidShape};
-use dlonet::sim::{Environment, Proximity, RodModel, StepReport, StepStatus};
+use dlonet::sim::{EdgeCandidate, Environment, Proximity, RodModel, StepReport, StepStatus};
 use nalgebra::{Point3, Vector3};
 
 /// The planar elastica of a cantilever clamped horizontally at the origin,
@@ -305,40 +305,45 @@ fn segment_to_convex(
     (t, cp, d, n)
 }
 
+impl Solids {
+    fn proximity(&self, piece: usize, p: &Vector3<f64>) -> Proximity {
+        let c = &self.pieces[piece];
+        let (cp, d, n) = c.closest(p);
+        Proximity {
+            piece,
+            surface_point: Point3::from(cp),
+            normal: n,
+            distance: d,
+            rounded: c.is_rounded(d, &n),
+            // The half-spaces used as environments here meet no edge.
+            edge: Vector3::zeros(),
+        }
+    }
+}
+
+/// The analytic solids as the simulator's environment, for tests whose
+/// cable touches faces only (a half-space floor): no convex edges listed.
 impl Environment for Solids {
-    fn segment_proximity(&self, a: &Point3<f64>, b: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
-        for (piece, c) in self.pieces.iter().enumerate() {
-            let (t, cp, d, n) = segment_to_convex(c, &a.coords, &b.coords);
-            if d <= max_dist {
-                out.push(Proximity {
-                    t,
-                    surface_point: Point3::from(cp),
-                    normal: n,
-                    distance: d,
-                    piece,
-                    rounded: c.is_rounded(d, &n),
-                });
+    fn point_proximity(&self, p: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
+        for piece in 0..self.pieces.len() {
+            let q = self.proximity(piece, &p.coords);
+            if q.distance <= max_dist {
+                out.push(q);
             }
         }
     }
 
-    fn point_proximity(&self, p: &Point3<f64>, max_dist: f64, out: &mut Vec<Proximity>) {
-        for (piece, c) in self.pieces.iter().enumerate() {
-            let (cp, d, n) = c.closest(&p.coords);
-            if d <= max_dist {
-                out.push(Proximity {
-                    t: 0.0,
-                    surface_point: Point3::from(cp),
-                    normal: n,
-                    distance: d,
-                    piece,
-                    rounded: c.is_rounded(d, &n),
-                });
-            }
-        }
+    fn piece_proximity(&self, piece: usize, p: &Point3<f64>) -> Proximity {
+        self.proximity(piece, &p.coords)
     }
+
+    fn edges_near(&self, _: &Point3<f64>, _: &Point3<f64>, _: f64, _: &mut Vec<EdgeCandidate>) {}
 
     fn contains_point(&self, p: &Point3<f64>) -> bool {
         self.pieces.iter().any(|c| c.contains(&p.coords, 0.0))
+    }
+
+    fn clearance(&self, p: &Point3<f64>) -> f64 {
+        (0..self.pieces.len()).map(|i| self.proximity(i, &p.coords).distance).fold(f64::INFINITY, f64::min)
     }
 }

@@ -1,0 +1,472 @@
+//! One gripper increment to static equilibrium: the incremental potential,
+//! its lagging rounds, and Newton's method on it.
+//!
+//! The potential of an increment is elastic + gravity + end force +
+//! contact + friction ([`super::energy`], [`super::contacts`]). Within one
+//! Newton solve it is a fixed function of the node positions: the contact
+//! distances are exact, the friction's normal forces, tangent planes and
+//! anchors and the rest-curvature binormals are lagged. Newton with a
+//! backtracking line search on that one function is a descent method and
+//! cannot cycle. After it converges, the lagged quantities are updated from
+//! the solution and it is solved again (warm, usually in one or two
+//! iterations), until they agree.
+//!
+//! Each Newton step turns edges rather than moving nodes linearly
+//! ([`retract`]), and is scaled so that no node moves farther than it is
+//! from any surface it is not yet paired with, nor more than a cable radius
+//! near one (a trust region: Newton follows the nearest equilibrium instead
+//! of leaping past a surface to a distant one).
+
+use nalgebra::{Isometry3, Vector3, Vector6};
+
+use super::banded::BandedMatrix;
+use super::contacts::{Pairs, LIST_MARGIN};
+use super::energy::{evaluate, rest_binormals, Context, Derivatives, Energies};
+use super::model::RodModel;
+use super::solver::{StepOptions, StepStatus, Wrench};
+use super::state::{LastStep, RodState, Workspace};
+use super::Environment;
+
+/// The clamp's frame at a gripper pose.
+pub(crate) struct Frames {
+    pub grip: Vector3<f64>,
+    pub tangent: Vector3<f64>,
+    pub d1: Vector3<f64>,
+    pub d2: Vector3<f64>,
+}
+
+impl Frames {
+    pub fn new(model: &RodModel, pose: &Isometry3<f64>) -> Self {
+        let r = pose.rotation;
+        Frames {
+            grip: pose.translation.vector,
+            tangent: r * Vector3::x() * model.index_sign,
+            d1: r * Vector3::y(),
+            d2: r * Vector3::z(),
+        }
+    }
+}
+
+/// The outcome of one increment, solved into the workspace (`ws.x`,
+/// `ws.contacts`, `ws.memory`) without touching the state.
+pub(crate) struct Increment {
+    pub status: StepStatus,
+    pub iterations: usize,
+    pub residual: f64,
+    /// A contact was made or lost or started to slip.
+    pub event: bool,
+    pub wrench: Wrench,
+    pub energies: Energies,
+    pub max_penetration: f64,
+}
+
+/// When the gripper's motion to `pose` is the last increment's scaled by
+/// c > 0 (a 6-vector with the rotation counted at the grip distance), c and
+/// that increment.
+fn secant_scale<'a>(model: &RodModel, state: &'a RodState, pose: &Isometry3<f64>) -> Option<(f64, &'a LastStep)> {
+    let last = state.last_step.as_ref()?;
+    let t = pose.translation.vector - state.pose.translation.vector;
+    let w = (state.pose.rotation.inverse() * pose.rotation).scaled_axis();
+    let lever = model.grip.distance.max(model.dlo.radius);
+    let a = Vector6::new(t.x, t.y, t.z, w.x * lever, w.y * lever, w.z * lever);
+    let (lt, lw) = (last.translation, last.rotation);
+    let b = Vector6::new(lt.x, lt.y, lt.z, lw.x * lever, lw.y * lever, lw.z * lever);
+    let (na, nb) = (a.norm(), b.norm());
+    (na > 0.0 && nb > 0.0 && (a / na - b / nb).norm() < 1e-6).then(|| (na / nb, last))
+}
+
+/// How an increment is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Attempt {
+    /// The usual budgets; a contact made during the increment has its
+    /// friction anchored where it was at the increment's start (the cable
+    /// arrives gently: friction resists its whole tangential motion).
+    Follow,
+    /// A snap-through at the smallest increment: [`SNAP_BUDGET`] times the
+    /// iterations and lagging rounds, and a contact made during the jump is
+    /// anchored where it lands (in each round's solution): the jump is
+    /// dynamic, and the cable comes to rest there.
+    Snap,
+}
+
+/// How many times the usual iteration and lagging budgets a snap may use.
+pub(crate) const SNAP_BUDGET: usize = 4;
+
+/// Solves the increment to `pose` from the equilibrium in `state`.
+pub(crate) fn solve_increment<E: Environment + ?Sized>(
+    env: &E,
+    model: &RodModel,
+    state: &RodState,
+    ws: &mut Workspace,
+    pose: &Isometry3<f64>,
+    opts: &StepOptions,
+    attempt: Attempt,
+) -> Increment {
+    let (budget, rounds) = match attempt {
+        Attempt::Follow => (opts.max_iterations, opts.max_lag_rounds),
+        Attempt::Snap => (opts.max_iterations * SNAP_BUDGET, opts.max_lag_rounds * SNAP_BUDGET),
+    };
+    let g = model.grip_node;
+    let frames = Frames::new(model, pose);
+    ws.x_start.copy_from_slice(&state.nodes);
+    let curved = model.dlo.rest_curvature != [0.0, 0.0];
+
+    // The predictor Newton starts from: the nodes where they were with the
+    // grip point moved to the new pose, so that the first Newton step is the
+    // linear response of the last equilibrium to the gripper's motion (the
+    // tangent predictor of continuation methods: a stuck contact stays
+    // stuck, a free cable follows the gripper); or, when the gripper goes on
+    // as in the last increment, the nodes going on as they did (a secant
+    // predictor, second-order along a smooth path). A cable carried
+    // rigidly with the gripper would start stuck contacts a whole increment
+    // away from their anchors, where friction is already sliding, and
+    // Newton could descend from there into another equilibrium.
+    ws.x.copy_from_slice(&ws.x_start);
+    if let Some((c, last)) = secant_scale(model, state, pose) {
+        for ((x, x0), d) in ws.x.iter_mut().zip(&ws.x_start).zip(&last.nodes) {
+            *x = x0 + d * c;
+        }
+    }
+    ws.x[g] = frames.grip;
+    let mut clamp_kb = rest_binormals(model, &ws.x, &frames.tangent, &frames.d1, &frames.d2, &mut ws.rest_kb);
+    // A fresh list from the last equilibrium's memory: nothing of an
+    // attempt at this increment that was given up (halved) carries over.
+    ws.pairs.list.clear();
+    ws.pairs.build(env, model, &state.memory, &ws.x, &ws.x_start);
+    ws.pairs.default_stiffness(model.contact_stiffness);
+
+    let tol = opts.tolerance * model.force_scale;
+    let mut iterations = 0;
+    let mut settled = false;
+    let mut result = NewtonResult::failed(StepStatus::IterationLimit, 0);
+    for round in 0..=rounds {
+        result = newton(env, model, &frames, clamp_kb, ws, tol, budget.saturating_sub(iterations));
+        iterations += result.iterations;
+        if std::env::var_os("DLONET_TRACE").is_some() {
+            eprintln!("  round {round}: {:?} it={} res={:.2e} pairs={}", result.status, result.iterations, result.residual, ws.pairs.list.len());
+        }
+        if result.status != StepStatus::Converged {
+            break;
+        }
+        let mut changed =
+            ws.pairs.update_lag(env, model, &ws.x, &ws.x_start, tol, round > 0, attempt == Attempt::Snap);
+        if curved {
+            // The rest binormals follow the frame carried along the cable:
+            // lagged like friction, and agreed on the same way.
+            std::mem::swap(&mut ws.rest_kb, &mut ws.rest_kb_old);
+            clamp_kb = rest_binormals(model, &ws.x, &frames.tangent, &frames.d1, &frames.d2, &mut ws.rest_kb);
+            // Agreed when every binormal has turned by less than 1e-3 of the
+            // natural curvature's own size (its bending plane resolved to a
+            // milliradian), or moves the nodes by less than the tolerance.
+            let ei = model.dlo.bending_stiffness;
+            let size = ws.rest_kb.iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let moved = ws
+                .rest_kb
+                .iter()
+                .zip(&ws.rest_kb_old)
+                .enumerate()
+                .filter(|(i, (a, b))| (*a - *b).norm() > 1e-3 * size && {
+                    let l = model.rest_lengths[(*i).min(model.segments() - 1)];
+                    (*a - *b).norm() * ei / (l * l) > tol
+                })
+                .count();
+            if std::env::var_os("DLONET_TRACE").is_some() {
+                eprintln!("    lag: friction changed {changed}, rest binormals moved {moved}");
+            }
+            changed |= moved > 0;
+        }
+        if !changed {
+            settled = true;
+            break;
+        }
+    }
+    if result.status == StepStatus::Converged && !settled {
+        // The lagged quantities never agreed: not an equilibrium we trust.
+        result.status = StepStatus::IterationLimit;
+    }
+
+    let (event, max_penetration) =
+        ws.pairs.contacts(env, model, &ws.x, &state.memory, &mut ws.contacts, &mut ws.memory);
+    let r = pose.rotation;
+    let f_clamp = ws.grad[g];
+    let tau_clamp = frames.tangent.cross(&result.clamp_tangent_grad);
+    let wrench = Wrench { force: r.inverse() * -f_clamp, torque: r.inverse() * -tau_clamp };
+    Increment {
+        status: result.status,
+        iterations,
+        residual: result.residual,
+        event,
+        wrench,
+        energies: result.energies,
+        max_penetration,
+    }
+}
+
+struct NewtonResult {
+    status: StepStatus,
+    iterations: usize,
+    residual: f64,
+    energies: Energies,
+    clamp_tangent_grad: Vector3<f64>,
+}
+
+impl NewtonResult {
+    fn failed(status: StepStatus, iterations: usize) -> Self {
+        NewtonResult {
+            status,
+            iterations,
+            residual: f64::INFINITY,
+            energies: Energies::default(),
+            clamp_tangent_grad: Vector3::zeros(),
+        }
+    }
+}
+
+/// Rebuilds nodes from the grip outwards with each edge turned to
+/// e + alpha de and given its linearised new length |e| + e^.(alpha de): the
+/// step moves along the rod's near-inextensible manifold instead of
+/// stretching edges at second order as a linear update would.
+fn retract(g: usize, x: &[Vector3<f64>], delta: &[Vector3<f64>], alpha: f64, out: &mut [Vector3<f64>]) -> bool {
+    let n = x.len() - 1;
+    out[g] = x[g];
+    let edge = |j: usize| -> Option<Vector3<f64>> {
+        let e = x[j + 1] - x[j];
+        let de = (delta[j + 1] - delta[j]) * alpha;
+        let len = e.norm();
+        let new_len = len + e.dot(&de) / len;
+        let turned = e + de;
+        let tn = turned.norm();
+        if !(new_len > 0.0 && tn > 0.0 && new_len.is_finite()) {
+            return None;
+        }
+        Some(turned * (new_len / tn))
+    };
+    for j in g..n {
+        match edge(j) {
+            Some(e) => out[j + 1] = out[j] + e,
+            None => return false,
+        }
+    }
+    for j in (0..g).rev() {
+        match edge(j) {
+            Some(e) => out[j] = out[j + 1] - e,
+            None => return false,
+        }
+    }
+    true
+}
+
+/// The total potential at `x` and, with `der`, its gradient and Hessian.
+fn potential<E: Environment + ?Sized>(
+    env: &E,
+    ctx: &Context,
+    pairs: &Pairs,
+    x: &[Vector3<f64>],
+    der: Option<&mut Derivatives>,
+) -> Option<Energies> {
+    match der {
+        Some(d) => {
+            let mut e = evaluate(ctx, x, Some(d))?;
+            let (c, f) = pairs.energy(env, ctx.model, x, Some(d.grad), d.hessian.as_deref_mut())?;
+            e.contact = c;
+            e.friction = f;
+            Some(e)
+        }
+        None => {
+            let mut e = evaluate(ctx, x, None)?;
+            let (c, f) = pairs.energy(env, ctx.model, x, None, None)?;
+            e.contact = c;
+            e.friction = f;
+            Some(e)
+        }
+    }
+}
+
+fn max_free_force(grad: &[Vector3<f64>], g: usize) -> f64 {
+    grad.iter().enumerate().filter(|(i, _)| *i != g).map(|(_, v)| v.norm()).fold(0.0, f64::max)
+}
+
+/// Newton's method on the increment's potential (lagged quantities fixed).
+fn newton<E: Environment + ?Sized>(
+    env: &E,
+    model: &RodModel,
+    frames: &Frames,
+    clamp_kb: [Vector3<f64>; 2],
+    ws: &mut Workspace,
+    tol: f64,
+    max_iter: usize,
+) -> NewtonResult {
+    let g = model.grip_node;
+    let radius = model.dlo.radius;
+    let Workspace { x, x_start, x_trial, delta, grad, grad_trial, rhs, hessian, spare, rest_kb, pairs, .. } = ws;
+    let ctx = Context { model, tangent: frames.tangent, rest_kb, rest_kb_clamp: clamp_kb };
+    let mut it = 0;
+    // The smallest stiffness the cable has: its bending over its length, N/m.
+    let soft = model.dlo.bending_stiffness / model.dlo.length.powi(3);
+    loop {
+        let mut der = Derivatives { grad, clamp_tangent_grad: Vector3::zeros(), hessian: Some(hessian) };
+        let Some(energies) = potential(env, &ctx, pairs, x, Some(&mut der)) else {
+            return NewtonResult::failed(StepStatus::NonFinite, it);
+        };
+        let clamp_tangent_grad = der.clamp_tangent_grad;
+        let residual = max_free_force(grad, g);
+        if std::env::var_os("DLONET_TRACE2").is_some() && it == 0 {
+            let (imax, _) = grad.iter().enumerate().filter(|(i, _)| *i != g).fold((0, 0.0), |a, (i, v)| if v.norm() > a.1 { (i, v.norm()) } else { a });
+            eprintln!("      start: res at node {imax} of {}; grip {g}; energies {energies:?}", grad.len());
+            for p in pairs.list.iter() {
+                let geo = p.geometry(env, x);
+                eprintln!("        {:?} d {:.4e} k {:.3e} lam {:.3e} x0 {:?} start {:?} n {:?} surf {:?}", p.key, geo.distance - radius, p.stiffness, p.normal_force, x[0].as_slice(), x_start[0].as_slice(), geo.normal.as_slice(), geo.surface.as_slice());
+            }
+        }
+        let finish = move |status, iterations| NewtonResult {
+            status,
+            iterations,
+            residual,
+            energies,
+            clamp_tangent_grad,
+        };
+        if !residual.is_finite() {
+            return finish(StepStatus::NonFinite, it);
+        }
+        if residual <= tol {
+            if std::env::var_os("DLONET_SADDLE").is_some() {
+                for k in 0..3 {
+                    hessian.pin(3 * g + k);
+                }
+                if hessian.cholesky_in_place(1e-13).is_err() {
+                    eprintln!("SADDLE at convergence (it {it})");
+                }
+            }
+            return finish(StepStatus::Converged, it);
+        }
+        if it >= max_iter {
+            return finish(StepStatus::IterationLimit, it);
+        }
+        it += 1;
+        for k in 0..3 {
+            hessian.pin(3 * g + k);
+        }
+        for (i, v) in grad.iter().enumerate() {
+            for k in 0..3 {
+                rhs[3 * i + k] = if i == g { 0.0 } else { -v[k] };
+            }
+        }
+        if !factorize(hessian, spare, soft) {
+            return finish(StepStatus::NonFinite, it);
+        }
+        hessian.cholesky_solve(rhs);
+        // The trust region: near a surface a node moves at most a radius per
+        // iteration; farther out, at most to the nearest surface it has not
+        // been paired with (so that nothing passes through a solid).
+        let mut scale: f64 = 1.0;
+        for (i, d) in delta.iter_mut().enumerate() {
+            *d = Vector3::new(rhs[3 * i], rhs[3 * i + 1], rhs[3 * i + 2]);
+            let len = d.norm();
+            let free = pairs.clearance[i] - radius - (x[i] - pairs.built_at[i]).norm();
+            let cap = free.max(radius);
+            if len > cap {
+                scale = scale.min(cap / len);
+            }
+        }
+        let mut slope = 0.0;
+        for (d, gr) in delta.iter_mut().zip(grad.iter()) {
+            *d *= scale;
+            slope += d.dot(gr);
+        }
+        if !slope.is_finite() {
+            return finish(StepStatus::NonFinite, it);
+        }
+        let e0 = energies.total();
+        let noise = 1e-12
+            * (energies.bending.abs()
+                + energies.stretching.abs()
+                + energies.gravity.abs()
+                + energies.external.abs()
+                + energies.contact
+                + energies.friction
+                + 1e-12);
+        let mut accepted = false;
+        if -slope <= 1e3 * noise {
+            // The step's energy change is within the energy's rounding
+            // error, so the energy cannot judge it: accept the full step if
+            // it lowers the residual force instead.
+            if retract(g, x, delta, 1.0, x_trial) {
+                let mut der =
+                    Derivatives { grad: grad_trial, clamp_tangent_grad: Vector3::zeros(), hessian: None };
+                if potential(env, &ctx, pairs, x_trial, Some(&mut der)).is_some() {
+                    accepted = max_free_force(grad_trial, g) < residual;
+                }
+            }
+        }
+        let mut alpha = 1.0;
+        let mut finite_trial = accepted;
+        for _ in 0..40 {
+            if accepted {
+                break;
+            }
+            if retract(g, x, delta, alpha, x_trial) {
+                if let Some(e) = potential(env, &ctx, pairs, x_trial, None) {
+                    finite_trial = true;
+                    let e1 = e.total();
+                    if e1 <= e0 + 1e-4 * alpha * slope || (alpha == 1.0 && e1 - e0 <= noise) {
+                        accepted = true;
+                        break;
+                    }
+                }
+            }
+            alpha *= 0.5;
+        }
+        if !finite_trial {
+            // Every step along the direction overflows: the environment
+            // answers with numbers no equilibrium can be made of.
+            return finish(StepStatus::NonFinite, it);
+        }
+        if !accepted {
+            // No descent left along the Newton direction: the iterate is at
+            // the limit of floating-point resolution.
+            return finish(StepStatus::IterationLimit, it);
+        }
+        if std::env::var_os("DLONET_TRACE2").is_some() {
+            eprintln!("      it {it}: res {residual:.3e} scale {scale:.3e} alpha {alpha:.3e} e0 {e0:.6e}");
+        }
+        std::mem::swap(x, x_trial);
+        if pairs.moved(x) > 0.5 * LIST_MARGIN {
+            // Nodes have moved far enough that a surface not yet listed
+            // might come within reach: list again (the potential is the
+            // same function; only terms that were zero are added).
+            pairs.build(env, model, &[], x, x_start);
+            pairs.default_stiffness(model.contact_stiffness);
+        }
+    }
+}
+
+/// Cholesky of the Hessian in `h`. Where it is not positive definite (the
+/// exact bending and compression terms of a cable far from equilibrium, or
+/// buckling) the smallest shift A + lambda I that is, with lambda from a
+/// hundredth of the cable's softest stiffness `soft` (N/m) up in factors of
+/// ten: a Levenberg-Marquardt step, which keeps the exact curvature of every
+/// mode stiffer than lambda. `spare` keeps a copy for the retries.
+fn factorize(h: &mut BandedMatrix, spare: &mut BandedMatrix, soft: f64) -> bool {
+    spare.copy_from(h);
+    if h.cholesky_in_place(1e-13).is_ok() {
+        return true;
+    }
+    let mut lambda = 1e-2 * soft;
+    for _ in 0..20 {
+        h.copy_from(spare);
+        h.add_identity(lambda);
+        if h.cholesky_in_place(1e-13).is_ok() {
+            return true;
+        }
+        lambda *= 10.0;
+    }
+    false
+}
+
+/// Elastic and gravitational energy of `state` at its own pose.
+pub(crate) fn state_energies(model: &RodModel, state: &RodState, ws: &mut Workspace) -> Energies {
+    let frames = Frames::new(model, &state.pose);
+    let clamp = rest_binormals(model, &state.nodes, &frames.tangent, &frames.d1, &frames.d2, &mut ws.rest_kb);
+    let ctx = Context { model, tangent: frames.tangent, rest_kb: &ws.rest_kb, rest_kb_clamp: clamp };
+    evaluate(&ctx, &state.nodes, None).unwrap_or_default()
+}
