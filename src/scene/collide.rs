@@ -332,6 +332,31 @@ fn polygon_edges(polygons: &[Vec<usize>]) -> Vec<(usize, usize)> {
     edges
 }
 
+/// Whether segment `a` lies within segment `b` (on its line, between its
+/// ends), to `tol` (m).
+fn edge_within(a: &ConvexEdge, b: &ConvexEdge, tol: f64) -> bool {
+    a.iter().all(|p| {
+        let (q, _) = closest_on_segment(p, &b[0], &b[1]);
+        (p - q).norm() <= tol
+    })
+}
+
+/// Where two pieces share an edge (a ramp's top edge flush with the edge of
+/// the plateau it meets: one edge of the union), one of them keeps it: a
+/// segment lying across it touches one edge, not two.
+fn drop_shared_edges(pieces: &mut [Piece]) {
+    let scale = pieces.iter().map(|p| (p.hi - p.lo).norm()).fold(0.0, f64::max).max(1e-3);
+    let tol = 1e-9 * scale;
+    for i in 1..pieces.len() {
+        let (before, rest) = pieces.split_at_mut(i);
+        let piece = &mut rest[0];
+        piece.edges.retain(|e| !before.iter().any(|q| q.edges.iter().any(|f| edge_within(e, f, tol))));
+        for q in before.iter_mut() {
+            q.edges.retain(|f| !piece.edges.iter().any(|e| edge_within(f, e, tol)));
+        }
+    }
+}
+
 impl Collision {
     /// Builds the pieces of `solids` (world frame).
     pub(crate) fn new(solids: &[Solid]) -> Result<Collision, String> {
@@ -428,6 +453,7 @@ impl Collision {
                 }
             }
         }
+        drop_shared_edges(&mut pieces);
         Ok(Collision { pieces, meshes })
     }
 

@@ -19,6 +19,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::banded::BandedMatrix;
 use super::model::RodModel;
+use super::natural::RestFrame;
 use crate::dlo::{CableEnd, GRAVITY};
 
 /// Energy, gradient and Hessian of one bending term with respect to its two
@@ -116,14 +117,13 @@ pub(crate) fn bend_term(
 }
 
 /// Everything the energy needs besides node positions, for one gripper pose.
+#[derive(Clone, Copy)]
 pub(crate) struct Context<'a> {
     pub model: &'a RodModel,
     /// Unit cable tangent at the grip, in the direction of increasing node index.
     pub tangent: Vector3<f64>,
-    /// Rest curvature binormal per node (interior nodes; unused at the grip node).
-    pub rest_kb: &'a [Vector3<f64>],
-    /// Rest binormals of the clamp half-cells: [before the grip, after it].
-    pub rest_kb_clamp: [Vector3<f64>; 2],
+    /// The natural curvature's binormals (lagged: see [`super::natural`]).
+    pub rest: &'a RestFrame,
 }
 
 /// The parts of the energy, J.
@@ -186,6 +186,11 @@ pub(crate) fn evaluate(
         }
     }
 
+    let rest = ctx.rest;
+    let zero = Vector3::zeros();
+    let rest_at = |i: usize| rest.node.get(i).copied().unwrap_or(zero);
+    let clamp_rest = rest.clamp;
+
     // Interior bending terms.
     for i in 1..n {
         if i == g {
@@ -194,7 +199,7 @@ pub(crate) fn evaluate(
         let a = x[i] - x[i - 1];
         let b = x[i + 1] - x[i];
         let lbar = 0.5 * (model.rest_lengths[i - 1] + model.rest_lengths[i]);
-        let t = bend_term(&a, &b, ei / (2.0 * lbar), &ctx.rest_kb[i], want_h)?;
+        let t = bend_term(&a, &b, ei / (2.0 * lbar), &rest_at(i), want_h)?;
         en.bending += t.energy;
         if let Some(d) = der.as_deref_mut() {
             d.grad[i - 1] -= t.ga;
@@ -215,7 +220,7 @@ pub(crate) fn evaluate(
     if g < n {
         let b = x[g + 1] - x[g];
         let lbar = 0.5 * model.rest_lengths[g];
-        let t = bend_term(&ctx.tangent, &b, ei / (2.0 * lbar), &ctx.rest_kb_clamp[1], want_h)?;
+        let t = bend_term(&ctx.tangent, &b, ei / (2.0 * lbar), &clamp_rest[1], want_h)?;
         en.bending += t.energy;
         if let Some(d) = der.as_deref_mut() {
             d.grad[g] -= t.gb;
@@ -233,7 +238,7 @@ pub(crate) fn evaluate(
     if g > 0 {
         let a = x[g] - x[g - 1];
         let lbar = 0.5 * model.rest_lengths[g - 1];
-        let t = bend_term(&a, &ctx.tangent, ei / (2.0 * lbar), &ctx.rest_kb_clamp[0], want_h)?;
+        let t = bend_term(&a, &ctx.tangent, ei / (2.0 * lbar), &clamp_rest[0], want_h)?;
         en.bending += t.energy;
         if let Some(d) = der.as_deref_mut() {
             d.grad[g - 1] -= t.ga;
@@ -301,84 +306,6 @@ pub(crate) fn evaluate(
     }
 }
 
-/// Minimal rotation of `d` that takes unit vector `from` onto unit vector `to`.
-pub(crate) fn transport(d: &Vector3<f64>, from: &Vector3<f64>, to: &Vector3<f64>) -> Vector3<f64> {
-    let c = from.dot(to);
-    if c <= -1.0 + 1e-12 {
-        return *d;
-    }
-    let k = from.cross(to);
-    d * c + k.cross(d) + k * (k.dot(d) / (1.0 + c))
-}
-
-/// Rest curvature binormals for configuration `x`.
-///
-/// Frame convention: `Dlo::rest_curvature = [k1, k2]` is the rest curvature
-/// vector d^2x/ds^2 (1/m) expressed on (d1, d2), the gripper frame's y and z
-/// axes at the grip point, carried along the current centreline by parallel
-/// transport (the twist-free Bishop frame) from the grip outwards. The
-/// binormal of each term uses the frame of its edge nearer the grip. The
-/// frame follows the configuration, so the solver refreshes these binormals
-/// at every iteration (a lagged, fixed-point treatment: the converged state
-/// is in equilibrium with the binormals of its own frame).
-pub(crate) fn rest_binormals(
-    model: &RodModel,
-    x: &[Vector3<f64>],
-    tangent: &Vector3<f64>,
-    d1: &Vector3<f64>,
-    d2: &Vector3<f64>,
-    out: &mut [Vector3<f64>],
-) -> [Vector3<f64>; 2] {
-    let [k1, k2] = model.dlo.rest_curvature;
-    let kappa = (k1 * k1 + k2 * k2).sqrt();
-    for v in out.iter_mut() {
-        *v = Vector3::zeros();
-    }
-    if kappa == 0.0 {
-        return [Vector3::zeros(); 2];
-    }
-    let n = model.segments();
-    let g = model.grip_node;
-    let binormal = |t: &Vector3<f64>, e1: &Vector3<f64>, e2: &Vector3<f64>, lbar: f64| {
-        let kv = e1 * k1 + e2 * k2;
-        let b = t.cross(&kv);
-        let bn = b.norm();
-        if bn > 0.0 {
-            b * (2.0 * (0.5 * kappa * lbar).tan() / bn)
-        } else {
-            Vector3::zeros()
-        }
-    };
-    let mut clamp = [Vector3::zeros(); 2];
-    if g < n {
-        clamp[1] = binormal(tangent, d1, d2, 0.5 * model.rest_lengths[g]);
-    }
-    if g > 0 {
-        clamp[0] = binormal(tangent, d1, d2, 0.5 * model.rest_lengths[g - 1]);
-    }
-    // Walk outwards on each side, carrying (d1, d2) edge by edge.
-    for side in [1i64, -1] {
-        let (mut f1, mut f2, mut t_prev) = (*d1, *d2, *tangent);
-        let mut j = if side > 0 { g as i64 } else { g as i64 - 1 };
-        while j >= 0 && (j as usize) < n {
-            let ju = j as usize;
-            let e = x[ju + 1] - x[ju];
-            let t = e.normalize();
-            f1 = transport(&f1, &t_prev, &t);
-            f2 = transport(&f2, &t_prev, &t);
-            t_prev = t;
-            // The node beyond this edge, seen from the grip.
-            let node = if side > 0 { ju + 1 } else { ju };
-            if node > 0 && node < n && node != g {
-                let lbar = 0.5 * (model.rest_lengths[node - 1] + model.rest_lengths[node]);
-                out[node] = binormal(&t, &f1, &f2, lbar);
-            }
-            j += side;
-        }
-    }
-    clamp
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -438,6 +365,8 @@ mod tests {
         assert!((kb.norm() - 2.0 * (phi / 2.0).tan()).abs() < 1e-12);
     }
 
+    use crate::sim::natural::transport;
+
     #[test]
     fn transport_is_a_rotation_onto_the_new_tangent() {
         let from = Vector3::new(1.0, 0.0, 0.0);
@@ -486,25 +415,25 @@ mod tests {
             let model = test_model(grip_distance);
             let n1 = model.nodes();
             let x = test_config(&model);
-            let rest_kb: Vec<Vector3<f64>> =
-                (0..n1).map(|i| Vector3::new(0.01 * i as f64, -0.02, 0.015 * (i % 2) as f64)).collect();
             let tangent = Vector3::new(1.0, 0.1, -0.2).normalize();
-            let ctx = Context {
-                model: &model,
-                tangent,
-                rest_kb: &rest_kb,
-                rest_kb_clamp: [Vector3::new(0.0, 0.02, 0.01), Vector3::new(-0.01, 0.0, 0.03)],
-            };
+            let d1 = Vector3::new(0.3, 1.0, 2.0).cross(&tangent).normalize();
+            let d2 = tangent.cross(&d1);
+            // The natural curvature's frame of another configuration (lagged,
+            // as the solver has it): fixed for these derivatives.
+            let bent: Vec<Vector3<f64>> = x.iter().map(|p| p + Vector3::new(0.0, 0.3 * p.x * p.x, 0.0)).collect();
+            let rest = RestFrame::new(&model, &bent, &tangent, &d1, &d2).expect("regular");
+            assert!(rest.node.iter().chain(&rest.clamp).any(|r| r.norm() > 0.0));
+            let ctx = Context { model: &model, tangent, rest: &rest };
+            let ctx_h = ctx;
             let mut grad = vec![Vector3::zeros(); n1];
             let mut h = BandedMatrix::default();
-            let mut der =
-                Derivatives {
-                grad: &mut grad,
-                clamp_tangent_grad: Vector3::zeros(),
-                hessian: Some(&mut h),
-            };
+            let mut der = Derivatives { grad: &mut grad, clamp_tangent_grad: Vector3::zeros(), hessian: None };
             evaluate(&ctx, &x, Some(&mut der)).expect("regular");
             let tgrad = der.clamp_tangent_grad;
+            let mut grad_h = vec![Vector3::zeros(); n1];
+            let mut der_h =
+                Derivatives { grad: &mut grad_h, clamp_tangent_grad: Vector3::zeros(), hessian: Some(&mut h) };
+            evaluate(&ctx_h, &x, Some(&mut der_h)).expect("regular");
             let eps = 1e-7;
             let mut gp = vec![Vector3::zeros(); n1];
             let mut gm = vec![Vector3::zeros(); n1];
@@ -524,10 +453,10 @@ mod tests {
                     );
                     let mut dp =
                         Derivatives { grad: &mut gp, clamp_tangent_grad: Vector3::zeros(), hessian: None };
-                    evaluate(&ctx, &xp, Some(&mut dp)).expect("regular");
+                    evaluate(&ctx_h, &xp, Some(&mut dp)).expect("regular");
                     let mut dm =
                         Derivatives { grad: &mut gm, clamp_tangent_grad: Vector3::zeros(), hessian: None };
-                    evaluate(&ctx, &xm, Some(&mut dm)).expect("regular");
+                    evaluate(&ctx_h, &xm, Some(&mut dm)).expect("regular");
                     for r in 0..n1 {
                         for kk in 0..3 {
                             let fd = (gp[r][kk] - gm[r][kk]) / (2.0 * eps);

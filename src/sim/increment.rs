@@ -2,10 +2,11 @@
 //! its lagging rounds, and Newton's method on it.
 //!
 //! The potential of an increment is elastic + gravity + end force +
-//! contact + friction ([`super::energy`], [`super::contacts`]). Within one
-//! Newton solve it is a fixed function of the node positions: the contact
-//! distances are exact, the friction's normal forces, tangent planes and
-//! anchors and the rest-curvature binormals are lagged. Newton with a
+//! contact + friction ([`super::energy`], [`super::natural`],
+//! [`super::contacts`]). Within one Newton solve it is a fixed function of
+//! the node positions: the contact distances are exact, the natural
+//! curvature's transported frame is differentiated exactly, and only the
+//! friction's normal forces, tangent planes and anchors are lagged. Newton with a
 //! backtracking line search on that one function is a descent method and
 //! cannot cycle. After it converges, the lagged quantities are updated from
 //! the solution and it is solved again (warm, usually in one or two
@@ -20,8 +21,9 @@
 use nalgebra::{Isometry3, Vector3, Vector6};
 
 use super::banded::BandedMatrix;
-use super::contacts::{Pairs, LIST_MARGIN};
-use super::energy::{evaluate, rest_binormals, Context, Derivatives, Energies};
+use super::contacts::{ContactMemory, Pairs, LIST_MARGIN};
+use super::energy::{evaluate, Context, Derivatives, Energies};
+use super::natural::RestFrame;
 use super::model::RodModel;
 use super::solver::{StepOptions, StepStatus, Wrench};
 use super::state::{LastStep, RodState, Workspace};
@@ -36,6 +38,18 @@ pub(crate) struct Frames {
 }
 
 impl Frames {
+    /// The energy's context at this pose, the natural curvature's frame
+    /// `rest` (see [`super::natural`]).
+    pub fn context<'a>(&self, model: &'a RodModel, rest: &'a RestFrame) -> Context<'a> {
+        Context { model, tangent: self.tangent, rest }
+    }
+
+    /// The natural curvature's binormals carried from this pose's clamp
+    /// along the shape `x`; None for a zero-length edge.
+    pub fn rest_frame(&self, model: &RodModel, x: &[Vector3<f64>]) -> Option<RestFrame> {
+        RestFrame::new(model, x, &self.tangent, &self.d1, &self.d2)
+    }
+
     pub fn new(model: &RodModel, pose: &Isometry3<f64>) -> Self {
         let r = pose.rotation;
         Frames {
@@ -51,6 +65,8 @@ impl Frames {
 /// `ws.contacts`, `ws.memory`) without touching the state.
 pub(crate) struct Increment {
     pub status: StepStatus,
+    /// Accepted with the friction lagging not agreed (see [`solve_increment`]).
+    pub unsettled: bool,
     pub iterations: usize,
     pub residual: f64,
     /// A contact was made or lost or started to slip.
@@ -58,6 +74,21 @@ pub(crate) struct Increment {
     pub wrench: Wrench,
     pub energies: Energies,
     pub max_penetration: f64,
+}
+
+impl Increment {
+    fn failed(status: StepStatus) -> Self {
+        Increment {
+            status,
+            unsettled: false,
+            iterations: 0,
+            residual: f64::INFINITY,
+            event: false,
+            wrench: Wrench::default(),
+            energies: Energies::default(),
+            max_penetration: 0.0,
+        }
+    }
 }
 
 /// When the gripper's motion to `pose` is the last increment's scaled by
@@ -109,7 +140,6 @@ pub(crate) fn solve_increment<E: Environment + ?Sized>(
     let g = model.grip_node;
     let frames = Frames::new(model, pose);
     ws.x_start.copy_from_slice(&state.nodes);
-    let curved = model.dlo.rest_curvature != [0.0, 0.0];
 
     // The predictor Newton starts from: the nodes where they were with the
     // grip point moved to the new pose, so that the first Newton step is the
@@ -128,60 +158,43 @@ pub(crate) fn solve_increment<E: Environment + ?Sized>(
         }
     }
     ws.x[g] = frames.grip;
-    let mut clamp_kb = rest_binormals(model, &ws.x, &frames.tangent, &frames.d1, &frames.d2, &mut ws.rest_kb);
+    // The natural curvature's frame, lagged once per increment: carried
+    // from the new clamp along the last equilibrium's shape.
+    match frames.rest_frame(model, &ws.x_start) {
+        Some(r) => ws.rest = r,
+        None => return Increment::failed(StepStatus::NonFinite),
+    }
     // A fresh list from the last equilibrium's memory: nothing of an
     // attempt at this increment that was given up (halved) carries over.
-    ws.pairs.list.clear();
+    ws.pairs.clear();
     ws.pairs.build(env, model, &state.memory, &ws.x, &ws.x_start);
-    ws.pairs.default_stiffness(model.contact_stiffness);
 
     let tol = opts.tolerance * model.force_scale;
     let mut iterations = 0;
     let mut settled = false;
     let mut result = NewtonResult::failed(StepStatus::IterationLimit, 0);
     for round in 0..=rounds {
-        result = newton(env, model, &frames, clamp_kb, ws, tol, budget.saturating_sub(iterations));
+        result = newton(env, model, &frames, ws, tol, budget.saturating_sub(iterations));
         iterations += result.iterations;
-        if std::env::var_os("DLONET_TRACE").is_some() {
-            eprintln!("  round {round}: {:?} it={} res={:.2e} pairs={}", result.status, result.iterations, result.residual, ws.pairs.list.len());
-        }
         if result.status != StepStatus::Converged {
             break;
         }
-        let mut changed =
-            ws.pairs.update_lag(env, model, &ws.x, &ws.x_start, tol, round > 0, attempt == Attempt::Snap);
-        if curved {
-            // The rest binormals follow the frame carried along the cable:
-            // lagged like friction, and agreed on the same way.
-            std::mem::swap(&mut ws.rest_kb, &mut ws.rest_kb_old);
-            clamp_kb = rest_binormals(model, &ws.x, &frames.tangent, &frames.d1, &frames.d2, &mut ws.rest_kb);
-            // Agreed when every binormal has turned by less than 1e-3 of the
-            // natural curvature's own size (its bending plane resolved to a
-            // milliradian), or moves the nodes by less than the tolerance.
-            let ei = model.dlo.bending_stiffness;
-            let size = ws.rest_kb.iter().map(|v| v.norm()).fold(0.0, f64::max);
-            let moved = ws
-                .rest_kb
-                .iter()
-                .zip(&ws.rest_kb_old)
-                .enumerate()
-                .filter(|(i, (a, b))| (*a - *b).norm() > 1e-3 * size && {
-                    let l = model.rest_lengths[(*i).min(model.segments() - 1)];
-                    (*a - *b).norm() * ei / (l * l) > tol
-                })
-                .count();
-            if std::env::var_os("DLONET_TRACE").is_some() {
-                eprintln!("    lag: friction changed {changed}, rest binormals moved {moved}");
-            }
-            changed |= moved > 0;
-        }
+        let changed = ws.pairs.update_lag(env, model, &ws.x, &ws.x_start, round > 0, attempt == Attempt::Snap);
         if !changed {
             settled = true;
             break;
         }
     }
-    if result.status == StepStatus::Converged && !settled {
-        // The lagged quantities never agreed: not an equilibrium we trust.
+    // The lagged friction never agreed. Following a motion, that is no
+    // equilibrium to trust: the increment is halved. In a snap's attempt at
+    // the smallest increment the state is kept and counted as unsettled: it
+    // is an equilibrium of the cable with friction limits that differ from
+    // its normal forces by the last round's change (measured at worst 1-8 %
+    // of one contact's Coulomb limit in the open-loop baseline, where the
+    // lagging swings because friction at a wedged end feeds its own normal
+    // force).
+    let unsettled = result.status == StepStatus::Converged && !settled;
+    if unsettled && attempt == Attempt::Follow {
         result.status = StepStatus::IterationLimit;
     }
 
@@ -193,6 +206,7 @@ pub(crate) fn solve_increment<E: Environment + ?Sized>(
     let wrench = Wrench { force: r.inverse() * -f_clamp, torque: r.inverse() * -tau_clamp };
     Increment {
         status: result.status,
+        unsettled,
         iterations,
         residual: result.residual,
         event,
@@ -291,15 +305,14 @@ fn newton<E: Environment + ?Sized>(
     env: &E,
     model: &RodModel,
     frames: &Frames,
-    clamp_kb: [Vector3<f64>; 2],
     ws: &mut Workspace,
     tol: f64,
     max_iter: usize,
 ) -> NewtonResult {
     let g = model.grip_node;
     let radius = model.dlo.radius;
-    let Workspace { x, x_start, x_trial, delta, grad, grad_trial, rhs, hessian, spare, rest_kb, pairs, .. } = ws;
-    let ctx = Context { model, tangent: frames.tangent, rest_kb, rest_kb_clamp: clamp_kb };
+    let Workspace { x, x_start, x_trial, delta, grad, grad_trial, rhs, hessian, spare, pairs, rest, .. } = ws;
+    let ctx = frames.context(model, rest);
     let mut it = 0;
     // The smallest stiffness the cable has: its bending over its length, N/m.
     let soft = model.dlo.bending_stiffness / model.dlo.length.powi(3);
@@ -310,14 +323,6 @@ fn newton<E: Environment + ?Sized>(
         };
         let clamp_tangent_grad = der.clamp_tangent_grad;
         let residual = max_free_force(grad, g);
-        if std::env::var_os("DLONET_TRACE2").is_some() && it == 0 {
-            let (imax, _) = grad.iter().enumerate().filter(|(i, _)| *i != g).fold((0, 0.0), |a, (i, v)| if v.norm() > a.1 { (i, v.norm()) } else { a });
-            eprintln!("      start: res at node {imax} of {}; grip {g}; energies {energies:?}", grad.len());
-            for p in pairs.list.iter() {
-                let geo = p.geometry(env, x);
-                eprintln!("        {:?} d {:.4e} k {:.3e} lam {:.3e} x0 {:?} start {:?} n {:?} surf {:?}", p.key, geo.distance - radius, p.stiffness, p.normal_force, x[0].as_slice(), x_start[0].as_slice(), geo.normal.as_slice(), geo.surface.as_slice());
-            }
-        }
         let finish = move |status, iterations| NewtonResult {
             status,
             iterations,
@@ -329,14 +334,6 @@ fn newton<E: Environment + ?Sized>(
             return finish(StepStatus::NonFinite, it);
         }
         if residual <= tol {
-            if std::env::var_os("DLONET_SADDLE").is_some() {
-                for k in 0..3 {
-                    hessian.pin(3 * g + k);
-                }
-                if hessian.cholesky_in_place(1e-13).is_err() {
-                    eprintln!("SADDLE at convergence (it {it})");
-                }
-            }
             return finish(StepStatus::Converged, it);
         }
         if it >= max_iter {
@@ -426,16 +423,12 @@ fn newton<E: Environment + ?Sized>(
             // the limit of floating-point resolution.
             return finish(StepStatus::IterationLimit, it);
         }
-        if std::env::var_os("DLONET_TRACE2").is_some() {
-            eprintln!("      it {it}: res {residual:.3e} scale {scale:.3e} alpha {alpha:.3e} e0 {e0:.6e}");
-        }
         std::mem::swap(x, x_trial);
         if pairs.moved(x) > 0.5 * LIST_MARGIN {
             // Nodes have moved far enough that a surface not yet listed
             // might come within reach: list again (the potential is the
             // same function; only terms that were zero are added).
-            pairs.build(env, model, &[], x, x_start);
-            pairs.default_stiffness(model.contact_stiffness);
+            pairs.build(env, model, &ContactMemory::default(), x, x_start);
         }
     }
 }
@@ -464,9 +457,8 @@ fn factorize(h: &mut BandedMatrix, spare: &mut BandedMatrix, soft: f64) -> bool 
 }
 
 /// Elastic and gravitational energy of `state` at its own pose.
-pub(crate) fn state_energies(model: &RodModel, state: &RodState, ws: &mut Workspace) -> Energies {
+pub(crate) fn state_energies(model: &RodModel, state: &RodState) -> Energies {
     let frames = Frames::new(model, &state.pose);
-    let clamp = rest_binormals(model, &state.nodes, &frames.tangent, &frames.d1, &frames.d2, &mut ws.rest_kb);
-    let ctx = Context { model, tangent: frames.tangent, rest_kb: &ws.rest_kb, rest_kb_clamp: clamp };
-    evaluate(&ctx, &state.nodes, None).unwrap_or_default()
+    let Some(rest) = frames.rest_frame(model, &state.nodes) else { return Energies::default() };
+    evaluate(&frames.context(model, &rest), &state.nodes, None).unwrap_or_default()
 }

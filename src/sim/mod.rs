@@ -30,6 +30,7 @@ pub(crate) mod energy;
 pub mod env;
 pub(crate) mod increment;
 pub mod model;
+pub(crate) mod natural;
 pub mod solver;
 pub mod state;
 

@@ -147,6 +147,11 @@ pub struct StepReport {
     /// Elastic and gravitational energy the snap-throughs released (the
     /// drop from the state before each to the state after), J.
     pub snap_energy: f64,
+    /// Increments accepted at the smallest size with the friction's lagged
+    /// normal forces not agreeing with the solution's (to 1 % of a contact's
+    /// Coulomb limit): the cable is in equilibrium with friction off by the
+    /// last round's change.
+    pub unsettled: usize,
 }
 
 /// Moves the gripper from `state.pose` to `target` and brings the cable to
@@ -220,6 +225,7 @@ pub fn step<E: Environment + ?Sized>(
         max_strain: 0.0,
         snaps: 0,
         snap_energy: 0.0,
+        unsettled: 0,
     };
     let mut last: Option<Increment> = None;
     loop {
@@ -232,18 +238,13 @@ pub fn step<E: Environment + ?Sized>(
         }
         let mut inc = solve_increment(env, model, state, ws, &pose, opts, Attempt::Follow);
         report.iterations += inc.iterations;
-        if std::env::var_os("DLONET_TRACE").is_some() {
-            eprintln!("inc h={h_try:.4} status={:?} it={} res={:.2e} event={} pen={:.2e} grip={:.4?} maxN={:.3} tip={:.4?}", inc.status, inc.iterations, inc.residual, inc.event, inc.max_penetration, pose.translation.vector.as_slice(), ws.contacts.iter().map(|c| c.normal_force).fold(0.0, f64::max), ws.x[ws.x.len()-1].as_slice());
-        }
         // Converged, but far from the path: a jump to a distant equilibrium.
         let far = inc.status == StepStatus::Converged
             && moving
             && state.at_rest
             && jumped(state, ws, &pose, opts.max_node_jump);
-        let smallest = h_try <= min_fail * (1.0 + 1e-9);
-        if std::env::var_os("DLONET_TRACE").is_some() && far {
-            eprintln!("  jumped");
-        }
+        // A static solve is not made easier by halving a motion it lacks.
+        let smallest = h_try <= min_fail * (1.0 + 1e-9) || !moving;
         if (inc.status != StepStatus::Converged || far) && !smallest {
             h = h_try / 2.0;
             continue;
@@ -268,13 +269,14 @@ pub fn step<E: Environment + ?Sized>(
             continue;
         }
         if snapped && state.at_rest {
-            let before = state_energies(model, state, ws);
+            let before = state_energies(model, state);
             let after = inc.energies;
             let released = (before.bending + before.stretching + before.gravity)
                 - (after.bending + after.stretching + after.gravity);
             report.snap_energy += released.max(0.0);
         }
         report.snaps += usize::from(snapped);
+        report.unsettled += usize::from(inc.unsettled);
         commit(state, ws, &pose);
         if snapped {
             // A jump is no path to extrapolate.
@@ -291,9 +293,6 @@ pub fn step<E: Environment + ?Sized>(
         }
         h = (h * 2.0).min(base);
     }
-    if std::env::var_os("DLONET_STEPS").is_some() {
-        eprintln!("STEP it={} incs={} snaps={} status={:?}", report.iterations, report.increments, report.snaps, report.status);
-    }
     report.fraction = done;
     report.nodes = state.nodes.clone();
     report.contacts = state.contacts.clone();
@@ -305,7 +304,7 @@ pub fn step<E: Environment + ?Sized>(
         report.elastic_energy = inc.energies.bending + inc.energies.stretching;
         report.gravitational_energy = inc.energies.gravity;
     } else {
-        let e = state_energies(model, state, ws);
+        let e = state_energies(model, state);
         report.elastic_energy = e.bending + e.stretching;
         report.gravitational_energy = e.gravity;
     }

@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::banded::BandedMatrix;
-use super::contacts::{PairMemory, Pairs};
+use super::contacts::{ContactMemory, Pairs};
 use super::model::{RodModel, SimError};
 use super::{step, Environment, FreeSpace, StepOptions, StepReport};
 
@@ -70,7 +70,7 @@ pub struct RodState {
     /// Contacts at the last equilibrium.
     pub contacts: Vec<Contact>,
     /// The friction memory of those contacts.
-    pub(crate) memory: Vec<PairMemory>,
+    pub(crate) memory: ContactMemory,
     /// How the last accepted increment moved the gripper and the nodes:
     /// the secant predictor of the next one.
     pub(crate) last_step: Option<LastStep>,
@@ -105,7 +105,7 @@ impl RodState {
             nodes,
             pose: *pose,
             contacts: Vec::new(),
-            memory: Vec::new(),
+            memory: ContactMemory::default(),
             last_step: None,
             at_rest: false,
         })
@@ -179,10 +179,10 @@ pub struct Workspace {
     pub(crate) hessian: BandedMatrix,
     pub(crate) spare: BandedMatrix,
     pub(crate) contacts: Vec<Contact>,
-    pub(crate) memory: Vec<PairMemory>,
-    pub(crate) rest_kb: Vec<Vector3<f64>>,
-    pub(crate) rest_kb_old: Vec<Vector3<f64>>,
+    pub(crate) memory: ContactMemory,
     pub(crate) pairs: Pairs,
+    /// The natural curvature's frame of the increment being solved.
+    pub(crate) rest: super::natural::RestFrame,
 }
 
 impl Workspace {
@@ -199,8 +199,6 @@ impl Workspace {
             &mut self.delta,
             &mut self.grad,
             &mut self.grad_trial,
-            &mut self.rest_kb,
-            &mut self.rest_kb_old,
         ] {
             v.resize(nodes, Vector3::zeros());
         }
