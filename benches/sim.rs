@@ -119,6 +119,37 @@ fn contact_increment(c: &mut Criterion) {
     group.finish();
 }
 
+/// One Newton iteration of a contact increment, line search included: the
+/// slip-onset increment (V_S wedged in the corner E14, the gripper turning
+/// along -x: the friction turns at two contacts and the cable bends; about
+/// 16 iterations), its time divided by its Newton iterations.
+fn newton_iteration(c: &mut Criterion) {
+    let (scene, model, start) = paper_block();
+    let onset = in_corner(&scene, &model, &start, 0.0);
+    let mut target = onset.pose;
+    target.translation.vector.x -= 1e-3;
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let mut group = c.benchmark_group("newton_iteration");
+    group.bench_function("paper_block_contact_n50", |b| {
+        b.iter_custom(|steps| {
+            let mut newton = 0;
+            let mut elapsed = std::time::Duration::ZERO;
+            for _ in 0..steps {
+                let mut s = onset.clone();
+                let t = std::time::Instant::now();
+                let r = step(&scene, &model, &mut s, &mut ws, &target, &opts).expect("valid");
+                elapsed += t.elapsed();
+                assert_eq!(r.status, StepStatus::Converged);
+                newton += r.iterations;
+            }
+            // Criterion divides by `steps`: report the time per Newton iteration.
+            elapsed.mul_f64(steps as f64 / newton.max(1) as f64)
+        })
+    });
+    group.finish();
+}
+
 /// A 10 cm slide of V_S along E14 in -x from an established V_S/E14
 /// contact: 100 scripted 1 mm increments (the guarded move that would stop
 /// at a contact change is not written yet).
@@ -154,5 +185,5 @@ fn e14_slide(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, static_cantilever, contact_increment, e14_slide);
+criterion_group!(benches, static_cantilever, contact_increment, newton_iteration, e14_slide);
 criterion_main!(benches);

@@ -78,7 +78,9 @@ fn inside_a_box_the_shallowest_face_is_the_way_out() {
     assert!(s.contains_point(&Point3::new(0.0, 0.06, 0.04)));
     assert!(!s.contains_point(&Point3::new(0.0, 0.04, 0.04)));
     // 0.2 m above the floor, the wall's top 0.12 m below and 0.05 m aside.
-    assert!((s.distance(&Point3::new(0.0, 0.0, 0.2)) - (0.12f64.powi(2) + 0.05f64.powi(2)).sqrt()).abs() < 1e-12);
+    assert!(
+        (s.distance(&Point3::new(0.0, 0.0, 0.2)) - (0.12f64.powi(2) + 0.05f64.powi(2)).sqrt()).abs() < 1e-12
+    );
 }
 
 #[test]
@@ -100,7 +102,9 @@ fn convex_edges_near_a_segment() {
     s.edges_near(&Point3::new(0.0, 0.04, 0.085), &Point3::new(0.0, 0.06, 0.085), 0.006, &mut out);
     let top = out
         .iter()
-        .find(|e| e.piece == 1 && e.ends.iter().all(|p| (p.y - 0.05).abs() < 1e-12 && (p.z - 0.08).abs() < 1e-12))
+        .find(|e| {
+            e.piece == 1 && e.ends.iter().all(|p| (p.y - 0.05).abs() < 1e-12 && (p.z - 0.08).abs() < 1e-12)
+        })
         .expect("the wall's top front edge");
     assert!((top.ends[0].x + top.ends[1].x).abs() < 1e-12 && (top.ends[0].x - top.ends[1].x).abs() > 0.19);
     // Far above, nothing.
@@ -155,7 +159,10 @@ fn a_mesh_corner_shows_both_walls() {
     // Off the corner (0.02, 0.02, 0.02) by (1, 2, 2) mm: once, 3 mm.
     let out = near(&s, [0.021, 0.022, 0.022], 0.004);
     assert_eq!(out.len(), 1, "{out:?}");
-    assert!((out[0].1.distance - 0.003).abs() < 1e-7 && out[0].1.feature == SurfaceFeature::Vertex, "{out:?}");
+    assert!(
+        (out[0].1.distance - 0.003).abs() < 1e-7 && out[0].1.feature == SurfaceFeature::Vertex,
+        "{out:?}"
+    );
     // Inside the solid, 6 mm under the outer face y = -0.02 and 9 mm from
     // the hole: the outer face is the way out, the distance negative.
     let p = Point3::new(0.0, -0.014, 0.0);

@@ -83,7 +83,9 @@ fn cable_on_an_incline_sticks_below_the_friction_angle_and_slides_above() {
     // that the supported length is the same in the model and the
     // reference), and the gripper's 15 mm sphere stays clear of it.
     let edge = 2.5 * l / n as f64;
-    for ratio in [0.5f64, 0.85, 1.15, 1.3] {
+    // 0.99 and 1.01: the friction's smoothing and lagging move the
+    // threshold by less than 1 % of mu.
+    for ratio in [0.5f64, 0.85, 0.99, 1.01, 1.15, 1.3] {
         let theta = (ratio * mu).atan();
         let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), theta);
         let normal = rot * Vector3::z();
@@ -140,6 +142,11 @@ fn cable_on_an_incline_sticks_below_the_friction_angle_and_slides_above() {
             // of a radius (sliding moves it millimetres).
             assert!(d.norm() < 0.01 * r, "stick: tip moved {d:?}");
             assert_eq!((slipping, at_limit(&second)), (0, 0), "stick: contacts slip");
+        } else if ratio < 1.05 {
+            // Just past the friction angle the supported part slides (too
+            // little load for the elastica comparison to be meaningful).
+            assert!(slipping > 0 && at_limit(&second) >= 2 * n / 5, "{slipping} slipping at {ratio}");
+            assert!(down > 0.01 * r, "past the friction angle the cable slides: {down}");
         } else {
             let w_on = q * (theta.sin() - mu * theta.cos());
             let w_off = q * theta.sin();

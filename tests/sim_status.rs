@@ -8,8 +8,7 @@ use common::{Convex, HalfSpace, Solids};
 use dlonet::dlo::{CableEnd, Dlo, Grip};
 use dlonet::sim::{
     step, EdgeCandidate, Environment, FreeSpace, FrictionState, Proximity, RodModel, RodState, StepOptions,
-    StepStatus,
-    Workspace,
+    StepStatus, Workspace,
 };
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -123,7 +122,8 @@ fn iteration_limit_is_reported_and_the_state_kept() {
     // From straight the cable needs five Newton iterations to reach 1e-12
     // of its weight; one (four at the smallest increment, the retry's
     // budget) cannot.
-    let opts = StepOptions { max_iterations: 1, max_subdivisions: 0, tolerance: 1e-12, ..StepOptions::default() };
+    let opts =
+        StepOptions { max_iterations: 1, max_subdivisions: 0, tolerance: 1e-12, ..StepOptions::default() };
     let r = step(&FreeSpace, &m, &mut state, &mut ws, &pose, &opts).expect("valid");
     assert_eq!(r.status, StepStatus::IterationLimit);
     assert!(r.residual > opts.tolerance * m.force_scale);

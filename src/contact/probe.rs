@@ -307,8 +307,8 @@ fn arrive<'s>(scene: &Scene, s: &'s ProbeSettings, path: &Path) -> Result<Option
                 .par_iter()
                 .map(|&(da, ds)| {
                     let angle = psi + da * scale;
-                    let start = path.point - path.u * (hold.run_up + press_slide(hold, angle, turn))
-                        + path.side * ds;
+                    let start =
+                        path.point - path.u * (hold.run_up + press_slide(hold, angle, turn)) + path.side * ds;
                     run_arrival(scene, s, hold, path, &start, angle, turn)
                 })
                 .collect();
@@ -541,7 +541,9 @@ fn run_arrival(
     // gripper (its force passes the limit) or the reach is used up.
     let arrived = tip_state(&w);
     let unstable = |w: &World<&Scene>| {
-        classify(w.env, &w.model, &w.state).end_state(end).is_some_and(|st| st.stability() != Stability::Stable)
+        classify(w.env, &w.model, &w.state)
+            .end_state(end)
+            .is_some_and(|st| st.stability() != Stability::Stable)
     };
     let mut on = hold.run_on;
     while on < reach && unstable(&w) && tip_state(&w) == arrived {

@@ -110,12 +110,23 @@ struct TriangleVoronoi {
 
 #[derive(Clone, Debug)]
 enum Shape {
-    Box { center: Vector3<f64>, axes: Matrix3<f64>, half: Vector3<f64> },
-    Hull { faces: Vec<HullFace> },
+    Box {
+        center: Vector3<f64>,
+        axes: Matrix3<f64>,
+        half: Vector3<f64>,
+    },
+    Hull {
+        faces: Vec<HullFace>,
+    },
     /// A triangle of the closed mesh `meshes[mesh]`, with what it needs to
     /// answer only in its own part of the mesh's Voronoi regions (see
     /// [`Collision::surface_point`]).
-    Triangle { v: [Vector3<f64>; 3], normal: Vector3<f64>, mesh: usize, voronoi: Box<TriangleVoronoi> },
+    Triangle {
+        v: [Vector3<f64>; 3],
+        normal: Vector3<f64>,
+        mesh: usize,
+        voronoi: Box<TriangleVoronoi>,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -237,7 +248,8 @@ impl Piece {
                         edge: Vector3::zeros(),
                     };
                 }
-                let mut best = (f64::INFINITY, *p, SurfaceFeature::Face, Vector3::zeros(), faces[i_max].normal);
+                let mut best =
+                    (f64::INFINITY, *p, SurfaceFeature::Face, Vector3::zeros(), faces[i_max].normal);
                 for f in faces.iter().filter(|f| f.normal.dot(p) - f.offset > 0.0) {
                     let (q, feature, edge, _) = closest_on_polygon(p, &f.normal, &f.polygon);
                     let d2 = (p - q).norm_squared();
@@ -247,7 +259,8 @@ impl Piece {
                 }
                 let (d2, q, feature, edge, face_normal) = best;
                 let d = d2.sqrt();
-                let normal = if d > 0.0 && feature != SurfaceFeature::Face { (p - q) / d } else { face_normal };
+                let normal =
+                    if d > 0.0 && feature != SurfaceFeature::Face { (p - q) / d } else { face_normal };
                 SurfacePoint { distance: d, point: Point3::from(q), normal, feature, edge }
             }
             Shape::Triangle { v, normal, .. } => {
@@ -387,7 +400,12 @@ impl Collision {
                         }
                     }
                     let (lo, hi) = bounds((0..8).map(corner));
-                    pieces.push(Piece { lo, hi, shape: Shape::Box { center, axes, half: *half_extents }, edges });
+                    pieces.push(Piece {
+                        lo,
+                        hi,
+                        shape: Shape::Box { center, axes, half: *half_extents },
+                        edges,
+                    });
                 }
                 SolidShape::Convex => {
                     let faces: Vec<HullFace> = s
@@ -400,7 +418,10 @@ impl Collision {
                         })
                         .collect();
                     if faces.len() < 4 {
-                        return Err(format!("solid {} ({}): a convex solid needs at least 4 faces", si, s.name));
+                        return Err(format!(
+                            "solid {} ({}): a convex solid needs at least 4 faces",
+                            si, s.name
+                        ));
                     }
                     let idx: Vec<Vec<usize>> = s.polygons.iter().map(|p| p.vertices.clone()).collect();
                     let edges = polygon_edges(&idx).into_iter().map(|(a, b)| [verts[a], verts[b]]).collect();
@@ -417,17 +438,22 @@ impl Collision {
                     for (ti, t) in tris.iter().enumerate() {
                         let normal = s.polygons[ti].normal;
                         let mut edges = Vec::new();
-                        let mut voronoi =
-                            TriangleVoronoi { neighbour: [0; 3], owns_edge: [false; 3], fan: Default::default() };
+                        let mut voronoi = TriangleVoronoi {
+                            neighbour: [0; 3],
+                            owns_edge: [false; 3],
+                            fan: Default::default(),
+                        };
                         for k in 0..3 {
                             let (a, b) = (t[k], t[(k + 1) % 3]);
-                            let other = across(a, b)
-                                .ok_or_else(|| format!("solid {} ({}): mesh not closed at an edge", si, s.name))?;
+                            let other = across(a, b).ok_or_else(|| {
+                                format!("solid {} ({}): mesh not closed at an edge", si, s.name)
+                            })?;
                             voronoi.neighbour[k] = first + other;
                             // Convex when the neighbour's far vertex lies below
                             // this triangle's plane; one triangle answers for it.
                             let far = tris[other].iter().find(|&&w| w != a && w != b).copied().unwrap_or(a);
-                            let convex = normal.dot(&(verts[far] - verts[a])) < -1e-9 * (verts[b] - verts[a]).norm();
+                            let convex =
+                                normal.dot(&(verts[far] - verts[a])) < -1e-9 * (verts[b] - verts[a]).norm();
                             if convex && a < b {
                                 voronoi.owns_edge[k] = true;
                                 edges.push([verts[a], verts[b]]);
@@ -441,11 +467,13 @@ impl Collision {
                         }
                         let v = [verts[t[0]], verts[t[1]], verts[t[2]]];
                         let (lo, hi) = bounds(v.iter().cloned());
-                        let shape = Shape::Triangle { v, normal, mesh: meshes.len(), voronoi: Box::new(voronoi) };
+                        let shape =
+                            Shape::Triangle { v, normal, mesh: meshes.len(), voronoi: Box::new(voronoi) };
                         pieces.push(Piece { lo, hi, shape, edges });
                     }
                     let pts: Vec<PVec> = s.vertices.iter().map(pv).collect();
-                    let idx: Vec<[u32; 3]> = tris.iter().map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect();
+                    let idx: Vec<[u32; 3]> =
+                        tris.iter().map(|t| [t[0] as u32, t[1] as u32, t[2] as u32]).collect();
                     let mesh = TriMesh::with_flags(pts, idx, TriMeshFlags::ORIENTED)
                         .map_err(|e| format!("solid {} ({}): {e:?}", si, s.name))?;
                     let (lo, hi) = bounds(verts.iter().cloned());
@@ -481,7 +509,9 @@ impl Collision {
         let answers = match feature {
             SurfaceFeature::Face => true,
             SurfaceFeature::Edge => {
-                voronoi.owns_edge[k] && self.pieces[voronoi.neighbour[k]].point_query(&p.coords).feature != SurfaceFeature::Face
+                voronoi.owns_edge[k]
+                    && self.pieces[voronoi.neighbour[k]].point_query(&p.coords).feature
+                        != SurfaceFeature::Face
             }
             SurfaceFeature::Vertex => {
                 !voronoi.fan[k].is_empty()
@@ -511,7 +541,12 @@ impl Collision {
 
     /// Calls `f(piece, answer)` for every piece whose surface lies within
     /// `max_dist` (m) of `p`.
-    pub(crate) fn surfaces_near(&self, p: &Point3<f64>, max_dist: f64, mut f: impl FnMut(usize, SurfacePoint)) {
+    pub(crate) fn surfaces_near(
+        &self,
+        p: &Point3<f64>,
+        max_dist: f64,
+        mut f: impl FnMut(usize, SurfacePoint),
+    ) {
         for (i, pc) in self.pieces.iter().enumerate() {
             if pc.box_distance(&p.coords) > max_dist {
                 continue;
@@ -549,9 +584,19 @@ impl Collision {
     /// Whether `p` is inside (or on) a solid.
     pub(crate) fn contains(&self, p: &Point3<f64>) -> bool {
         let c = p.coords;
-        let inside_box = |lo: &Vector3<f64>, hi: &Vector3<f64>| (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]);
+        let inside_box =
+            |lo: &Vector3<f64>, hi: &Vector3<f64>| (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k]);
         self.pieces.iter().any(|pc| inside_box(&pc.lo, &pc.hi) && pc.plane_contains(&c))
-            || self.meshes.iter().any(|m| inside_box(&m.lo, &m.hi) && m.mesh.contains_point(&Pose::IDENTITY, pv(p)))
+            || self
+                .meshes
+                .iter()
+                .any(|m| inside_box(&m.lo, &m.hi) && m.mesh.contains_point(&Pose::IDENTITY, pv(p)))
+    }
+
+    /// The distance from `p` to the nearest piece's bounding box, m: a lower
+    /// bound on the distance to the environment.
+    pub(crate) fn box_clearance(&self, p: &Point3<f64>) -> f64 {
+        self.pieces.iter().map(|pc| pc.box_distance(&p.coords)).fold(f64::INFINITY, f64::min)
     }
 
     /// Signed distance from `p` to the environment, m (negative inside).

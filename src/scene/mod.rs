@@ -895,6 +895,12 @@ impl Scene {
         self.collision.distance(p)
     }
 
+    /// A lower bound on the distance from `p` to the environment, m: the
+    /// distance to the nearest piece's bounding box (cheap).
+    pub fn clearance_bound(&self, p: &Point3<f64>) -> f64 {
+        self.collision.box_clearance(p)
+    }
+
     /// The scene's name.
     pub fn name(&self) -> &str {
         &self.name

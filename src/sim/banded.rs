@@ -1,18 +1,24 @@
-//! A symmetric banded matrix on a flat array and its in-place Cholesky solve.
+//! The rod's Hessian as a symmetric block-banded matrix of 3x3 blocks and
+//! its Cholesky solve.
 //!
-//! The rod's Hessian couples node i with nodes i-2..i+2 (bending spans three
-//! nodes), so with 3 degrees of freedom per node the scalar half-bandwidth is
-//! 3 * 2 + 2 = 8. Factorisation costs O(N p^2), the solve O(N p).
+//! Bending couples node i with nodes i-2..i+2, so with 3 degrees of freedom
+//! per node the matrix is block-pentadiagonal: per block row a diagonal
+//! block and the two blocks to its left. Storing and factorising it by
+//! blocks (fixed-size 3x3 arithmetic, no index bookkeeping per entry) costs
+//! O(N) with a small constant: about 10 3x3 products per node.
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 
-/// Symmetric positive-definite matrix stored by its lower band: entry (i, j)
-/// with 0 <= i - j <= `half_bandwidth` lives at `data[i * (p + 1) + (i - j)]`.
+/// Symmetric matrix of n x n blocks of 3x3, zero beyond the second block
+/// off the diagonal. Block row i keeps its diagonal block (full, symmetric)
+/// and the blocks (i, i-1) and (i, i-2); the upper half is their transpose.
+/// After [`cholesky_in_place`](Self::cholesky_in_place) the same storage
+/// holds the lower block factor L (diagonal blocks lower triangular).
 #[derive(Clone, Debug, Default)]
 pub struct BandedMatrix {
-    dim: usize,
-    p: usize,
-    data: Vec<f64>,
+    diag: Vec<Matrix3<f64>>,
+    sub1: Vec<Matrix3<f64>>,
+    sub2: Vec<Matrix3<f64>>,
 }
 
 /// The factorisation met a pivot that is not positive: the matrix is not
@@ -23,145 +29,240 @@ pub struct NotPositiveDefinite {
     pub row: usize,
 }
 
+/// The lower Cholesky factor of a symmetric 3x3 block, or the row of the
+/// first pivot that is not positive beyond `rel_eps` times its original
+/// diagonal entry `orig`.
+fn chol3(a: &Matrix3<f64>, orig: &Vector3<f64>, rel_eps: f64) -> Result<Matrix3<f64>, usize> {
+    let mut l = Matrix3::zeros();
+    for i in 0..3 {
+        for j in 0..=i {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[(i, k)] * l[(j, k)];
+            }
+            if i == j {
+                if !(s > rel_eps * orig[i].abs()) || !s.is_finite() {
+                    return Err(i);
+                }
+                l[(i, i)] = s.sqrt();
+            } else {
+                l[(i, j)] = s / l[(j, j)];
+            }
+        }
+    }
+    Ok(l)
+}
+
+/// X L^{-T} for lower triangular L: solves X L^T = Y row by row.
+fn right_solve_lt(y: &Matrix3<f64>, l: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut x = Matrix3::zeros();
+    for r in 0..3 {
+        for c in 0..3 {
+            let mut s = y[(r, c)];
+            for k in 0..c {
+                s -= x[(r, k)] * l[(c, k)];
+            }
+            x[(r, c)] = s / l[(c, c)];
+        }
+    }
+    x
+}
+
+/// L^{-1} b for lower triangular L.
+fn forward3(l: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let x0 = b[0] / l[(0, 0)];
+    let x1 = (b[1] - l[(1, 0)] * x0) / l[(1, 1)];
+    let x2 = (b[2] - l[(2, 0)] * x0 - l[(2, 1)] * x1) / l[(2, 2)];
+    Vector3::new(x0, x1, x2)
+}
+
+/// L^{-T} b for lower triangular L.
+fn backward3(l: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let x2 = b[2] / l[(2, 2)];
+    let x1 = (b[1] - l[(2, 1)] * x2) / l[(1, 1)];
+    let x0 = (b[0] - l[(1, 0)] * x1 - l[(2, 0)] * x2) / l[(0, 0)];
+    Vector3::new(x0, x1, x2)
+}
+
 impl BandedMatrix {
-    /// Resizes to `dim` x `dim` with half-bandwidth `p` and zeroes every entry;
-    /// reuses the allocation when it is large enough.
-    pub fn reset(&mut self, dim: usize, p: usize) {
-        self.dim = dim;
-        self.p = p;
-        self.data.clear();
-        self.data.resize(dim * (p + 1), 0.0);
+    /// Resizes to `dim` x `dim` (a multiple of 3: blocks of one node) and
+    /// zeroes every entry; reuses the allocation. `half_bandwidth` must be
+    /// the 8 of block-pentadiagonal 3x3 blocks (3 * 2 + 2).
+    pub fn reset(&mut self, dim: usize, half_bandwidth: usize) {
+        assert!(dim % 3 == 0 && half_bandwidth == 8, "3x3 blocks, two off the diagonal");
+        let n = dim / 3;
+        for v in [&mut self.diag, &mut self.sub1, &mut self.sub2] {
+            v.clear();
+            v.resize(n, Matrix3::zeros());
+        }
     }
 
     /// Dimension N of the matrix.
     pub fn dim(&self) -> usize {
-        self.dim
+        3 * self.diag.len()
     }
 
-    /// Half-bandwidth p.
+    /// Half-bandwidth in scalar entries.
     pub fn half_bandwidth(&self) -> usize {
-        self.p
-    }
-
-    #[inline]
-    fn idx(&self, i: usize, j: usize) -> usize {
-        debug_assert!(i >= j && i - j <= self.p && i < self.dim);
-        i * (self.p + 1) + (i - j)
+        8
     }
 
     /// Entry (i, j) of the symmetric matrix (zero outside the band).
     pub fn get(&self, i: usize, j: usize) -> f64 {
         let (i, j) = if i >= j { (i, j) } else { (j, i) };
-        if i - j > self.p {
-            0.0
-        } else {
-            self.data[self.idx(i, j)]
+        let (bi, bj) = (i / 3, j / 3);
+        match bi - bj {
+            0 => self.diag[bi][(i % 3, j % 3)],
+            1 => self.sub1[bi][(i % 3, j % 3)],
+            2 => self.sub2[bi][(i % 3, j % 3)],
+            _ => 0.0,
         }
     }
 
-    /// Adds `v` to entry (i, j) with i >= j.
-    #[inline]
+    /// Adds `v` to entry (i, j) (and (j, i)) of the symmetric matrix, i >= j.
     pub fn add_lower(&mut self, i: usize, j: usize, v: f64) {
-        let k = self.idx(i, j);
-        self.data[k] += v;
+        let (bi, bj) = (i / 3, j / 3);
+        let (ri, rj) = (i % 3, j % 3);
+        match bi - bj {
+            0 => {
+                self.diag[bi][(ri, rj)] += v;
+                if ri != rj {
+                    self.diag[bi][(rj, ri)] += v;
+                }
+            }
+            1 => self.sub1[bi][(ri, rj)] += v,
+            2 => self.sub2[bi][(ri, rj)] += v,
+            _ => panic!("entry ({i}, {j}) outside the band"),
+        }
     }
 
     /// Adds the 3x3 block `b` at block position (bi, bj) of the symmetric
     /// matrix, i.e. b to A[bi, bj] and b^T to A[bj, bi]. For bi == bj the
-    /// block must be symmetric and only its lower half is used.
+    /// block must be symmetric.
     pub fn add_block(&mut self, bi: usize, bj: usize, b: &Matrix3<f64>) {
         if bi == bj {
-            for r in 0..3 {
-                for c in 0..=r {
-                    self.add_lower(3 * bi + r, 3 * bi + c, b[(r, c)]);
-                }
-            }
+            self.diag[bi] += b;
         } else if bi > bj {
-            for r in 0..3 {
-                for c in 0..3 {
-                    self.add_lower(3 * bi + r, 3 * bj + c, b[(r, c)]);
-                }
+            match bi - bj {
+                1 => self.sub1[bi] += b,
+                2 => self.sub2[bi] += b,
+                _ => panic!("block ({bi}, {bj}) outside the band"),
             }
         } else {
-            for r in 0..3 {
-                for c in 0..3 {
-                    self.add_lower(3 * bj + c, 3 * bi + r, b[(r, c)]);
-                }
+            match bj - bi {
+                1 => self.sub1[bj] += b.transpose(),
+                2 => self.sub2[bj] += b.transpose(),
+                _ => panic!("block ({bi}, {bj}) outside the band"),
             }
         }
+    }
+
+    /// Adds the Hessian of a term of the two edge vectors a = x_i - x_{i-1}
+    /// and b = x_{i+1} - x_i (blocks d2E/da2, d2E/da db, d2E/db2) to the
+    /// node blocks of i-1, i, i+1.
+    pub fn add_edge_pair(&mut self, i: usize, haa: &Matrix3<f64>, hab: &Matrix3<f64>, hbb: &Matrix3<f64>) {
+        let hba = hab.transpose();
+        self.diag[i - 1] += haa;
+        self.sub1[i] += hba - haa;
+        self.sub2[i + 1] -= hba;
+        self.diag[i] += haa - hab - hba + hbb;
+        self.sub1[i + 1] += hba - hbb;
+        self.diag[i + 1] += hbb;
+    }
+
+    /// Adds the Hessian `h` of a term of one edge vector e = x_{j+1} - x_j
+    /// to the node blocks of j and j + 1.
+    pub fn add_edge(&mut self, j: usize, h: &Matrix3<f64>) {
+        self.diag[j] += h;
+        self.diag[j + 1] += h;
+        self.sub1[j + 1] -= h;
     }
 
     /// Replaces row and column `i` by those of the identity (pins a degree
     /// of freedom).
     pub fn pin(&mut self, i: usize) {
-        let lo = i.saturating_sub(self.p);
-        for j in lo..i {
-            let k = self.idx(i, j);
-            self.data[k] = 0.0;
+        let (b, r) = (i / 3, i % 3);
+        let n = self.diag.len();
+        for c in 0..3 {
+            self.diag[b][(r, c)] = 0.0;
+            self.diag[b][(c, r)] = 0.0;
+            self.sub1[b][(r, c)] = 0.0;
+            self.sub2[b][(r, c)] = 0.0;
+            if b + 1 < n {
+                self.sub1[b + 1][(c, r)] = 0.0;
+            }
+            if b + 2 < n {
+                self.sub2[b + 2][(c, r)] = 0.0;
+            }
         }
-        let hi = (i + self.p).min(self.dim - 1);
-        for r in (i + 1)..=hi {
-            let k = self.idx(r, i);
-            self.data[k] = 0.0;
-        }
-        let k = self.idx(i, i);
-        self.data[k] = 1.0;
+        self.diag[b][(r, r)] = 1.0;
     }
 
     /// Adds `shift` to every diagonal entry (A + shift I).
     pub fn add_identity(&mut self, shift: f64) {
-        for i in 0..self.dim {
-            let k = self.idx(i, i);
-            self.data[k] += shift;
+        for d in &mut self.diag {
+            for k in 0..3 {
+                d[(k, k)] += shift;
+            }
         }
     }
 
-    /// Copies `other` into `self` (same shape afterwards), reusing storage.
+    /// Copies `other` into `self`, reusing storage.
     pub fn copy_from(&mut self, other: &BandedMatrix) {
-        self.dim = other.dim;
-        self.p = other.p;
-        self.data.clear();
-        self.data.extend_from_slice(&other.data);
+        self.diag.clone_from(&other.diag);
+        self.sub1.clone_from(&other.sub1);
+        self.sub2.clone_from(&other.sub2);
     }
 
     /// Matrix-vector product y = A x (for tests and residual checks).
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
-        for (i, yi) in y.iter_mut().enumerate().take(self.dim) {
-            let lo = i.saturating_sub(self.p);
-            let hi = (i + self.p).min(self.dim - 1);
-            let mut s = 0.0;
-            for (j, xj) in x.iter().enumerate().take(hi + 1).skip(lo) {
-                s += self.get(i, j) * xj;
+        let n = self.diag.len();
+        let v = |k: usize| Vector3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
+        for i in 0..n {
+            let mut s = self.diag[i] * v(i);
+            if i >= 1 {
+                s += self.sub1[i] * v(i - 1);
             }
-            *yi = s;
+            if i >= 2 {
+                s += self.sub2[i] * v(i - 2);
+            }
+            if i + 1 < n {
+                s += self.sub1[i + 1].tr_mul(&v(i + 1));
+            }
+            if i + 2 < n {
+                s += self.sub2[i + 2].tr_mul(&v(i + 2));
+            }
+            y[3 * i..3 * i + 3].copy_from_slice(s.as_slice());
         }
     }
 
-    /// Overwrites the lower band with the Cholesky factor L (A = L L^T).
+    /// Overwrites the storage with the block Cholesky factor L (A = L L^T).
     /// Fails, leaving the contents unspecified, on a pivot that is not
     /// positive beyond `rel_eps` times the original diagonal entry.
     pub fn cholesky_in_place(&mut self, rel_eps: f64) -> Result<(), NotPositiveDefinite> {
-        let p = self.p;
-        let w = p + 1;
-        for i in 0..self.dim {
-            let lo = i.saturating_sub(p);
-            for j in lo..=i {
-                // L(i,k) L(j,k) over the columns k both rows have in the band.
-                let k_lo = lo.max(j.saturating_sub(p));
-                let mut s = self.data[i * w + (i - j)];
-                for k in k_lo..j {
-                    s -= self.data[i * w + (i - k)] * self.data[j * w + (j - k)];
-                }
-                if i == j {
-                    let orig = self.data[i * w];
-                    if !(s > rel_eps * orig.abs()) || !s.is_finite() {
-                        return Err(NotPositiveDefinite { row: i });
-                    }
-                    self.data[i * w] = s.sqrt();
-                } else {
-                    self.data[i * w + (i - j)] = s / self.data[j * w];
-                }
+        let n = self.diag.len();
+        for i in 0..n {
+            // L(i,i-2) = A(i,i-2) L(i-2,i-2)^-T
+            if i >= 2 {
+                self.sub2[i] = right_solve_lt(&self.sub2[i], &self.diag[i - 2]);
             }
+            // L(i,i-1) = (A(i,i-1) - L(i,i-2) L(i-1,i-2)^T) L(i-1,i-1)^-T
+            if i >= 1 {
+                let mut y = self.sub1[i];
+                if i >= 2 {
+                    y -= self.sub2[i] * self.sub1[i - 1].transpose();
+                }
+                self.sub1[i] = right_solve_lt(&y, &self.diag[i - 1]);
+            }
+            let orig = self.diag[i].diagonal();
+            let mut a = self.diag[i];
+            if i >= 1 {
+                a -= self.sub1[i] * self.sub1[i].transpose();
+            }
+            if i >= 2 {
+                a -= self.sub2[i] * self.sub2[i].transpose();
+            }
+            self.diag[i] = chol3(&a, &orig, rel_eps).map_err(|r| NotPositiveDefinite { row: 3 * i + r })?;
         }
         Ok(())
     }
@@ -169,24 +270,29 @@ impl BandedMatrix {
     /// Solves L L^T x = b in place (`b` becomes x), after
     /// [`cholesky_in_place`](Self::cholesky_in_place).
     pub fn cholesky_solve(&self, b: &mut [f64]) {
-        let p = self.p;
-        let w = p + 1;
-        let n = self.dim;
+        let n = self.diag.len();
+        let get = |b: &[f64], k: usize| Vector3::new(b[3 * k], b[3 * k + 1], b[3 * k + 2]);
         for i in 0..n {
-            let lo = i.saturating_sub(p);
-            let mut s = b[i];
-            for (k, bk) in b.iter().enumerate().take(i).skip(lo) {
-                s -= self.data[i * w + (i - k)] * bk;
+            let mut s = get(b, i);
+            if i >= 1 {
+                s -= self.sub1[i] * get(b, i - 1);
             }
-            b[i] = s / self.data[i * w];
+            if i >= 2 {
+                s -= self.sub2[i] * get(b, i - 2);
+            }
+            let y = forward3(&self.diag[i], &s);
+            b[3 * i..3 * i + 3].copy_from_slice(y.as_slice());
         }
         for i in (0..n).rev() {
-            let hi = (i + p).min(n - 1);
-            let mut s = b[i];
-            for (r, br) in b.iter().enumerate().take(hi + 1).skip(i + 1) {
-                s -= self.data[r * w + (r - i)] * br;
+            let mut s = get(b, i);
+            if i + 1 < n {
+                s -= self.sub1[i + 1].tr_mul(&get(b, i + 1));
             }
-            b[i] = s / self.data[i * w];
+            if i + 2 < n {
+                s -= self.sub2[i + 2].tr_mul(&get(b, i + 2));
+            }
+            let x = backward3(&self.diag[i], &s);
+            b[3 * i..3 * i + 3].copy_from_slice(x.as_slice());
         }
     }
 }
@@ -226,9 +332,10 @@ mod tests {
         let mut a = BandedMatrix::default();
         a.reset(n, p);
         let mut dense = vec![vec![0.0; n]; n];
-        // A deterministic SPD band: diagonally dominant with varied entries.
+        // A deterministic SPD block band (3x3 blocks, two off the
+        // diagonal): diagonally dominant with varied entries.
         for i in 0..n {
-            for j in i.saturating_sub(p)..i {
+            for j in (i.saturating_sub(p)..i).filter(|j| i / 3 - j / 3 <= 2) {
                 let v = ((i * 7 + j * 13) % 11) as f64 / 11.0 - 0.5;
                 a.add_lower(i, j, v);
                 dense[i][j] = v;
@@ -239,6 +346,11 @@ mod tests {
             let v = 10.0 + (i % 3) as f64;
             a.add_lower(i, i, v);
             dense[i][i] = v;
+        }
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(a.get(i, j), dense[i][j], "({i}, {j})");
+            }
         }
         let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
         let reference = dense_solve(&dense, &b);
@@ -258,11 +370,13 @@ mod tests {
     #[test]
     fn indefinite_matrix_is_reported() {
         let mut a = BandedMatrix::default();
-        a.reset(3, 1);
+        a.reset(6, 8);
         a.add_lower(0, 0, 1.0);
         a.add_lower(1, 0, 2.0);
         a.add_lower(1, 1, 1.0);
-        a.add_lower(2, 2, 1.0);
+        for i in 2..6 {
+            a.add_lower(i, i, 1.0);
+        }
         assert_eq!(a.cholesky_in_place(1e-14), Err(NotPositiveDefinite { row: 1 }));
     }
 }

@@ -57,11 +57,13 @@ const PARALLEL_SIN2: f64 = 0.007_596;
 /// normal force does not depend on friction).
 pub(crate) const LAG_AGREEMENT: f64 = 1e-2;
 
-/// ... or by less than this fraction of the cable's load scale (its weight):
-/// a contact just touching carries a normal force of a few millinewtons,
-/// whose friction (a hundredth of the weight moves the free stretch of
-/// paper_block's cable by a tenth of a millimetre) no measurement or
-/// outcome here could resolve.
+/// ... or all sites' friction forces together by less than this fraction of
+/// the cable's load scale (its weight): a contact just touching carries a
+/// normal force of a few millinewtons, whose friction (a hundredth of the
+/// weight moves the free stretch of paper_block's cable by a tenth of a
+/// millimetre) no measurement or outcome here could resolve. (Summed: a
+/// cable lying along a face has many such contacts, and together they hold
+/// it.)
 pub(crate) const LAG_FLOOR: f64 = 1e-2;
 
 /// How far beyond contact a pair is listed, m: the nodes may move this far
@@ -425,8 +427,7 @@ impl Pairs {
             if list.iter().any(|p| p.key == key) {
                 return;
             }
-            let mut p =
-                Pair { key, ends, stiffness: model.contact_stiffness, normal, remembered: false };
+            let mut p = Pair { key, ends, stiffness: model.contact_stiffness, normal, remembered: false };
             if let Some(m) = memory.pairs.iter().find(|m| m.key == key) {
                 p.stiffness = m.stiffness;
                 p.normal = m.normal;
@@ -445,7 +446,12 @@ impl Pairs {
             env.point_proximity(&xi, reach, &mut self.prox);
             for p in &self.prox {
                 if p.distance.is_finite() && p.normal.iter().all(|v| v.is_finite()) {
-                    add(&mut list, PairKey::Node { node: i, piece: p.piece }, [Vector3::zeros(); 2], p.normal);
+                    add(
+                        &mut list,
+                        PairKey::Node { node: i, piece: p.piece },
+                        [Vector3::zeros(); 2],
+                        p.normal,
+                    );
                 }
             }
         }
@@ -458,7 +464,12 @@ impl Pairs {
                 let dist = w.norm();
                 if dist <= reach && dist.is_finite() {
                     let normal = if dist > 1e-12 { w / dist } else { Vector3::z() };
-                    add(&mut list, PairKey::Edge { segment: j, piece: e.piece, edge: e.edge }, e.ends, normal);
+                    add(
+                        &mut list,
+                        PairKey::Edge { segment: j, piece: e.piece, edge: e.edge },
+                        e.ends,
+                        normal,
+                    );
                 }
             }
         }
@@ -588,7 +599,12 @@ impl Pairs {
     /// Each site's normal force, plane normal and contact parameter at `x`,
     /// from its pairs: the sum of their normal forces, the direction of
     /// their resultant.
-    fn measure<E: Environment + ?Sized>(&self, env: &E, model: &RodModel, x: &[Vector3<f64>]) -> Vec<Measured> {
+    fn measure<E: Environment + ?Sized>(
+        &self,
+        env: &E,
+        model: &RodModel,
+        x: &[Vector3<f64>],
+    ) -> Vec<Measured> {
         let r = model.dlo.radius;
         let mut out: Vec<Measured> = self
             .sites
@@ -623,8 +639,9 @@ impl Pairs {
     /// whether the solution disagrees with the lagged potential it solved:
     /// some site's friction force, recomputed with the solution's own
     /// normal force, plane and contact point, differs by more than
-    /// [`LAG_AGREEMENT`] of its Coulomb limit and [`LAG_FLOOR`] of the
-    /// cable's load scale, or a stiffness changed. With `land`, a site made during this increment is
+    /// [`LAG_AGREEMENT`] of its Coulomb limit while all sites' together
+    /// change by more than [`LAG_FLOOR`] of the cable's load scale, or a
+    /// stiffness changed. With `land`, a site made during this increment is
     /// anchored where the solution first has it touch (see
     /// `increment::Attempt::Snap`).
     ///
@@ -649,6 +666,7 @@ impl Pairs {
         let mu = model.dlo.friction;
         let floor = LAG_FLOOR * model.force_scale;
         let mut changed = false;
+        let (mut total_change, mut off_limit) = (0.0, false);
         for p in self.list.iter_mut() {
             let pen = r - p.geometry(env, x).distance;
             if pen > 0.01 * r {
@@ -681,9 +699,9 @@ impl Pairs {
                 s.anchor = s.anchor_from(x_start);
             }
             let (after, _, _) = s.force(mu, x);
-            if (after - before).norm() > floor.max(LAG_AGREEMENT * mu * m.normal_force) {
-                changed = true;
-            }
+            let change = (after - before).norm();
+            total_change += change;
+            off_limit |= change > LAG_AGREEMENT * mu * m.normal_force;
             self.lam_out.push(m.normal_force);
         }
         // A secant step on each site's normal force: the slope rho of the
@@ -717,7 +735,7 @@ impl Pairs {
         self.lam_prev.extend(self.lam_in.iter().zip(&self.lam_out).map(|(a, b)| (*a, *b)));
         self.lam_in.clear();
         self.lam_in.extend(self.sites.iter().map(|s| s.normal_force));
-        changed
+        changed || (off_limit && total_change > floor)
     }
 
     /// The contacts at `x` (those that touch), and the memory to keep.
@@ -740,7 +758,8 @@ impl Pairs {
         let mut event = false;
         let mut deepest: f64 = 0.0;
         // The sites first: their friction, return-mapped.
-        let mut state: Vec<(Vector3<f64>, FrictionState, Vector3<f64>)> = Vec::with_capacity(self.sites.len());
+        let mut state: Vec<(Vector3<f64>, FrictionState, Vector3<f64>)> =
+            Vec::with_capacity(self.sites.len());
         for (s, m) in self.sites.iter().zip(&measured) {
             let (force, stick, u) = s.force(mu, x);
             let friction = if stick && mu > 0.0 { FrictionState::Stick } else { FrictionState::Slip };
@@ -770,7 +789,8 @@ impl Pairs {
             let Some(k) = self.sites.iter().position(|s| s.key == p.key.site()) else { continue };
             let (force, friction, spring) = state[k];
             // The site's friction shared by its pairs' normal forces.
-            let share = if measured[k].normal_force > 0.0 { normal_force / measured[k].normal_force } else { 0.0 };
+            let share =
+                if measured[k].normal_force > 0.0 { normal_force / measured[k].normal_force } else { 0.0 };
             event |= !p.remembered;
             deepest = deepest.max(pen);
             contacts.push(Contact {
@@ -787,7 +807,12 @@ impl Pairs {
                 spring,
                 stiffness: p.stiffness,
             });
-            memory.pairs.push(PairMemory { key: p.key, ends: p.ends, stiffness: p.stiffness, normal: g.normal });
+            memory.pairs.push(PairMemory {
+                key: p.key,
+                ends: p.ends,
+                stiffness: p.stiffness,
+                normal: g.normal,
+            });
         }
         // A contact of the last equilibrium with no successor: lost.
         event |= previous.pairs.iter().any(|m| !memory.pairs.iter().any(|k| k.key == m.key));
@@ -820,7 +845,8 @@ mod tests {
             ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.2, 0.1, 0.0], [0.8, 0.1, 0.0]),
         ];
         for (p0, p1, q0, q1) in cases {
-            let (p0, p1, q0, q1) = (Vector3::from(p0), Vector3::from(p1), Vector3::from(q0), Vector3::from(q1));
+            let (p0, p1, q0, q1) =
+                (Vector3::from(p0), Vector3::from(p1), Vector3::from(q0), Vector3::from(q1));
             let (s, u) = segment_segment(&p0, &p1, &q0, &q1);
             let d = ((p0 + (p1 - p0) * s) - (q0 + (q1 - q0) * u)).norm();
             let mut best = f64::INFINITY;

@@ -206,13 +206,7 @@ pub(crate) fn evaluate(
             d.grad[i] += t.ga - t.gb;
             d.grad[i + 1] += t.gb;
             if let Some(h) = d.hessian.as_deref_mut() {
-                let hba = t.hab.transpose();
-                h.add_block(i - 1, i - 1, &t.haa);
-                h.add_block(i, i - 1, &(hba - t.haa));
-                h.add_block(i + 1, i - 1, &(-hba));
-                h.add_block(i, i, &(t.haa - t.hab - hba + t.hbb));
-                h.add_block(i + 1, i, &(hba - t.hbb));
-                h.add_block(i + 1, i + 1, &t.hbb);
+                h.add_edge_pair(i, &t.haa, &t.hab, &t.hbb);
             }
         }
     }
@@ -229,9 +223,7 @@ pub(crate) fn evaluate(
             if let Some(h) = d.hessian.as_deref_mut() {
                 // The grip node's blocks are pinned by the solver; kept so the
                 // Hessian is the true one.
-                h.add_block(g + 1, g + 1, &t.hbb);
-                h.add_block(g + 1, g, &(-t.hbb));
-                h.add_block(g, g, &t.hbb);
+                h.add_edge(g, &t.hbb);
             }
         }
     }
@@ -245,9 +237,7 @@ pub(crate) fn evaluate(
             d.grad[g] += t.ga;
             d.clamp_tangent_grad += t.gb;
             if let Some(h) = d.hessian.as_deref_mut() {
-                h.add_block(g - 1, g - 1, &t.haa);
-                h.add_block(g, g - 1, &(-t.haa));
-                h.add_block(g, g, &t.haa);
+                h.add_edge(g - 1, &t.haa);
             }
         }
     }
@@ -273,9 +263,7 @@ pub(crate) fn evaluate(
                 // is its buckling mode, which the compression term softens
                 // (without it Newton converges only linearly there).
                 let hee = uu * (ks / l) + (Matrix3::identity() - uu) * (ks * strain / len);
-                h.add_block(j, j, &hee);
-                h.add_block(j + 1, j + 1, &hee);
-                h.add_block(j + 1, j, &(-hee));
+                h.add_edge(j, &hee);
             }
         }
     }
@@ -293,7 +281,7 @@ pub(crate) fn evaluate(
             CableEnd::End => n,
         };
         en.external -= f.dot(&x[k]);
-        if let Some(d) = der.as_deref_mut() {
+        if let Some(d) = der {
             d.grad[k] -= f;
         }
     }
@@ -420,19 +408,24 @@ mod tests {
             let d2 = tangent.cross(&d1);
             // The natural curvature's frame of another configuration (lagged,
             // as the solver has it): fixed for these derivatives.
-            let bent: Vec<Vector3<f64>> = x.iter().map(|p| p + Vector3::new(0.0, 0.3 * p.x * p.x, 0.0)).collect();
+            let bent: Vec<Vector3<f64>> =
+                x.iter().map(|p| p + Vector3::new(0.0, 0.3 * p.x * p.x, 0.0)).collect();
             let rest = RestFrame::new(&model, &bent, &tangent, &d1, &d2).expect("regular");
             assert!(rest.node.iter().chain(&rest.clamp).any(|r| r.norm() > 0.0));
             let ctx = Context { model: &model, tangent, rest: &rest };
             let ctx_h = ctx;
             let mut grad = vec![Vector3::zeros(); n1];
             let mut h = BandedMatrix::default();
-            let mut der = Derivatives { grad: &mut grad, clamp_tangent_grad: Vector3::zeros(), hessian: None };
+            let mut der =
+                Derivatives { grad: &mut grad, clamp_tangent_grad: Vector3::zeros(), hessian: None };
             evaluate(&ctx, &x, Some(&mut der)).expect("regular");
             let tgrad = der.clamp_tangent_grad;
             let mut grad_h = vec![Vector3::zeros(); n1];
-            let mut der_h =
-                Derivatives { grad: &mut grad_h, clamp_tangent_grad: Vector3::zeros(), hessian: Some(&mut h) };
+            let mut der_h = Derivatives {
+                grad: &mut grad_h,
+                clamp_tangent_grad: Vector3::zeros(),
+                hessian: Some(&mut h),
+            };
             evaluate(&ctx_h, &x, Some(&mut der_h)).expect("regular");
             let eps = 1e-7;
             let mut gp = vec![Vector3::zeros(); n1];

@@ -61,8 +61,9 @@ pub trait Environment: Sync {
     /// Whether `p` lies inside (or on) a solid.
     fn contains_point(&self, p: &Point3<f64>) -> bool;
 
-    /// Distance from `p` to the nearest piece, m (infinite when there is
-    /// none): how far a node may move before it can touch anything.
+    /// A lower bound on the distance from `p` to the nearest piece, m
+    /// (infinite when there is none): how far a node may move before it can
+    /// touch anything.
     fn clearance(&self, p: &Point3<f64>) -> f64;
 }
 
@@ -142,6 +143,6 @@ impl Environment for Scene {
     }
 
     fn clearance(&self, p: &Point3<f64>) -> f64 {
-        self.distance(p)
+        self.clearance_bound(p)
     }
 }

@@ -23,8 +23,8 @@ use nalgebra::{Isometry3, Vector3, Vector6};
 use super::banded::BandedMatrix;
 use super::contacts::{ContactMemory, Pairs, LIST_MARGIN};
 use super::energy::{evaluate, Context, Derivatives, Energies};
-use super::natural::RestFrame;
 use super::model::RodModel;
+use super::natural::RestFrame;
 use super::solver::{StepOptions, StepStatus, Wrench};
 use super::state::{LastStep, RodState, Workspace};
 use super::Environment;
@@ -94,7 +94,11 @@ impl Increment {
 /// When the gripper's motion to `pose` is the last increment's scaled by
 /// c > 0 (a 6-vector with the rotation counted at the grip distance), c and
 /// that increment.
-fn secant_scale<'a>(model: &RodModel, state: &'a RodState, pose: &Isometry3<f64>) -> Option<(f64, &'a LastStep)> {
+fn secant_scale<'a>(
+    model: &RodModel,
+    state: &'a RodState,
+    pose: &Isometry3<f64>,
+) -> Option<(f64, &'a LastStep)> {
     let last = state.last_step.as_ref()?;
     let t = pose.translation.vector - state.pose.translation.vector;
     let w = (state.pose.rotation.inverse() * pose.rotation).scaled_axis();
@@ -179,7 +183,8 @@ pub(crate) fn solve_increment<E: Environment + ?Sized>(
         if result.status != StepStatus::Converged {
             break;
         }
-        let changed = ws.pairs.update_lag(env, model, &ws.x, &ws.x_start, round > 0, attempt == Attempt::Snap);
+        let changed =
+            ws.pairs.update_lag(env, model, &ws.x, &ws.x_start, round > 0, attempt == Attempt::Snap);
         if !changed {
             settled = true;
             break;
@@ -240,7 +245,13 @@ impl NewtonResult {
 /// e + alpha de and given its linearised new length |e| + e^.(alpha de): the
 /// step moves along the rod's near-inextensible manifold instead of
 /// stretching edges at second order as a linear update would.
-fn retract(g: usize, x: &[Vector3<f64>], delta: &[Vector3<f64>], alpha: f64, out: &mut [Vector3<f64>]) -> bool {
+fn retract(
+    g: usize,
+    x: &[Vector3<f64>],
+    delta: &[Vector3<f64>],
+    alpha: f64,
+    out: &mut [Vector3<f64>],
+) -> bool {
     let n = x.len() - 1;
     out[g] = x[g];
     let edge = |j: usize| -> Option<Vector3<f64>> {
@@ -300,7 +311,45 @@ fn max_free_force(grad: &[Vector3<f64>], g: usize) -> f64 {
     grad.iter().enumerate().filter(|(i, _)| *i != g).map(|(_, v)| v.norm()).fold(0.0, f64::max)
 }
 
+/// The potential, gradient and Hessian at one configuration.
+struct Evaluated {
+    energies: Energies,
+    clamp_tangent_grad: Vector3<f64>,
+    residual: f64,
+}
+
+fn evaluate_full<E: Environment + ?Sized>(
+    env: &E,
+    ctx: &Context,
+    pairs: &Pairs,
+    x: &[Vector3<f64>],
+    grad: &mut [Vector3<f64>],
+    hessian: &mut BandedMatrix,
+) -> Option<Evaluated> {
+    let mut der = Derivatives { grad, clamp_tangent_grad: Vector3::zeros(), hessian: Some(hessian) };
+    let energies = potential(env, ctx, pairs, x, Some(&mut der))?;
+    let clamp_tangent_grad = der.clamp_tangent_grad;
+    let residual = max_free_force(grad, ctx.model.grip_node);
+    residual.is_finite().then_some(Evaluated { energies, clamp_tangent_grad, residual })
+}
+
+/// The rounding error of an energy, J: steps that change it by less cannot
+/// be judged by it.
+fn energy_noise(e: &Energies) -> f64 {
+    1e-12
+        * (e.bending.abs()
+            + e.stretching.abs()
+            + e.gravity.abs()
+            + e.external.abs()
+            + e.contact
+            + e.friction
+            + 1e-12)
+}
+
 /// Newton's method on the increment's potential (lagged quantities fixed).
+/// The full step's trial is evaluated with its derivatives: accepted (the
+/// usual case near an equilibrium), they serve the next iteration as they
+/// are.
 fn newton<E: Environment + ?Sized>(
     env: &E,
     model: &RodModel,
@@ -311,33 +360,42 @@ fn newton<E: Environment + ?Sized>(
 ) -> NewtonResult {
     let g = model.grip_node;
     let radius = model.dlo.radius;
-    let Workspace { x, x_start, x_trial, delta, grad, grad_trial, rhs, hessian, spare, pairs, rest, .. } = ws;
+    let Workspace {
+        x,
+        x_start,
+        x_trial,
+        delta,
+        grad,
+        grad_trial,
+        rhs,
+        hessian,
+        hessian_trial,
+        factor,
+        pairs,
+        rest,
+        ..
+    } = ws;
     let ctx = frames.context(model, rest);
-    let mut it = 0;
     // The smallest stiffness the cable has: its bending over its length, N/m.
     let soft = model.dlo.bending_stiffness / model.dlo.length.powi(3);
+    let Some(mut here) = evaluate_full(env, &ctx, pairs, x, grad, hessian) else {
+        return NewtonResult::failed(StepStatus::NonFinite, 0);
+    };
+    let mut it = 0;
+    let mut shift = 0.0;
     loop {
-        let mut der = Derivatives { grad, clamp_tangent_grad: Vector3::zeros(), hessian: Some(hessian) };
-        let Some(energies) = potential(env, &ctx, pairs, x, Some(&mut der)) else {
-            return NewtonResult::failed(StepStatus::NonFinite, it);
-        };
-        let clamp_tangent_grad = der.clamp_tangent_grad;
-        let residual = max_free_force(grad, g);
-        let finish = move |status, iterations| NewtonResult {
+        let finish = |status, iterations, at: &Evaluated| NewtonResult {
             status,
             iterations,
-            residual,
-            energies,
-            clamp_tangent_grad,
+            residual: at.residual,
+            energies: at.energies,
+            clamp_tangent_grad: at.clamp_tangent_grad,
         };
-        if !residual.is_finite() {
-            return finish(StepStatus::NonFinite, it);
-        }
-        if residual <= tol {
-            return finish(StepStatus::Converged, it);
+        if here.residual <= tol {
+            return finish(StepStatus::Converged, it, &here);
         }
         if it >= max_iter {
-            return finish(StepStatus::IterationLimit, it);
+            return finish(StepStatus::IterationLimit, it, &here);
         }
         it += 1;
         for k in 0..3 {
@@ -348,10 +406,10 @@ fn newton<E: Environment + ?Sized>(
                 rhs[3 * i + k] = if i == g { 0.0 } else { -v[k] };
             }
         }
-        if !factorize(hessian, spare, soft) {
-            return finish(StepStatus::NonFinite, it);
+        if !factorize(hessian, factor, soft, &mut shift) {
+            return finish(StepStatus::NonFinite, it, &here);
         }
-        hessian.cholesky_solve(rhs);
+        factor.cholesky_solve(rhs);
         // The trust region: near a surface a node moves at most a radius per
         // iteration; farther out, at most to the nearest surface it has not
         // been paired with (so that nothing passes through a solid).
@@ -371,41 +429,43 @@ fn newton<E: Environment + ?Sized>(
             slope += d.dot(gr);
         }
         if !slope.is_finite() {
-            return finish(StepStatus::NonFinite, it);
+            return finish(StepStatus::NonFinite, it, &here);
         }
-        let e0 = energies.total();
-        let noise = 1e-12
-            * (energies.bending.abs()
-                + energies.stretching.abs()
-                + energies.gravity.abs()
-                + energies.external.abs()
-                + energies.contact
-                + energies.friction
-                + 1e-12);
-        let mut accepted = false;
-        if -slope <= 1e3 * noise {
-            // The step's energy change is within the energy's rounding
-            // error, so the energy cannot judge it: accept the full step if
-            // it lowers the residual force instead.
-            if retract(g, x, delta, 1.0, x_trial) {
-                let mut der =
-                    Derivatives { grad: grad_trial, clamp_tangent_grad: Vector3::zeros(), hessian: None };
-                if potential(env, &ctx, pairs, x_trial, Some(&mut der)).is_some() {
-                    accepted = max_free_force(grad_trial, g) < residual;
+        let e0 = here.energies.total();
+        let noise = energy_noise(&here.energies);
+        // The full step, with its derivatives.
+        let mut finite_trial = false;
+        if retract(g, x, delta, 1.0, x_trial) {
+            if let Some(t) = evaluate_full(env, &ctx, pairs, x_trial, grad_trial, hessian_trial) {
+                finite_trial = true;
+                let e1 = t.energies.total();
+                // Within the energy's rounding error the energy cannot judge
+                // the step: it is taken if it lowers the residual force.
+                let judged_by_force = -slope <= 1e3 * noise && t.residual < here.residual;
+                if e1 <= e0 + 1e-4 * slope || e1 - e0 <= noise || judged_by_force {
+                    std::mem::swap(x, x_trial);
+                    std::mem::swap(grad, grad_trial);
+                    std::mem::swap(hessian, hessian_trial);
+                    here = t;
+                    if pairs.moved(x) > 0.5 * LIST_MARGIN {
+                        relist(env, model, pairs, x, x_start);
+                        let Some(e) = evaluate_full(env, &ctx, pairs, x, grad, hessian) else {
+                            return NewtonResult::failed(StepStatus::NonFinite, it);
+                        };
+                        here = e;
+                    }
+                    continue;
                 }
             }
         }
-        let mut alpha = 1.0;
-        let mut finite_trial = accepted;
+        // Backtracking on the energy alone.
+        let mut alpha = 0.5;
+        let mut accepted = false;
         for _ in 0..40 {
-            if accepted {
-                break;
-            }
             if retract(g, x, delta, alpha, x_trial) {
                 if let Some(e) = potential(env, &ctx, pairs, x_trial, None) {
                     finite_trial = true;
-                    let e1 = e.total();
-                    if e1 <= e0 + 1e-4 * alpha * slope || (alpha == 1.0 && e1 - e0 <= noise) {
+                    if e.total() <= e0 + 1e-4 * alpha * slope {
                         accepted = true;
                         break;
                     }
@@ -416,42 +476,59 @@ fn newton<E: Environment + ?Sized>(
         if !finite_trial {
             // Every step along the direction overflows: the environment
             // answers with numbers no equilibrium can be made of.
-            return finish(StepStatus::NonFinite, it);
+            return finish(StepStatus::NonFinite, it, &here);
         }
         if !accepted {
             // No descent left along the Newton direction: the iterate is at
             // the limit of floating-point resolution.
-            return finish(StepStatus::IterationLimit, it);
+            return finish(StepStatus::IterationLimit, it, &here);
         }
         std::mem::swap(x, x_trial);
         if pairs.moved(x) > 0.5 * LIST_MARGIN {
-            // Nodes have moved far enough that a surface not yet listed
-            // might come within reach: list again (the potential is the
-            // same function; only terms that were zero are added).
-            pairs.build(env, model, &ContactMemory::default(), x, x_start);
+            relist(env, model, pairs, x, x_start);
         }
+        let Some(e) = evaluate_full(env, &ctx, pairs, x, grad, hessian) else {
+            return NewtonResult::failed(StepStatus::NonFinite, it);
+        };
+        here = e;
     }
 }
 
-/// Cholesky of the Hessian in `h`. Where it is not positive definite (the
-/// exact bending and compression terms of a cable far from equilibrium, or
-/// buckling) the smallest shift A + lambda I that is, with lambda from a
-/// hundredth of the cable's softest stiffness `soft` (N/m) up in factors of
-/// ten: a Levenberg-Marquardt step, which keeps the exact curvature of every
-/// mode stiffer than lambda. `spare` keeps a copy for the retries.
-fn factorize(h: &mut BandedMatrix, spare: &mut BandedMatrix, soft: f64) -> bool {
-    spare.copy_from(h);
-    if h.cholesky_in_place(1e-13).is_ok() {
-        return true;
-    }
-    let mut lambda = 1e-2 * soft;
-    for _ in 0..20 {
-        h.copy_from(spare);
-        h.add_identity(lambda);
-        if h.cholesky_in_place(1e-13).is_ok() {
+/// Nodes have moved far enough that a surface not yet listed might come
+/// within reach: list again (the potential is the same function; only
+/// terms that were zero are added).
+fn relist<E: Environment + ?Sized>(
+    env: &E,
+    model: &RodModel,
+    pairs: &mut Pairs,
+    x: &[Vector3<f64>],
+    x_start: &[Vector3<f64>],
+) {
+    pairs.build(env, model, &ContactMemory::default(), x, x_start);
+}
+
+/// Cholesky of the Hessian `h` into `factor` (h is kept). Where it is not
+/// positive definite (the exact bending and compression terms of a cable
+/// far from equilibrium, or buckling) the smallest shift h + lambda I that
+/// is, with lambda from a hundredth of the cable's softest stiffness `soft`
+/// (N/m) up in factors of ten: a Levenberg-Marquardt step, which keeps the
+/// exact curvature of every mode stiffer than lambda. `shift` is the last
+/// solve's lambda (zero: none was needed): the search starts a factor of
+/// ten below it, since the Hessian changes little from one iteration to the
+/// next.
+fn factorize(h: &BandedMatrix, factor: &mut BandedMatrix, soft: f64, shift: &mut f64) -> bool {
+    let floor = 1e-2 * soft;
+    let mut lambda = if *shift > 0.0 { (0.1 * *shift).max(floor) } else { 0.0 };
+    for _ in 0..22 {
+        factor.copy_from(h);
+        if lambda > 0.0 {
+            factor.add_identity(lambda);
+        }
+        if factor.cholesky_in_place(1e-13).is_ok() {
+            *shift = lambda;
             return true;
         }
-        lambda *= 10.0;
+        lambda = if lambda == 0.0 { floor } else { lambda * 10.0 };
     }
     false
 }

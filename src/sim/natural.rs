@@ -64,10 +64,7 @@ impl RestFrame {
         let g = model.grip_node;
         let [k1, k2] = model.dlo.rest_curvature;
         let kappa = (k1 * k1 + k2 * k2).sqrt();
-        let mut rf = RestFrame {
-            node: vec![V3::zeros(); n + 1],
-            clamp: [V3::zeros(); 2],
-        };
+        let mut rf = RestFrame { node: vec![V3::zeros(); n + 1], clamp: [V3::zeros(); 2] };
         if kappa == 0.0 {
             return Some(rf);
         }

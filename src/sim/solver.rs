@@ -345,5 +345,10 @@ fn jumped(state: &RodState, ws: &Workspace, pose: &Isometry3<f64>, limit: f64) -
 /// environment.
 pub fn gripper_collides<E: Environment + ?Sized>(env: &E, pose: &Isometry3<f64>, radius: f64) -> bool {
     let p = Point3::from(pose.translation.vector);
-    env.contains_point(&p) || env.clearance(&p) < radius
+    if env.contains_point(&p) {
+        return true;
+    }
+    let mut near = Vec::new();
+    env.point_proximity(&p, radius, &mut near);
+    near.iter().any(|q| q.distance < radius)
 }

@@ -177,7 +177,9 @@ pub struct Workspace {
     pub(crate) grad_trial: Vec<Vector3<f64>>,
     pub(crate) rhs: Vec<f64>,
     pub(crate) hessian: BandedMatrix,
-    pub(crate) spare: BandedMatrix,
+    pub(crate) hessian_trial: BandedMatrix,
+    /// The Cholesky factor of the (shifted) Hessian.
+    pub(crate) factor: BandedMatrix,
     pub(crate) contacts: Vec<Contact>,
     pub(crate) memory: ContactMemory,
     pub(crate) pairs: Pairs,
