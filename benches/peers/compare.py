@@ -796,6 +796,17 @@ def report(
     return "\n".join(lines) + "\n"
 
 
+def binary_name(path: str) -> str:
+    """The binary as the repository names it: the path from the repository
+    root (the working directory run.sh sets) when it lies inside, else only
+    its file name, so that no machine's directory layout lands in RESULTS.md."""
+    full = os.path.realpath(path)
+    root = os.path.realpath(os.getcwd())
+    if os.path.commonpath([full, root]) == root:
+        return os.path.relpath(full, root)
+    return f"{os.path.basename(full)} (outside the repository)"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dlonet", help="path to the dlonet binary (omit to skip dlonet)")
@@ -899,7 +910,7 @@ def main() -> int:
         f"- date (UTC): {datetime.datetime.now(datetime.UTC).strftime('%Y-%m-%d %H:%M')}",
         f"- machine: {machine()}; load average {load_start[0]:.2f} at the start, {load_end[0]:.2f} at the end",
         "- versions: " + ", ".join(f"{k} {v}" for k, v in ver.items()),
-        f"- dlonet binary: {args.dlonet or 'not run'}"
+        f"- dlonet binary: {binary_name(args.dlonet) if args.dlonet else 'not run'}"
         + (f" ({os.environ['DLONET_REV']})" if "DLONET_REV" in os.environ else ""),
         f"- command: `{command}`",
         f"- whole script: {time.perf_counter() - started:.0f} s",

@@ -48,7 +48,7 @@
 //! toward in-stable. The paper calls every convex edge in-stable; that is
 //! this rule's limit β → 0, a cable lying flat. The rule is about the end: a
 //! body lying along a convex edge stays in-stable (Fig. 2's E/E^LI), see
-//! [`super::classify`].
+//! [`super::classify()`].
 //!
 //! A vertex with a convex edge is in-stable: where the end goes on from it
 //! (along which edge, onto which face) depends on the face it arrived from.

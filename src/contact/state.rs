@@ -276,8 +276,8 @@ fn is_feature_name(name: &str, kind: char) -> bool {
         && !body.contains("__")
 }
 
-/// The face numbers a feature name refers to: `F1` -> [1], `E14` -> [1, 4],
-/// `E4_12` -> [4, 12], `V148` -> [1, 4, 8]. None for a name that does not
+/// The face numbers a feature name refers to: `F1` -> `[1]`, `E14` -> `[1, 4]`,
+/// `E4_12` -> `[4, 12]`, `V148` -> `[1, 4, 8]`. None for a name that does not
 /// follow the scheme.
 pub fn face_numbers(name: &str) -> Option<Vec<u32>> {
     let kind = name.chars().next()?;

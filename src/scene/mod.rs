@@ -106,9 +106,9 @@ pub enum FeatureRef {
 /// one outward normal.
 #[derive(Clone, Debug)]
 pub struct Face {
-    /// Its name, F<n>.
+    /// Its name, `F<n>`.
     pub name: String,
-    /// n of F<n>.
+    /// n of `F<n>`.
     pub number: usize,
     /// Outward unit normal (into free space).
     pub normal: Vector3<f64>,
@@ -127,7 +127,7 @@ pub struct Face {
 /// An edge: a straight segment where two faces meet.
 #[derive(Clone, Debug)]
 pub struct Edge {
-    /// Its name, E<i><j>.
+    /// Its name, `E<i><j>`.
     pub name: String,
     /// The two faces, lower face number first.
     pub faces: [FaceId; 2],
@@ -147,7 +147,7 @@ pub struct Edge {
 /// A vertex: a point where three or more faces meet.
 #[derive(Clone, Debug)]
 pub struct Vertex {
-    /// Its name, V<i><j><k>.
+    /// Its name, `V<i><j><k>`.
     pub name: String,
     /// Position, world frame, m.
     pub position: Point3<f64>,

@@ -1,5 +1,5 @@
-//! Feature names, as in the paper (§3 there): faces F<n>, edges E<i><j>
-//! after their two faces (smaller number first), vertices V<i><j><k> after
+//! Feature names, as in the paper (§3 there): faces `F<n>`, edges `E<i><j>`
+//! after their two faces (smaller number first), vertices `V<i><j><k>` after
 //! the faces meeting there (sorted).
 //!
 //! Rules:

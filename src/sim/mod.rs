@@ -7,21 +7,28 @@
 //! [`StepReport`].
 //!
 //! Method, in short: nodes x_0..x_n with discrete-elastic-rod bending
-//! (isotropic, twist-free) relative to a rest curvature, gravity lumped on
-//! nodes, an axial penalty for inextensibility, the clamp as boundary
-//! half-cells; each gripper increment is solved by Newton's method on the
-//! banded Hessian (own banded Cholesky), each step turning edges rather than
-//! moving nodes linearly, with an energy line search and a step-length cap
-//! (the whole step scaled so that no node of a segment with a contact plane
-//! moves more than one cable radius per iteration). An increment that finds
-//! no equilibrium near the last one, or only one that a node reaches by a
-//! jump beyond its rigid motion, is halved, and at the smallest increment
-//! taken as a snap-through (see [`step`]). Contacts are
-//! linearised as planes from the environment's proximities (queried only for
-//! segments that may have reached the surface), with a penalty normal force
-//! stiffened per contact until no capsule penetrates more than 1 % of the
-//! radius, and Coulomb friction as a stick spring about an anchor capped at
-//! mu N (return mapping after each increment, so results depend on the path).
+//! (isotropic, twist-free) relative to a rest curvature carried by a
+//! transported frame (`natural`, lagged once per increment), gravity
+//! lumped on nodes, an axial penalty for inextensibility, the clamp as
+//! boundary half-cells. Each gripper increment minimises one incremental
+//! potential that stays fixed during its Newton solve (`increment`):
+//! elastic + gravity + contact + friction. Contact is a quadratic penalty on
+//! the exact distance from each node and each segment to the scene's convex
+//! pieces and edges (`contacts`), re-measured at every evaluation, with a
+//! stiffness that follows the cable's load scale and is raised until no
+//! capsule penetrates more than 1 % of the radius. Friction is a smoothed
+//! (Huber) Coulomb dissipation per contact site whose normal force and
+//! tangent plane are lagged for the whole solve; a few outer rounds, with a
+//! per-site secant, bring the lagged normal forces into agreement with the
+//! solution's. Newton runs on the banded Hessian ([`banded`]: block
+//! Cholesky with an adaptive Levenberg shift), with a backtracking line
+//! search on that one function and a trust region bounded by the clearance
+//! to the scene, so it is a descent method and cannot cycle. An increment
+//! whose equilibrium is not near the last one is followed by continuation:
+//! halved, and at the smallest size solved as a snap-through (more
+//! iterations, friction anchors set where the cable lands) and reported
+//! with the energy it released (see [`step`]). Friction is path-dependent:
+//! its anchors are carried in [`RodState`] from increment to increment.
 
 pub mod banded;
 pub mod cantilever;

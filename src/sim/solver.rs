@@ -1,6 +1,6 @@
 //! The quasi-static solve of a gripper motion: increments, their halving
 //! near events and instabilities, and snap-throughs. Each increment is
-//! solved by [`super::increment`].
+//! solved by `sim::increment`.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
