@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use dlonet::exec::{run_program, wilson_interval, ExecOptions, ExecReport, SceneSource};
+use dlonet::exec::{run_program, wilson_interval, ExecOptions, ExecReport, NopCheck, SceneSource};
 use dlonet::pbd::Program;
 use rayon::prelude::*;
 
@@ -36,8 +36,12 @@ struct Args {
     #[arg(long, default_value_t = 0)]
     seed_base: u64,
     /// Let nops check nothing.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "strict_nops")]
     no_verify_nops: bool,
+    /// Let nops check their whole situation, incidental contacts included
+    /// (default: the part the program relies on).
+    #[arg(long)]
+    strict_nops: bool,
     /// Fail a step whenever the force guard trips.
     #[arg(long)]
     abort_on_force_limit: bool,
@@ -67,17 +71,21 @@ fn main() -> anyhow::Result<()> {
     let programs =
         if args.programs.is_empty() { default_programs(&args.scene) } else { args.programs.clone() };
     let opts = ExecOptions {
-        verify_nops: !args.no_verify_nops,
+        nops: match (args.no_verify_nops, args.strict_nops) {
+            (true, _) => NopCheck::Off,
+            (false, true) => NopCheck::Strict,
+            (false, false) => NopCheck::ReliedOn,
+        },
         abort_on_force_limit: args.abort_on_force_limit,
         ..ExecOptions::default()
     };
     let mut trace = Vec::new();
     println!(
-        "scene {}, {} trials per cell, seeds {}.., nops verified: {}, abort on force limit: {}",
+        "scene {}, {} trials per cell, seeds {}.., nops check: {:?}, abort on force limit: {}",
         source.nominal().name(),
         args.trials,
         args.seed_base,
-        opts.verify_nops,
+        opts.nops,
         opts.abort_on_force_limit
     );
     println!();

@@ -342,3 +342,101 @@ fn the_taught_programs_reach_their_goals_in_the_nominal_world() {
     assert_eq!(b["success"], true, "{b:#}");
     assert!(in_bore_b(position(&b["end_position_m"])), "V_E at {}", b["end_position_m"]);
 }
+
+#[test]
+fn a_nop_checks_what_the_program_relies_on_and_strictly_on_request() {
+    // In the nominal world the body rests across the bore's side edge E4_12
+    // after the snap (the fixture's step 6 says so). A target without that
+    // incidental contact: the end's state and what the push in (+y, down
+    // 17°) presses on agree, so the default check passes ...
+    let path = variant("program_a_fig7.json", "relied", |v| {
+        v["steps"][6]["situation"] = "V_S/F1 ∧ E/N ∧ E/G".into();
+    });
+    let r = exec_json(&path, &[]);
+    assert_eq!(steps(&r)[6]["status"], "ok", "{}", steps(&r)[6]);
+    assert_eq!(r["success"], true);
+    // ... the strict one does not.
+    let strict = exec_json(&path, &["--strict-nops"]);
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(strict["failure"]["step"], 6);
+    assert_eq!(strict["failure"]["cause"], "unexpected_situation");
+    // The end elsewhere fails either way: V_S on the wall instead of the floor.
+    let path = variant("program_a_fig7.json", "relied_end", |v| {
+        v["steps"][6]["situation"] = "V_S/F4 ∧ E/N ∧ E/E4_12^PS ∧ E/N ∧ E/G".into();
+    });
+    let r = exec_json(&path, &[]);
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(r["failure"]["cause"], "unexpected_situation", "{r:#}");
+    assert!(r["failure"]["message"].as_str().expect("message").contains("relied on: V_S/F4"), "{r:#}");
+    bad(
+        &[
+            "exec",
+            &scene(),
+            &fixture("program_a_fig7.json").display().to_string(),
+            "--strict-nops",
+            "--no-verify-nops",
+        ],
+        &["--strict-nops"],
+    );
+}
+
+#[test]
+fn a_program_naming_a_feature_the_scene_lacks_is_refused_when_loaded() {
+    let path = variant("program_a_fig7.json", "e99", |v| {
+        v["steps"][3]["situation"] = "V_S/E99^S ∧ E/N ∧ E/G".into();
+    });
+    let p = path.display().to_string();
+    bad(&["exec", &scene(), &p], &[&p, "steps[3].situation", "no edge E99"]);
+    let _ = std::fs::remove_file(&path);
+    let path = variant("program_b_fig7.json", "f77", |v| {
+        v["steps"][4]["passed"] = serde_json::json!(["V_E/F77"]);
+    });
+    let p = path.display().to_string();
+    bad(&["exec", &scene(), &p], &[&p, "steps[4].passed", "no face F77"]);
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn an_absurd_level_is_refused_by_name_and_a_missing_scene_says_why_once() {
+    let a = fixture("program_a_fig7.json").display().to_string();
+    // paper_block's largest angular uncertainty is the 3° grip angle: at
+    // level 10 three standard deviations are a quarter turn.
+    bad(&["exec", &scene(), &a, "--level", "1e9"], &["--level", "at most 10", "quarter turn"]);
+    let out = dlonet(&["exec", "/nonexistent/scene.toml", &a]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+}
+
+#[test]
+fn the_table_writes_both_situations_in_the_papers_notation_and_the_work() {
+    let out = dlonet(&["exec", &scene(), &fixture("program_a_fig7.json").display().to_string()]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> =
+        text.lines().filter(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit())).collect();
+    assert_eq!(rows.len(), 9, "{text}");
+    for r in &rows {
+        assert!(!r.contains(" & "), "ASCII notation in the table: {r}");
+    }
+    assert!(rows[1].matches("V_S/F1 ∧ E/N ∧ E/G").count() == 2, "expected and observed alike: {}", rows[1]);
+    assert!(text.contains("simulation: ") && text.contains("Newton iterations"), "{text}");
+}
+
+#[test]
+fn exec_reports_the_simulators_work_per_step_and_for_the_run() {
+    let r = exec_json(&fixture("program_b_fig7.json"), &[]);
+    let n = |v: &Value| v.as_u64().expect("count");
+    for key in ["increments", "newton_iterations", "snaps"] {
+        let sum: u64 = steps(&r).iter().map(|s| n(&s[key])).sum();
+        assert_eq!(n(&r[key]), sum, "{key}: the run's is the steps' sum");
+    }
+    // A move makes increments (1 mm each), and a nop none.
+    let s = steps(&r);
+    assert!(
+        n(&s[1]["increments"]) >= 10 && n(&s[1]["newton_iterations"]) >= n(&s[1]["increments"]),
+        "{}",
+        s[1]
+    );
+    assert_eq!(n(&s[0]["increments"]), 0);
+}

@@ -276,4 +276,13 @@ fn a_bad_level_is_refused() {
     for level in [-0.5, f64::NAN, f64::INFINITY] {
         assert!(matches!(source.sample(level, 0), Err(PerturbError::Level(_))), "level {level}");
     }
+    // Beyond the model's own range: three standard deviations of the 3°
+    // grip angle pass a quarter turn at level 10.
+    let (max, _) = source.max_level();
+    assert!((max - 90.0 / (3.0 * 3.0)).abs() < 1e-12, "{max}");
+    assert!(source.sample(max, 0).is_ok());
+    match source.sample(1e9, 0) {
+        Err(e @ PerturbError::LevelTooHigh { .. }) => assert!(e.to_string().contains("quarter turn"), "{e}"),
+        other => panic!("expected too high a level, got {other:?}"),
+    }
 }

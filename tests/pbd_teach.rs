@@ -2,20 +2,27 @@
 //! demonstrations against the paper's Fig. 7 (the expected rows are typed
 //! in from the paper's table, not taken from the program), the accidental
 //! touch of demo B filtered out, the transfer length against the cantilever
-//! formula worked by hand, the segmentation of a hand-made path, and the
-//! command line (table, JSON, listing, bad input).
+//! formula worked by hand, the replay against `dlonet exec --level 0`, and
+//! the command line (table, JSON with the simulator's work, listing, bad
+//! input). tests/pbd_stages.rs has each stage on its own,
+//! tests/pbd_family.rs the family of demonstrations, tests/pbd_hard.rs the
+//! hard ones.
 
 use std::path::PathBuf;
 use std::process::Command as Process;
 use std::sync::OnceLock;
 
+mod fig7;
+
 use dlonet::contact::{ContactSituation, EnvPrimitive, TransitionClass};
-use dlonet::pbd::segment::{self, SegmentSettings};
+use dlonet::exec::{run_program, ExecOptions, SceneSource};
+use dlonet::pbd::runs::MistakeKind;
 use dlonet::pbd::teach::{press_depth, world_for, TransferLimit};
-use dlonet::pbd::{teach, Command, DemoSample, Demonstration, Program, Taught, TeachSettings};
+use dlonet::pbd::trace::trace;
+use dlonet::pbd::{teach, Command, Demonstration, Program, Taught, TeachSettings};
 use dlonet::scene::Scene;
 use dlonet::skills::Slope;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -28,9 +35,10 @@ fn scene_path() -> PathBuf {
 fn taught(task: &str, demo: &str) -> Taught {
     let scene = Scene::load(&scene_path()).expect("scene");
     let t = scene.task(task).expect("task").clone();
+    let settings = TeachSettings::new(scene.cable(), t.grip.distance);
     let demo = Demonstration::load(&root().join("scenes/paper_block").join(demo)).expect("demo");
     let mut world = world_for(scene, &t, &demo.samples[0].pose).expect("world");
-    teach(&mut world, &t, &demo, &TeachSettings::new(t.grip.distance)).expect("teach")
+    teach(&mut world, &t, &demo, &settings).expect("teach")
 }
 
 fn taught_a() -> &'static Taught {
@@ -43,81 +51,9 @@ fn taught_b() -> &'static Taught {
     B.get_or_init(|| taught("B", "demo_b.csv"))
 }
 
-use Command::{Move, Nop, Open};
-use TransitionClass::{Establishing, PointLine, Spontaneous, Transfer, Transient};
-
-/// Fig. 7, first sub-task (hole A): robot command and transition/skill,
-/// row by row as the paper prints them (a nop's transition is blank there).
-const FIG7_A: &[(Command, Option<TransitionClass>)] = &[
-    (Nop, None),
-    (Move, Some(Establishing)), // negative Z, V_S/F1
-    (Move, Some(Transfer)),     // negative Z, fixed distance 1 cm
-    (Move, Some(Establishing)), // positive Y, V_S/E14^S
-    (Move, Some(Transfer)),     // positive Y, fixed distance 1 cm
-    (Move, Some(Spontaneous)),  // negative X, V_S/V148^I
-    (Nop, None),                // V_S/F1 ∧ E/F1
-    (Move, Some(Transfer)),     // positive Y, fixed distance 2 cm
-    (Open, None),
-];
-
-/// Fig. 7, second sub-task (hole B).
-const FIG7_B: &[(Command, Option<TransitionClass>)] = &[
-    (Nop, None),
-    (Move, Some(Establishing)), // negative Z, V_E/F1
-    (Move, Some(Transfer)),     // negative Z, fixed distance 1 cm
-    (Move, Some(Transfer)),     // positive X, fixed distance 2 cm
-    (Move, Some(Transient)),    // positive X, V_E/E12^T
-    (Nop, None),                // V_E/F2
-    (Move, Some(Spontaneous)),  // positive X / positive Z, 15° slope, V_E/E23 (the paper's I)
-    (Nop, None),                // V_E/F3
-    (Move, Some(Establishing)), // positive Y, E/F4 ∧ V_E/E34^S
-    (Move, Some(Transfer)),     // positive Y, fixed distance 1 cm
-    (Move, Some(PointLine)),    // positive Y, negative Z 45°: E/E34^LS ∧ V_E/E34^S
-    (Move, Some(Transfer)),     // positive X, fixed distance 5 cm
-    (Open, None),
-];
-
-/// Fig. 7's second table as this reconstruction reaches it.
-fn fig7_b_here() -> Vec<(Command, Option<TransitionClass>)> {
-    // Departure 1 (physics): E23 drops 15 degrees, less than the end's
-    // inclination, so the end lands on F3, a known neighbour: V_E/E23^T and a
-    // transient transition where Fig. 7 writes spontaneous
-    // (contact::stability, "Convex edges").
-    // Departure 2 (mechanics of this cable and gripper): +y stops when the
-    // end reaches the corner, V_E/E34^S; the body comes onto the wall F4 only
-    // on the next, sloped move, so Fig. 7's establishing row (E/F4 ∧
-    // V_E/E34^S) is two here: +y into the corner, then +y and down at 45
-    // degrees onto F4, each with its transfer. End friction alone cannot
-    // bend the stretch the 12.5 mm that the 15 mm gripper sphere needs
-    // (tests/paper_example.rs, sub-task B, has the figures). The
-    // point-to-line row (straight down into the corner, E/E34^LS) and the
-    // push along E34 follow as in Fig. 7.
-    // demo_b.csv is seed 9 of examples/make_demo.rs; other seeds give other
-    // rows or simulator failures (listed there): this shows that a
-    // demonstration gives Fig. 7's program, not that every one does.
-    let mut expected = FIG7_B.to_vec();
-    assert_eq!(expected[6], (Move, Some(Spontaneous)));
-    expected[6] = (Move, Some(Transient));
-    expected.splice(10..10, [(Move, Some(Establishing)), (Move, Some(Transfer))]);
-    expected
-}
-
-/// Compares the program's rows with Fig. 7's. A nop's transition, blank in
-/// the paper, is null for the first nop and otherwise the class of the move
-/// before it (the transition it completes), as `ProgramStep` documents.
-fn assert_rows(p: &Program, expected: &[(Command, Option<TransitionClass>)]) {
-    let got: Vec<(Command, Option<TransitionClass>)> =
-        p.steps.iter().map(|s| (s.command, s.transition)).collect();
-    assert_eq!(got.len(), expected.len(), "rows: {got:?}");
-    for (i, (g, e)) in got.iter().zip(expected).enumerate() {
-        assert_eq!(g.0, e.0, "row {i}: {got:?}");
-        if g.0 == Nop && i > 0 {
-            assert_eq!(g.1, got[i - 1].1, "row {i}: a nop completes the move before it");
-        } else {
-            assert_eq!(g.1, e.1, "row {i}: {got:?}");
-        }
-    }
-}
+use fig7::{assert_rows, fig7_b_here, fig7_b_taught, FIG7_A};
+use Command::Move;
+use TransitionClass::{Establishing, Transfer};
 
 fn words(p: &Program, i: usize) -> &str {
     &p.steps[i].direction_words
@@ -153,54 +89,50 @@ fn demo_a_gives_the_rows_of_fig7_first_sub_task() {
     let push = &p.steps[7];
     assert!((push.fixed_distance_m.expect("fixed") - 0.01).abs() <= 1e-3, "{:?}", push.fixed_distance_m);
     assert!(push.direction[1] > 0.8 && push.direction[2] < -0.4, "{:?}", push.direction);
-    assert!(t.replay_problems.is_empty(), "{:?}", t.replay_problems);
-    assert!(t.goal_reached, "goal A after the nominal replay");
+    assert!(t.replay_problems().is_empty(), "{:?}", t.replay_problems());
+    assert!(t.goal_reached(), "goal A after the nominal replay");
+    assert!(t.demonstration_reaches_goal());
 }
 
 #[test]
-fn demo_b_gives_the_rows_of_fig7_second_sub_task_with_two_departures() {
+fn demo_b_gives_the_rows_of_fig7_second_sub_task_with_its_departures() {
     let t = taught_b();
     let p = &t.program;
-    assert_rows(p, &fig7_b_here());
+    assert_rows(p, &fig7_b_taught());
     for (i, w) in [
         (1, "negative Z"),
         (2, "negative Z"),
         (3, "positive X"),
-        (4, "positive X"),
+        (7, "positive Y"),
         (8, "positive Y"),
-        (9, "positive Y"),
-        (10, "positive Y / negative Z, with 45° slope"),
-        (12, "negative Z"),
-        (13, "positive X"),
+        (9, "positive Y / negative Z, with 4"),
+        (11, "negative Z"),
+        (12, "positive X"),
     ] {
         assert!(words(p, i).starts_with(w), "row {i}: {}", words(p, i));
     }
     assert_eq!(part(&p.steps[1].situation), part("E/G ∧ E/N ∧ V_E/F1"));
-    assert_eq!(part(&p.steps[4].situation), part("E/G ∧ E/N ∧ V_E/E12^T"));
-    assert_eq!(part(&p.steps[5].situation), part("E/G ∧ E/N ∧ V_E/F2"));
-    assert_eq!(part(&p.steps[6].situation), part("E/G ∧ E/N ∧ V_E/E23^T"));
-    assert_eq!(part(&p.steps[7].situation), part("E/G ∧ E/N ∧ V_E/F3"));
-    assert_eq!(part(&p.steps[8].situation), part("E/G ∧ E/N ∧ V_E/E34^S"));
-    assert_eq!(part(&p.steps[10].situation), part("E/G ∧ E/N ∧ E/F4 ∧ V_E/E34^S"));
-    assert_eq!(part(&p.steps[12].situation), part("E/G ∧ E/N ∧ E/E34^LS ∧ V_E/E34^S"));
-    // The slide along F1 before the ramp: Fig. 7's 2 cm, as demonstrated.
-    assert!((p.steps[3].fixed_distance_m.expect("fixed") - 0.02).abs() <= 1e-3);
+    assert_eq!(part(&p.steps[3].situation), part("E/G ∧ E/N ∧ V_E/E12^T"));
+    assert_eq!(part(&p.steps[4].situation), part("E/G ∧ E/N ∧ V_E/F2"));
+    assert_eq!(part(&p.steps[5].situation), part("E/G ∧ E/N ∧ V_E/E23^T"));
+    assert_eq!(part(&p.steps[6].situation), part("E/G ∧ E/N ∧ V_E/F3"));
+    assert_eq!(part(&p.steps[7].situation), part("E/G ∧ E/N ∧ V_E/E34^S"));
+    assert_eq!(part(&p.steps[9].situation), part("E/G ∧ E/N ∧ E/F4 ∧ V_E/E34^S"));
+    assert_eq!(part(&p.steps[11].situation), part("E/G ∧ E/N ∧ E/E34^LS ∧ V_E/E34^S"));
+    // The slide along F1 is inside the move toward the ramp: no transition
+    // is expected over its 2 cm.
+    assert!(p.steps[3].min_distance_m >= 0.02, "{}", p.steps[3].min_distance_m);
     // Up the ramp the move follows F2's 15° slope.
-    assert_eq!(p.steps[6].slope, Slope::FollowFace);
-    let rise = p.steps[6].direction[2].asin().to_degrees();
+    assert_eq!(p.steps[5].slope, Slope::FollowFace);
+    let rise = p.steps[5].direction[2].asin().to_degrees();
     assert!((rise - 15.0).abs() < 2.0, "rise {rise}°");
+    // The move onto the wall stays in the y-z plane, 45° down, as demonstrated.
+    let d = p.steps[9].direction;
+    assert!(d[0] == 0.0 && (d[1] + d[2]).abs() < 0.05, "{d:?}");
     // Orientation unchanged throughout, as in Fig. 7.
     assert!(p.steps.iter().all(|s| s.orientation.is_none()));
-    // The replay matches the demonstration up to the push into bore B; in
-    // the bore the end may come off the corner (V_E/N), which the goal does
-    // not care about.
-    let last_push = p.steps.len() - 2;
-    assert!(
-        t.replay_problems.iter().all(|m| m.starts_with(&format!("step {last_push}:"))),
-        "{:?}",
-        t.replay_problems
-    );
-    assert!(t.goal_reached, "goal B after the nominal replay");
+    assert!(t.goal_reached(), "goal B after the nominal replay: {:?}", t.replay_problems());
+    assert!(t.replay.failure.is_none(), "{:?}", t.replay.failure);
 }
 
 #[test]
@@ -211,7 +143,7 @@ fn the_accidental_touch_in_demo_b_is_filtered_out() {
     let task = scene.task("B").expect("task").clone();
     let demo = Demonstration::load(&root().join("scenes/paper_block/demo_b.csv")).expect("demo");
     let mut world = world_for(scene, &task, &demo.samples[0].pose).expect("world");
-    let trace = segment::simulate(&mut world, &demo).expect("simulates");
+    let trace = trace(&mut world.world, &demo, &task.goal).expect("simulates");
     let on_f1 = |p: &ContactSituation| p.states().last().is_some_and(|s| s.to_string() == "V_E/F1");
     let mut touches = 0;
     let mut was = false;
@@ -231,7 +163,15 @@ fn the_accidental_touch_in_demo_b_is_filtered_out() {
         .filter(|s| s.transition == Some(Establishing) && part(&s.situation) == part("E/G ∧ E/N ∧ V_E/F1"))
         .count();
     assert_eq!(onto_f1, 1);
-    assert!(t.mistakes.iter().any(|m| m.2 == "E/G ∧ E/N ∧ V_E/F1"), "{:?}", t.mistakes);
+    let touch = t.mistakes().iter().find(|m| m.situation == "E/G ∧ E/N ∧ V_E/F1").expect("the touch dropped");
+    assert_eq!(touch.kind, MistakeKind::Touch, "{touch:?}");
+    // Told by its duration and its force: under a second, and lighter than
+    // the stretch carries unpressed.
+    let settings = TeachSettings::new(Scene::load(&scene_path()).expect("scene").cable(), 0.12);
+    assert!(
+        touch.duration_s < settings.runs.touch_s && touch.force_n < settings.runs.touch_force,
+        "{touch:?}"
+    );
     // No release of F1 anywhere in the program.
     assert!(t.program.steps.iter().all(|s| s.transition != Some(TransitionClass::Releasing)));
 }
@@ -259,6 +199,7 @@ fn transfers_after_contacts_follow_the_cantilever_formula() {
                 TransferLimit::Force | TransferLimit::Length => assert!((d - formula).abs() < 1e-12, "{d}"),
                 // Cut short where pressing on would change the situation.
                 TransferLimit::Situation | TransferLimit::Simulation => assert!(d < formula, "{d}"),
+                TransferLimit::Unreached => panic!("step {}: the replay failed before it", i + 1),
             }
             // The simulated contact at the end holds against the press.
             assert!(sizing.force > 0.1, "step {}: {} N", i + 1, sizing.force);
@@ -321,51 +262,25 @@ fn the_shipped_programs_load_and_have_fig7_rows() {
     assert_eq!((a.task.as_str(), b.task.as_str()), ("A", "B"));
 }
 
-/// A hand-made path far above the scene (no contact): 30 mm along +x,
-/// a 1 s rest, 30 mm along +x again, then 30 mm along +y; 50 Hz, 20 mm/s.
-fn l_path() -> (Demonstration, [f64; 2]) {
-    let q = UnitQuaternion::from_euler_angles(0.0, 45f64.to_radians(), 0.0);
-    let mut samples = Vec::new();
-    let mut t = 0.0;
-    let mut p = Vector3::new(-0.1, -0.05, 0.3);
-    let mut push = |p: Vector3<f64>, t: f64| {
-        samples.push(DemoSample { t, pose: Isometry3::from_parts(Translation3::from(p), q), line: 0 })
-    };
-    let legs: [(Vector3<f64>, usize); 4] =
-        [(Vector3::x(), 75), (Vector3::zeros(), 50), (Vector3::x(), 75), (Vector3::y(), 75)];
-    let mut cut_times = [0.0; 2];
-    for (k, (dir, n)) in legs.iter().enumerate() {
-        for _ in 0..*n {
-            push(p, t);
-            p += dir * 0.0004;
-            t += 0.02;
-        }
-        if k == 1 {
-            cut_times[0] = t - 0.5;
-        }
-        if k == 2 {
-            cut_times[1] = t;
-        }
-    }
-    push(p, t);
-    (Demonstration { file: "l_path".into(), samples }, cut_times)
-}
-
 #[test]
-fn a_rest_and_a_corner_cut_the_motion_and_nothing_else() {
-    let (demo, [rest, corner]) = l_path();
-    let scene = Scene::load(&scene_path()).expect("scene");
-    let task = scene.task("A").expect("task").clone();
-    let mut world = world_for(scene, &task, &demo.samples[0].pose).expect("world");
-    let trace = segment::simulate(&mut world, &demo).expect("simulates");
-    let cuts = segment::pieces(&trace, &SegmentSettings::new(0.06));
-    let times: Vec<f64> = cuts.iter().map(|&i| trace.records[i].t).collect();
-    assert_eq!(cuts.len(), 4, "start, rest, corner, end: {times:?}");
-    assert!((times[1] - rest).abs() <= 0.3, "rest cut at {} s, expected {rest} s", times[1]);
-    assert!((times[2] - corner).abs() <= 0.05, "corner cut at {} s, expected {corner} s", times[2]);
-    // In free space there is no contact change: one run, no program move
-    // other than transfers of the path (nothing to establish).
-    assert_eq!(segment::runs(&trace, &SegmentSettings::new(0.06)).len(), 1);
+fn the_replay_is_exec_in_the_nominal_world() {
+    // Stage 6 runs the program as `dlonet exec --level 0` does: the same
+    // steps, situations, statuses and simulator work, and the same goal.
+    let source = SceneSource::load(&scene_path()).expect("scene");
+    for t in [taught_a(), taught_b()] {
+        let r = run_program(&source, &t.program, "taught", 0.0, 0, &ExecOptions::default()).expect("runs");
+        assert_eq!(r.success, t.goal_reached());
+        assert_eq!(r.steps.len(), t.replay.records.len());
+        for (a, b) in r.steps.iter().zip(&t.replay.records) {
+            assert_eq!(
+                (&a.observed_situation, &a.status, a.counts),
+                (&b.observed_situation, &b.status, b.counts),
+                "step {}",
+                a.index
+            );
+        }
+        assert_eq!(r.counts, t.counts.replay);
+    }
 }
 
 fn dlonet(args: &[&str]) -> std::process::Output {
@@ -409,6 +324,17 @@ fn teach_cli_writes_json_and_a_listing() {
     assert_eq!(steps[5]["transition"], "spontaneous");
     assert_eq!(steps[8]["command"], "open");
     assert_eq!(v["teach"]["goal_reached"], true);
+    // The simulator's work (issue 10's report): for the whole run, per stage
+    // and per step of the replay; the run's total is the stages' sum.
+    let teach = &v["teach"];
+    let n = |x: &serde_json::Value| x.as_u64().expect("count");
+    for key in ["increments", "newton_iterations", "snaps"] {
+        let stages: u64 = ["trace", "sizing", "replay"].iter().map(|s| n(&teach["stages"][s][key])).sum();
+        assert_eq!(n(&teach[key]), stages, "{key}");
+        let per_step: u64 = teach["steps"].as_array().expect("steps").iter().map(|s| n(&s[key])).sum();
+        assert_eq!(per_step, n(&teach["stages"]["replay"][key]), "{key}");
+    }
+    assert!(n(&teach["increments"]) > 0 && n(&teach["newton_iterations"]) >= n(&teach["increments"]));
     let written = Program::load(&json_path).expect("-o writes a loadable program");
     assert_eq!(written.steps.len(), FIG7_A.len());
     let listing = std::fs::read_to_string(&listing_path).expect("listing");
@@ -426,6 +352,7 @@ fn teach_cli_writes_json_and_a_listing() {
         assert!(table.contains(col), "{table}");
     }
     assert!(table.contains("task A"));
+    assert!(table.contains("simulation: ") && table.contains("Newton iterations"), "{table}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

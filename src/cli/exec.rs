@@ -1,7 +1,8 @@
-//! `dlonet exec SCENE PROGRAM [--task T] [--seed S] [--level X] [--json]`:
-//! runs a task program open loop (see [`crate::exec::open_loop`] for what
-//! each command does and when a step fails) in the scene perturbed by its uncertainty
-//! model scaled by X (0: the nominal world).
+//! `dlonet exec SCENE PROGRAM [--task T] [--seed S] [--level X]
+//! [--strict-nops | --no-verify-nops] [--json]`: runs a task program open
+//! loop (see [`crate::exec::open_loop`] for what each command does and when
+//! a step fails) in the scene perturbed by its uncertainty model scaled by
+//! X (0: the nominal world, at most [`crate::exec::max_level`]).
 //!
 //! The exit status is 0 when the program ran, whether or not the goal was
 //! reached (`success` says which); 2 for bad input.
@@ -9,7 +10,8 @@
 use std::path::PathBuf;
 
 use super::CliError;
-use crate::exec::{run_program, ExecError, ExecOptions, ExecReport, SceneSource};
+use crate::contact::ContactSituation;
+use crate::exec::{run_program, ExecError, ExecOptions, ExecReport, NopCheck, SceneSource};
 use crate::pbd::Program;
 
 /// Arguments of `dlonet exec`.
@@ -28,9 +30,14 @@ pub struct ExecArgs {
     /// Uncertainty level X: the scene's model scaled by X (0: nominal).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub level: f64,
-    /// Let `nop` steps check nothing (default: each checks its situation).
-    #[arg(long)]
+    /// Let `nop` steps check nothing (default: each checks the part of its
+    /// situation the rest of the program relies on).
+    #[arg(long, conflicts_with = "strict_nops")]
     pub no_verify_nops: bool,
+    /// Let `nop` steps check their whole target situation, incidental
+    /// body contacts included.
+    #[arg(long)]
+    pub strict_nops: bool,
     /// Fail a step whenever the force guard trips (default: the guard ends
     /// the motion and the step is judged by its situation).
     #[arg(long)]
@@ -75,6 +82,9 @@ pub fn report_text(r: &ExecReport) -> String {
         "\n  {:>2}  {:<5} {:<13} {:<40} {:<40} {:>8}  status",
         "#", "cmd", "transition", "expected", "observed", "dist m"
     );
+    // Both columns in the paper's notation, whichever the program file used.
+    let paper =
+        |text: &str| text.parse::<ContactSituation>().map_or_else(|_| text.to_string(), |s| s.to_string());
     for s in &r.steps {
         let cmd = serde_json::to_value(s.command).ok().and_then(|v| v.as_str().map(str::to_string));
         let _ = writeln!(
@@ -83,8 +93,8 @@ pub fn report_text(r: &ExecReport) -> String {
             s.index,
             cmd.unwrap_or_default(),
             s.transition.map_or("-", |t| t.as_str()),
-            s.expected_situation,
-            s.observed_situation,
+            paper(&s.expected_situation),
+            paper(&s.observed_situation),
             s.distance_m,
             s.status
         );
@@ -92,11 +102,17 @@ pub fn report_text(r: &ExecReport) -> String {
             let _ = writeln!(o, "      passed {}", s.passed.join(", "));
         }
     }
-    let _ = writeln!(o, "\n  final situation: {}", r.final_situation);
+    let _ = writeln!(o, "\n  final situation: {}", paper(&r.final_situation));
     let _ = writeln!(
         o,
         "  motion {:.4} m, robot time {:.1} s, wall {:.2} s",
         r.motion_length_m, r.robot_time_s, r.wall_seconds
+    );
+    let c = &r.counts;
+    let _ = writeln!(
+        o,
+        "  simulation: {} increments, {} Newton iterations, {} snaps",
+        c.increments, c.newton_iterations, c.snaps
     );
     match &r.failure {
         None => {
@@ -112,24 +128,31 @@ pub fn report_text(r: &ExecReport) -> String {
 
 /// Runs `dlonet exec`.
 pub fn run(args: ExecArgs) -> Result<(), CliError> {
+    let bad_level =
+        |expected: String| ExecError::Argument { name: "--level", value: args.level.to_string(), expected };
     if !(args.level.is_finite() && args.level >= 0.0) {
-        return Err(ExecError::Argument {
-            name: "--level",
-            value: args.level.to_string(),
-            expected: "a finite uncertainty level >= 0",
-        }
-        .into());
+        return Err(bad_level("a finite uncertainty level >= 0".into()).into());
     }
     let source = SceneSource::load(&args.scene).map_err(ExecError::from)?;
+    let (max, why) = source.max_level();
+    if args.level > max {
+        return Err(bad_level(format!(
+            "at most {max:.3} for scene {} (beyond, {why})",
+            source.nominal().name()
+        ))
+        .into());
+    }
     let file = args.program.display().to_string();
     let program = Program::load(&args.program).map_err(ExecError::from)?;
     crate::exec::check_program(source.nominal(), &program, &file, args.task.as_deref())
         .map_err(ExecError::from)?;
-    let opts = ExecOptions {
-        verify_nops: !args.no_verify_nops,
-        abort_on_force_limit: args.abort_on_force_limit,
-        ..ExecOptions::default()
+    let nops = match (args.no_verify_nops, args.strict_nops) {
+        (true, _) => NopCheck::Off,
+        (false, true) => NopCheck::Strict,
+        (false, false) => NopCheck::ReliedOn,
     };
+    let opts =
+        ExecOptions { nops, abort_on_force_limit: args.abort_on_force_limit, ..ExecOptions::default() };
     let report = run_program(&source, &program, &file, args.level, args.seed, &opts)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());

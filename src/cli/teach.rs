@@ -4,8 +4,10 @@
 //!
 //! Prints the program as a table with Fig. 7's columns, or with `--json`
 //! the program's JSON (the format `-o` writes, `steps[]` at the top) with a
-//! `teach` object besides: the mistakes filtered, the transfers sized, the
-//! replay's problems and whether the goal holds after it. `--listing`
+//! `teach` object besides: the mistakes filtered, the hand's rests, the
+//! transfers sized, the replay's problems and whether the goal holds after
+//! it, and the simulator's work (`increments`, `newton_iterations`, `snaps`)
+//! for the whole run, per stage and per step of the replay. `--listing`
 //! writes the program as plain robot-language text, one command a line.
 
 use std::fmt::Write as _;
@@ -14,10 +16,10 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use super::CliError;
-use crate::pbd::teach::{world_for, TransferLimit};
+use crate::pbd::teach::world_for;
 use crate::pbd::{teach, Command, Demonstration, Program, Taught, TeachError, TeachSettings};
 use crate::scene::Scene;
-use crate::skills::Slope;
+use crate::skills::{SimCounts, Slope};
 
 /// Arguments of `dlonet teach`.
 #[derive(Debug, clap::Args)]
@@ -72,7 +74,7 @@ pub fn run(args: TeachArgs) -> Result<(), CliError> {
             }
         }
     };
-    let settings = TeachSettings::new(task.grip.distance);
+    let settings = TeachSettings::new(scene.cable(), task.grip.distance);
     let mut world = world_for(scene, &task, &first)?;
     let taught = teach(&mut world, &task, &demo, &settings)?;
     let program = &taught.program;
@@ -84,10 +86,16 @@ pub fn run(args: TeachArgs) -> Result<(), CliError> {
         crate::io::write_atomic(path, text.as_bytes())
             .map_err(|source| CliError::Write { path: path.display().to_string(), source })?;
     }
-    for p in &taught.replay_problems {
+    if !taught.demonstration_reaches_goal() {
+        eprintln!(
+            "warning: {}: the demonstration itself does not reach the goal of task {}",
+            demo.file, task.name
+        );
+    }
+    for p in taught.replay_problems() {
         eprintln!("warning: replay in the nominal world: {p}");
     }
-    if !taught.goal_reached {
+    if !taught.goal_reached() {
         eprintln!("warning: replay in the nominal world: goal of task {} not reached", task.name);
     }
     if args.json {
@@ -103,23 +111,37 @@ pub fn run(args: TeachArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-fn limit_name(l: TransferLimit) -> &'static str {
-    match l {
-        TransferLimit::Force => "force",
-        TransferLimit::Situation => "situation",
-        TransferLimit::Simulation => "simulation",
-        TransferLimit::Length => "length",
-    }
+fn counts_json(c: &SimCounts) -> serde_json::Value {
+    json!({"increments": c.increments, "newton_iterations": c.newton_iterations, "snaps": c.snaps})
 }
 
 fn teach_json(t: &Taught) -> serde_json::Value {
+    let line = |i: usize| t.trace.records[i].line;
+    let total = t.counts.total();
     json!({
-        "mistakes": t.mistakes.iter().map(|(a, b, s)| json!({"first_line": a, "last_line": b, "situation": s})).collect::<Vec<_>>(),
-        "transfers": t.transfers.iter().map(|x| json!({
-            "step": x.step, "distance_m": x.distance, "force_n": x.force, "limit": limit_name(x.limit),
+        "mistakes": t.mistakes().iter().map(|m| json!({
+            "first_line": m.lines.0, "last_line": m.lines.1, "situation": m.situation,
+            "kind": m.kind.as_str(), "duration_s": m.duration_s, "force_n": m.force_n, "motion_m": m.motion_m,
         })).collect::<Vec<_>>(),
-        "replay_problems": t.replay_problems,
-        "goal_reached": t.goal_reached,
+        "rests": t.pieces.rests.iter().map(|r| json!({"first_line": line(r.first), "last_line": line(r.last)})).collect::<Vec<_>>(),
+        "transfers": t.transfers.iter().map(|x| json!({
+            "step": x.step, "distance_m": x.distance, "force_n": x.force, "limit": x.limit.as_str(),
+        })).collect::<Vec<_>>(),
+        "replay_problems": t.replay_problems(),
+        "goal_reached": t.goal_reached(),
+        "demonstration_reaches_goal": t.demonstration_reaches_goal(),
+        "increments": total.increments,
+        "newton_iterations": total.newton_iterations,
+        "snaps": total.snaps,
+        "stages": {
+            "trace": counts_json(&t.counts.trace),
+            "sizing": counts_json(&t.counts.sizing),
+            "replay": counts_json(&t.counts.replay),
+        },
+        "steps": t.replay.records.iter().map(|r| json!({
+            "step": r.index, "status": r.status, "observed_situation": r.observed_situation,
+            "increments": r.counts.increments, "newton_iterations": r.counts.newton_iterations, "snaps": r.counts.snaps,
+        })).collect::<Vec<_>>(),
     })
 }
 
@@ -172,8 +194,18 @@ pub fn table(t: &Taught, demo: &str) -> String {
     for r in &rows {
         out += &line(r);
     }
-    for (a, b, s) in &t.mistakes {
-        let _ = writeln!(out, "\nfiltered: {s} at lines {a}-{b} (held too briefly)");
+    out.push('\n');
+    for m in t.mistakes() {
+        let (a, b) = m.lines;
+        let _ = writeln!(
+            out,
+            "filtered ({}): {} at lines {a}-{b}, {:.2} s, {:.3} N, {:.1} mm of motion",
+            m.kind.as_str(),
+            m.situation,
+            m.duration_s,
+            m.force_n,
+            m.motion_m * 1e3
+        );
     }
     for x in &t.transfers {
         let _ = writeln!(
@@ -182,13 +214,31 @@ pub fn table(t: &Taught, demo: &str) -> String {
             x.step,
             x.distance * 1e3,
             x.force,
-            limit_name(x.limit)
+            x.limit.as_str()
         );
     }
     let _ = writeln!(
         out,
         "replay in the nominal world: goal {}",
-        if t.goal_reached { "reached" } else { "NOT reached" }
+        if t.goal_reached() { "reached" } else { "NOT reached" }
+    );
+    let c = &t.counts;
+    let total = c.total();
+    let _ = writeln!(
+        out,
+        "simulation: {} increments, {} Newton iterations, {} snaps (trace {}/{}/{}, sizing {}/{}/{}, replay {}/{}/{})",
+        total.increments,
+        total.newton_iterations,
+        total.snaps,
+        c.trace.increments,
+        c.trace.newton_iterations,
+        c.trace.snaps,
+        c.sizing.increments,
+        c.sizing.newton_iterations,
+        c.sizing.snaps,
+        c.replay.increments,
+        c.replay.newton_iterations,
+        c.replay.snaps
     );
     out
 }

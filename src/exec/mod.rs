@@ -7,10 +7,10 @@ pub mod perturb;
 pub mod stats;
 
 pub use open_loop::{
-    check_program, execute, run_program, ExecOptions, ExecReport, Failure, FailureCause, StepRecord,
-    ROBOT_SPEED, ROBOT_TURN_RATE_DEG,
+    check_program, execute, relied_on, run_program, run_step, start_program, ExecOptions, ExecReport,
+    Failure, FailureCause, NopCheck, StepRecord, PRESS_ANGLE_DEG, ROBOT_SPEED, ROBOT_TURN_RATE_DEG,
 };
-pub use perturb::{PerturbError, Perturbation, PerturbedWorld, SceneSource, PERTURBATION_STREAM};
+pub use perturb::{max_level, PerturbError, Perturbation, PerturbedWorld, SceneSource, PERTURBATION_STREAM};
 pub use stats::wilson_interval;
 
 /// Why a program cannot be executed (bad input; a run that fails is an
@@ -45,6 +45,6 @@ pub enum ExecError {
         /// Its value as given.
         value: String,
         /// What was expected.
-        expected: &'static str,
+        expected: String,
     },
 }

@@ -19,16 +19,25 @@
 //!   expected transition): the move goes on in the same direction. The
 //!   maximal distance reached without the transition is the failure
 //!   "transition not observed";
-//! - a `nop` moves nothing and, with [`ExecOptions::verify_nops`] (the
-//!   default), checks that the situation is its target ("unexpected
-//!   situation" otherwise): it is the stable situation the preceding
-//!   transition was to end in, the one point where the program states the
-//!   situation without a motion to observe it by;
+//! - a `nop` moves nothing and checks the situation against its target
+//!   ("unexpected situation" otherwise): it is the stable situation the
+//!   preceding transition was to end in, the one point where the program
+//!   states the situation without a motion to observe it by. By default
+//!   ([`NopCheck::ReliedOn`]) it checks the part of the situation the rest
+//!   of the program relies on ([`relied_on`]): the manipulated end's state,
+//!   and the body's contacts the next move presses on, not incidental ones
+//!   (after the snap past V148 the body may or may not rest on the bore's
+//!   lintel edge E4_12, and the push into the bore goes away from it);
+//!   [`NopCheck::Strict`] checks the whole manipulated part, and
+//!   [`NopCheck::Off`] nothing;
 //! - `open` ends the program (the gripper is not simulated opening: the
 //!   goal is checked with the cable still held).
 //!
 //! The first failing step stops the run. The run succeeds when the task's
 //! goal holds at the end, however it ended.
+//!
+//! Every step reports the simulator's work (increments, Newton iterations,
+//! snaps, summed over its guarded moves), and the run their sums.
 //!
 //! Robot time is modelled with a nominal speed for force-guarded motion,
 //! [`ROBOT_SPEED`], and turn rate, [`ROBOT_TURN_RATE_DEG`]: each motion
@@ -36,11 +45,12 @@
 
 use std::time::Instant;
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 
 use super::perturb::{Perturbation, PerturbedWorld, SceneSource};
 use super::ExecError;
+use crate::contact::EnvPrimitive;
 use crate::contact::{
     classify_with, same_contact, ContactSituation, ContactState, Stability, StabilityParams, Tolerances,
     TransitionClass,
@@ -48,8 +58,10 @@ use crate::contact::{
 use crate::dlo::CableEnd;
 use crate::pbd::{Command, Program, ProgramError, ProgramStep};
 use crate::scene::Scene;
-use crate::sim::StepStatus;
-use crate::skills::{motion_direction, GuardSettings, MotionPrimitive, MoveOutcome, MoveStatus, Slope};
+use crate::sim::{StepStatus, Wrench};
+use crate::skills::{
+    motion_direction, GuardSettings, MotionPrimitive, MoveOutcome, MoveStatus, SimCounts, Slope,
+};
 
 /// Nominal gripper speed of a guarded move, m/s (force-guarded motion in
 /// contact, a typical industrial setting).
@@ -58,13 +70,30 @@ pub const ROBOT_SPEED: f64 = 0.02;
 /// Nominal gripper turn rate, degrees per second.
 pub const ROBOT_TURN_RATE_DEG: f64 = 30.0;
 
+/// A move within this angle of a face's plane slides along it rather
+/// than pressing on it, degrees (the angle within which teaching has a
+/// move follow a face).
+pub const PRESS_ANGLE_DEG: f64 = 5.0;
+
+/// What a `nop` checks of its target situation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NopCheck {
+    /// Nothing.
+    Off,
+    /// The part the rest of the program relies on ([`relied_on`]).
+    ReliedOn,
+    /// The whole manipulated part, as [`same_contact`] compares it.
+    Strict,
+}
+
 /// How the open-loop executor runs a program.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ExecOptions {
     /// The guarded-move controller (increment, force limit).
     pub guard: GuardSettings,
-    /// Check every `nop`'s situation (see the module documentation).
-    pub verify_nops: bool,
+    /// What every `nop` checks (see the module documentation).
+    pub nops: NopCheck,
     /// Fail a step whenever the force guard trips (see the module
     /// documentation); by default the guard only ends the motion.
     pub abort_on_force_limit: bool,
@@ -72,7 +101,7 @@ pub struct ExecOptions {
 
 impl Default for ExecOptions {
     fn default() -> Self {
-        ExecOptions { guard: GuardSettings::default(), verify_nops: true, abort_on_force_limit: false }
+        ExecOptions { guard: GuardSettings::default(), nops: NopCheck::ReliedOn, abort_on_force_limit: false }
     }
 }
 
@@ -158,6 +187,12 @@ pub struct StepRecord {
     pub move_status: Option<MoveStatus>,
     /// `ok`, or the step's failure cause.
     pub status: String,
+    /// The simulated gripper wrench at the end of the step's last guarded
+    /// move (gripper frame; None for `nop` and `open`).
+    pub wrench_after: Option<Wrench>,
+    /// The simulator's work over the step's guarded moves.
+    #[serde(flatten)]
+    pub counts: SimCounts,
 }
 
 /// The result of running a program open loop in a perturbed world: the
@@ -188,6 +223,9 @@ pub struct ExecReport {
     pub motion_length_m: f64,
     /// Modelled robot time over all steps, s.
     pub robot_time_s: f64,
+    /// The simulator's work over all steps' guarded moves.
+    #[serde(flatten)]
+    pub counts: SimCounts,
     /// Why the goal was not reached (None on success).
     pub failure: Option<Failure>,
     /// The step failure that stopped the run, if one did (also on success:
@@ -232,7 +270,84 @@ pub fn check_program(
     if program.grip.distance > length {
         return Err(bad("grip.distance", format!("at most the cable's length {length} m")));
     }
+    for (i, step) in program.steps.iter().enumerate() {
+        let situation = step.situation.parse::<ContactSituation>().map(|s| s.states().to_vec());
+        let passed = step.passed.iter().map(|p| p.parse::<ContactState>());
+        let named = [("situation", situation.unwrap_or_default())]
+            .into_iter()
+            .chain([("passed", passed.filter_map(Result::ok).collect())]);
+        for (field, states) in named {
+            if let Some(missing) = states.iter().find_map(|s| missing_feature(scene, s)) {
+                return Err(bad(
+                    &format!("steps[{i}].{field}"),
+                    format!("features of scene {} ({missing})", scene.name()),
+                ));
+            }
+        }
+    }
     Ok(())
+}
+
+/// What a state names that the scene lacks, in words (None when the scene has it).
+fn missing_feature(scene: &Scene, s: &ContactState) -> Option<String> {
+    let (kind, name, found) = match s.env() {
+        EnvPrimitive::Face(n) => ("face", n, scene.face_by_name(n).is_some()),
+        EnvPrimitive::Edge(n) => ("edge", n, scene.edge_by_name(n).is_some()),
+        EnvPrimitive::Vertex(n) => ("vertex", n, scene.vertex_by_name(n).is_some()),
+        EnvPrimitive::Nothing | EnvPrimitive::Gripper => return None,
+    };
+    (!found).then(|| format!("it has no {kind} {name}, in `{s}`"))
+}
+
+/// Whether a motion along `d` (unit) presses the cable onto the feature of
+/// state `s`: into a face by more than [`PRESS_ANGLE_DEG`]; into a convex
+/// edge or vertex through all its faces (the solid is their intersection),
+/// into a concave one through any (free space is). A feature the scene
+/// lacks counts as pressed.
+fn presses(scene: &Scene, s: &ContactState, d: &Vector3<f64>) -> bool {
+    let into = |f: usize| d.dot(&scene.faces()[f].normal) < -PRESS_ANGLE_DEG.to_radians().sin();
+    match s.env() {
+        EnvPrimitive::Face(n) => scene.face_by_name(n).is_none_or(into),
+        EnvPrimitive::Edge(n) => scene.edge_by_name(n).is_none_or(|e| {
+            let e = &scene.edges()[e];
+            if e.convex {
+                e.faces.iter().all(|&f| into(f))
+            } else {
+                e.faces.iter().any(|&f| into(f))
+            }
+        }),
+        EnvPrimitive::Vertex(n) => scene.vertex_by_name(n).is_none_or(|v| {
+            let v = &scene.vertices()[v];
+            if v.edges.iter().all(|&e| scene.edges()[e].convex) {
+                v.faces.iter().all(|&f| into(f))
+            } else {
+                v.faces.iter().any(|&f| into(f))
+            }
+        }),
+        EnvPrimitive::Nothing | EnvPrimitive::Gripper => false,
+    }
+}
+
+/// The part of a manipulated part `part` the rest of a program relies on
+/// after a `nop`: the manipulated end's state, and the body's contact
+/// states the next move, along `next` (unit; None when no move follows),
+/// presses on ([`presses`]). Contacts of the body the next move leaves or
+/// slides along are incidental: the program neither made them nor needs them.
+pub fn relied_on(
+    scene: &Scene,
+    part: &[ContactState],
+    end: CableEnd,
+    next: Option<&Vector3<f64>>,
+) -> Vec<ContactState> {
+    let end_state = match end {
+        CableEnd::Start => part.first(),
+        CableEnd::End => part.last(),
+    };
+    let body = part
+        .iter()
+        .filter(|s| s.cable() == crate::contact::CablePrimitive::Edge && s.touches_environment())
+        .filter(|s| next.is_some_and(|d| presses(scene, s, d)));
+    end_state.into_iter().chain(body).cloned().collect()
 }
 
 /// Reads a situation of a program (already validated) and keeps its
@@ -243,6 +358,11 @@ fn target_part(text: &str, end: CableEnd) -> Vec<ContactState> {
 
 fn ascii(states: &[ContactState]) -> String {
     states.iter().map(ToString::to_string).collect::<Vec<_>>().join(" & ")
+}
+
+/// States in the paper's notation, joined by ` ∧ `.
+pub fn paper(states: &[ContactState]) -> String {
+    states.iter().map(ToString::to_string).collect::<Vec<_>>().join(" ∧ ")
 }
 
 /// Whether `needle` occurs in `hay` in order (not necessarily adjacent).
@@ -259,6 +379,8 @@ struct StepRun {
     path: f64,
     max_force: f64,
     status: Option<MoveStatus>,
+    wrench: Option<Wrench>,
+    counts: SimCounts,
 }
 
 impl StepRun {
@@ -270,6 +392,8 @@ impl StepRun {
             path: 0.0,
             max_force: 0.0,
             status: None,
+            wrench: None,
+            counts: SimCounts::default(),
         }
     }
 
@@ -284,6 +408,10 @@ impl StepRun {
         let f = o.wrench_trace.iter().map(|w| w.wrench.force.norm()).fold(0.0, f64::max);
         self.max_force = self.max_force.max(f);
         self.status = Some(o.status);
+        self.counts += o.counts;
+        if let Some(w) = o.wrench_trace.last() {
+            self.wrench = Some(w.wrench);
+        }
     }
 }
 
@@ -365,14 +493,14 @@ fn run_move(
             _ => return Ok(Some(move_failure(&o, opts.guard.force_limit, run.distance))),
         }
     }
-    let part = ascii(observe(pw, &opts.guard).manipulated_part(end));
+    let part = paper(observe(pw, &opts.guard).manipulated_part(end));
     Ok(Some((
         FailureCause::TransitionNotObserved,
         format!(
             "expected {} within {} m{}, at the end {part}",
-            step.situation,
+            paper(&target),
             primitive.max_distance,
-            if required.is_empty() { String::new() } else { format!(" passing {}", ascii(&required)) }
+            if required.is_empty() { String::new() } else { format!(" passing {}", paper(&required)) }
         ),
     )))
 }
@@ -387,6 +515,108 @@ fn observe(pw: &PerturbedWorld, guard: &GuardSettings) -> ContactSituation {
     classify_with(&w.env, &w.model, &w.state, &Tolerances::default(), &params)
 }
 
+/// A `nop`'s check of the situation `found` (manipulated part) against its
+/// target `step.situation`, the next step being `next`; Some(message) when
+/// it fails.
+fn check_nop(
+    pw: &PerturbedWorld,
+    step: &ProgramStep,
+    next: Option<&ProgramStep>,
+    found: &[ContactState],
+    check: NopCheck,
+) -> Result<Option<String>, crate::skills::SkillError> {
+    let end = pw.world.model.grip.end;
+    let target = target_part(&step.situation, end);
+    let expected = |what: String| format!("expected {}, found {what}", paper(&target));
+    match check {
+        NopCheck::Off => Ok(None),
+        NopCheck::Strict => Ok((!same_contact(found, &target)).then(|| expected(paper(found)))),
+        NopCheck::ReliedOn => {
+            let direction = match next.and_then(ProgramStep::primitive) {
+                Some(p) => Some(motion_direction(&pw.world, &p)?),
+                None => None,
+            };
+            let scene = &pw.world.env;
+            let want = relied_on(scene, &target, end, direction.as_ref());
+            let have = relied_on(scene, found, end, direction.as_ref());
+            Ok((want != have).then(|| {
+                expected(format!("{} (relied on: {}, found {})", paper(found), paper(&want), paper(&have)))
+            }))
+        }
+    }
+}
+
+/// Runs step `index` of `program` (read from `file`) in `pw`, from where
+/// the previous steps left it: what it did, and why it failed if it did.
+pub fn run_step(
+    pw: &mut PerturbedWorld,
+    program: &Program,
+    index: usize,
+    file: &str,
+    opts: &ExecOptions,
+) -> Result<(StepRecord, Option<Failure>), ExecError> {
+    let end = pw.world.model.grip.end;
+    let step = &program.steps[index];
+    let part_now = |pw: &PerturbedWorld| observe(pw, &opts.guard).manipulated_part(end).to_vec();
+    let before_pose = pw.gripper_pose();
+    let before = part_now(pw);
+    let mut run = StepRun::new();
+    let failed = match step.command {
+        Command::Move => run_move(pw, step, index, file, opts, &mut run)?,
+        Command::Nop => check_nop(pw, step, program.steps.get(index + 1), &before, opts.nops)
+            .map_err(|source| ExecError::Step { file: file.to_string(), step: index + 1, source })?
+            .map(|m| (FailureCause::UnexpectedSituation, m)),
+        Command::Open => None,
+    };
+    let after_pose = pw.gripper_pose();
+    let after = part_now(pw);
+    let observed_transition = (step.command == Command::Move).then(|| {
+        let sit = |s: &[ContactState]| ContactSituation::new(s.to_vec()).ok();
+        match (sit(&before), sit(&after)) {
+            (Some(a), Some(b)) => Some(TransitionClass::between(&a, &b, &run.passed)),
+            _ => None,
+        }
+    });
+    let angle = (before_pose.rotation.inverse() * after_pose.rotation).angle().to_degrees();
+    let record = StepRecord {
+        index,
+        command: step.command,
+        transition: step.transition,
+        observed_transition: observed_transition.flatten(),
+        expected_situation: step.situation.clone(),
+        observed_situation: ascii(&after),
+        passed: run.passed.iter().map(ToString::to_string).collect(),
+        went_past: run.went_past.clone(),
+        distance_m: run.distance,
+        path_m: run.path,
+        max_force_n: run.max_force,
+        robot_time_s: (run.path / ROBOT_SPEED).max(angle / ROBOT_TURN_RATE_DEG),
+        move_status: run.status,
+        status: failed.as_ref().map_or("ok", |(c, _)| c.as_str()).to_string(),
+        wrench_after: run.wrench,
+        counts: run.counts,
+    };
+    Ok((record, failed.map(|(cause, message)| Failure { step: Some(index), cause, message })))
+}
+
+/// Brings the cable to equilibrium at the program's start pose: the
+/// gripper wrench there, or the failure when it cannot.
+pub fn start_program(
+    pw: &mut PerturbedWorld,
+    program: &Program,
+) -> Result<Result<Wrench, Failure>, ExecError> {
+    let start = program.start.to_isometry();
+    let report = pw.move_gripper(&start).map_err(|e| ExecError::Perturb(e.into()))?;
+    if report.status == StepStatus::Converged {
+        return Ok(Ok(report.wrench));
+    }
+    Ok(Err(Failure {
+        step: None,
+        cause: FailureCause::StartFailed,
+        message: format!("settling at the start pose: {:?}", report.status),
+    }))
+}
+
 /// Runs `program` open loop in `pw` (see the module documentation). The
 /// world's cable is at the program's start pose, not yet settled.
 /// `file` names the program in errors.
@@ -396,66 +626,17 @@ pub fn execute(
     file: &str,
     opts: &ExecOptions,
 ) -> Result<(Vec<StepRecord>, Option<Failure>), ExecError> {
-    let end = pw.world.model.grip.end;
-    let part_now = |pw: &PerturbedWorld| observe(pw, &opts.guard).manipulated_part(end).to_vec();
-    let start = program.start.to_isometry();
-    let report = pw.move_gripper(&start).map_err(|e| ExecError::Perturb(e.into()))?;
-    if report.status != StepStatus::Converged {
-        let failure = Failure {
-            step: None,
-            cause: FailureCause::StartFailed,
-            message: format!("settling at the start pose: {:?}", report.status),
-        };
+    if let Err(failure) = start_program(pw, program)? {
         return Ok((Vec::new(), Some(failure)));
     }
     let mut records = Vec::with_capacity(program.steps.len());
-    for (index, step) in program.steps.iter().enumerate() {
-        let before_pose = pw.gripper_pose();
-        let before = part_now(pw);
-        let mut run = StepRun::new();
-        let failed = match step.command {
-            Command::Move => run_move(pw, step, index, file, opts, &mut run)?,
-            Command::Nop => {
-                let target = target_part(&step.situation, end);
-                (opts.verify_nops && !same_contact(&before, &target)).then(|| {
-                    (
-                        FailureCause::UnexpectedSituation,
-                        format!("expected {}, found {}", step.situation, ascii(&before)),
-                    )
-                })
-            }
-            Command::Open => None,
-        };
-        let after_pose = pw.gripper_pose();
-        let after = part_now(pw);
-        let observed_transition = (step.command == Command::Move).then(|| {
-            let sit = |s: &[ContactState]| ContactSituation::new(s.to_vec()).ok();
-            match (sit(&before), sit(&after)) {
-                (Some(a), Some(b)) => Some(TransitionClass::between(&a, &b, &run.passed)),
-                _ => None,
-            }
-        });
-        let angle = (before_pose.rotation.inverse() * after_pose.rotation).angle().to_degrees();
-        records.push(StepRecord {
-            index,
-            command: step.command,
-            transition: step.transition,
-            observed_transition: observed_transition.flatten(),
-            expected_situation: step.situation.clone(),
-            observed_situation: ascii(&after),
-            passed: run.passed.iter().map(ToString::to_string).collect(),
-            went_past: run.went_past.clone(),
-            distance_m: run.distance,
-            path_m: run.path,
-            max_force_n: run.max_force,
-            robot_time_s: (run.path / ROBOT_SPEED).max(angle / ROBOT_TURN_RATE_DEG),
-            move_status: run.status,
-            status: failed.as_ref().map_or("ok", |(c, _)| c.as_str()).to_string(),
-        });
-        if let Some((cause, message)) = failed {
-            return Ok((records, Some(Failure { step: Some(index), cause, message })));
+    for index in 0..program.steps.len() {
+        let (record, failure) = run_step(pw, program, index, file, opts)?;
+        records.push(record);
+        if failure.is_some() {
+            return Ok((records, failure));
         }
-        if step.command == Command::Open {
+        if program.steps[index].command == Command::Open {
             break;
         }
     }
@@ -513,6 +694,7 @@ pub fn run_program(
         end_position_m: tip.coords.into(),
         motion_length_m: steps.iter().map(|s| s.path_m).sum(),
         robot_time_s: steps.iter().map(|s| s.robot_time_s).sum(),
+        counts: steps.iter().map(|s| s.counts).sum(),
         steps,
         failure,
         stopped_by,

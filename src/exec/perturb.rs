@@ -53,6 +53,16 @@ pub enum PerturbError {
     /// The uncertainty level is negative or not finite.
     #[error("uncertainty level {0}: expected a finite number >= 0")]
     Level(f64),
+    /// The uncertainty level is beyond what the model means ([`max_level`]).
+    #[error("uncertainty level {level}: expected at most {max:.3} for this scene (beyond, {why})")]
+    LevelTooHigh {
+        /// The level asked for.
+        level: f64,
+        /// The largest level of the scene's model.
+        max: f64,
+        /// What goes wrong beyond it.
+        why: String,
+    },
     /// The scene could not be built in its perturbed pose.
     #[error(transparent)]
     Scene(#[from] SceneError),
@@ -85,6 +95,30 @@ pub struct Perturbation {
     /// Tilt of the cable's clamped section in the gripper frame, as a
     /// rotation vector normal to the gripper's +x, rad.
     pub grip_tilt: [f64; 3],
+}
+
+/// The largest level X at which `model` is still an uncertainty of the
+/// task's world, and why: three standard deviations of its largest angle
+/// (environment rotation, grip angle) stay within a quarter turn, beyond
+/// which rotation vectors wrap around and the grip points the cable
+/// anywhere, and three of its largest translation (environment, grip
+/// point) within the cable's length `cable_length` (m), beyond which the
+/// environment moves out of the cable's reach. paper_block's 3 degree grip
+/// angle makes it 10.
+pub fn max_level(model: &Uncertainty, cable_length: f64) -> (f64, String) {
+    let env = &model.environment;
+    let angle = env.rotation_sd_deg.iter().copied().fold(model.grip_angle_sd_deg, f64::max);
+    let shift = env.translation_sd.iter().copied().fold(model.grip_distance_sd, f64::max);
+    let by_angle = if angle > 0.0 { 90.0 / (3.0 * angle) } else { f64::INFINITY };
+    let by_shift = if shift > 0.0 { cable_length / (3.0 * shift) } else { f64::INFINITY };
+    if by_angle <= by_shift {
+        (by_angle, format!("3 sd of its largest angular uncertainty, {angle}°, pass a quarter turn"))
+    } else {
+        (
+            by_shift,
+            format!("3 sd of its largest translation, {shift} m, pass the cable's length {cable_length} m"),
+        )
+    }
 }
 
 /// A standard normal by Box-Muller (one of the pair; the draw count per
@@ -225,7 +259,16 @@ impl SceneSource {
     /// uncertainty model.
     pub fn sample(&self, level: f64, seed: u64) -> Result<Perturbation, PerturbError> {
         let s = &self.nominal;
+        let (max, why) = max_level(s.uncertainty(), s.cable().length);
+        if level.is_finite() && level > max {
+            return Err(PerturbError::LevelTooHigh { level, max, why });
+        }
         Perturbation::sample(s.uncertainty(), s.cable().friction, level, seed)
+    }
+
+    /// The largest uncertainty level of this scene, and why ([`max_level`]).
+    pub fn max_level(&self) -> (f64, String) {
+        max_level(self.nominal.uncertainty(), self.nominal.cable().length)
     }
 
     /// The perturbed world of (`level`, `seed`) with the cable held as
@@ -273,6 +316,12 @@ pub struct PerturbedWorld {
 }
 
 impl PerturbedWorld {
+    /// The nominal world of `world` (level 0): the robot's model is the world.
+    pub fn nominal(world: World<Scene>) -> Self {
+        let perturbation = Perturbation::nominal(world.model.dlo.friction, 0);
+        PerturbedWorld { world, perturbation, hold: UnitQuaternion::identity() }
+    }
+
     /// The gripper's pose (m, world frame).
     pub fn gripper_pose(&self) -> Isometry3<f64> {
         let p = &self.world.state.pose;

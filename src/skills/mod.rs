@@ -18,7 +18,46 @@ use crate::contact::{
     classify_with, same_contact, ContactSituation, ContactState, Stability, StabilityParams, Tolerances,
 };
 use crate::scene::{FeatureRef, Scene};
-use crate::sim::{SimError, StepStatus, World, Wrench};
+use crate::sim::{SimError, StepReport, StepStatus, World, Wrench};
+
+/// The simulator's work over a motion: its [`StepReport`]s summed (issue
+/// 10's report: what a task costs, not only a microbenchmark).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct SimCounts {
+    /// Accepted increments.
+    pub increments: usize,
+    /// Newton iterations over all increments tried.
+    pub newton_iterations: usize,
+    /// Increments taken as a snap-through.
+    pub snaps: usize,
+}
+
+impl SimCounts {
+    /// Adds one simulator step.
+    pub fn add_report(&mut self, r: &StepReport) {
+        self.increments += r.increments;
+        self.newton_iterations += r.iterations;
+        self.snaps += r.snaps;
+    }
+}
+
+impl std::ops::AddAssign for SimCounts {
+    fn add_assign(&mut self, o: SimCounts) {
+        self.increments += o.increments;
+        self.newton_iterations += o.newton_iterations;
+        self.snaps += o.snaps;
+    }
+}
+
+impl std::iter::Sum for SimCounts {
+    fn sum<I: Iterator<Item = SimCounts>>(iter: I) -> Self {
+        let mut total = SimCounts::default();
+        for c in iter {
+            total += c;
+        }
+        total
+    }
+}
 
 /// How the direction of a motion is tilted.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -147,6 +186,9 @@ pub struct MoveOutcome {
     pub wrench_trace: Vec<WrenchSample>,
     /// The simulator's status at the last increment.
     pub sim_status: StepStatus,
+    /// The simulator's work over the move.
+    #[serde(flatten)]
+    pub counts: SimCounts,
 }
 
 /// A motion primitive that cannot be executed.
@@ -265,6 +307,7 @@ pub fn guarded_move(
         distance: 0.0,
         wrench_trace: Vec::new(),
         sim_status: StepStatus::Converged,
+        counts: SimCounts::default(),
     };
     if p.fixed_distance.is_some() {
         outcome.status = MoveStatus::Transferred;
@@ -278,6 +321,7 @@ pub fn guarded_move(
         };
         let target = Isometry3::from_parts(Translation3::from(p0 + dir * next), rotation);
         let report = world.move_to(&target)?;
+        outcome.counts.add_report(&report);
         outcome.sim_status = report.status;
         let done = (world.state.pose.translation.vector - p0).dot(&dir);
         outcome.distance = done;
