@@ -75,6 +75,7 @@ fn synthetic(segs: &[Seg], rate: f64, start: [f64; 3]) -> Trace {
                 end_force: s.end_force,
                 body_force: s.body_force,
                 goal: false,
+                in_goal_hole: false,
             });
             p += step;
             t += 1.0 / rate;
@@ -417,6 +418,25 @@ fn nothing_after_the_goal_is_a_target() {
         r.goal = true;
     }
     assert_eq!(rows(&steps_of(&t, CableEnd::Start)), [(Nop, None), (Move, Some(Transfer)), (Open, None)]);
+}
+
+#[test]
+fn contacts_inside_the_goals_hole_are_no_targets() {
+    // Pushed into bore A, the end meets the corner of its floor and side
+    // wall (E18) on the way in: the bore guides it, the push is a transfer.
+    let mut t = synthetic(
+        &[seg(ON_F1, 1.0, [0.0, 0.006, -0.003]), seg("V_S/E18^S ∧ E/N ∧ E/G", 1.0, [0.0, 0.004, -0.002])],
+        50.0,
+        [-0.11, 0.03, 0.03],
+    );
+    for r in &mut t.records {
+        r.in_goal_hole = true;
+    }
+    assert_eq!(rows(&steps_of(&t, CableEnd::Start)), [(Nop, None), (Move, Some(Transfer)), (Open, None)]);
+    for r in &mut t.records {
+        r.in_goal_hole = false;
+    }
+    assert_eq!(rows(&steps_of(&t, CableEnd::Start))[1], (Move, Some(Establishing)));
 }
 
 /// A path of `n` samples at 50 Hz from `from` by `step` per sample, task A's start orientation.

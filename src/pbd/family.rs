@@ -22,9 +22,9 @@
 //!   contacts too;
 //! - the presses after a contact and the free motions of the script vary
 //!   by ±20 % (a person does not press exactly 1 cm), the push into bore A
-//!   up to 20 % longer (less than the shipped 1 cm leaves the end short of
-//!   the goal), the one into bore B up to 20 % shorter (the shipped 10 cm
-//!   end 4 mm before the bore's bottom);
+//!   up to 20 % longer and on until the end is in as far as the goal
+//!   wants (a person sees it go in), the one into bore B up to 20 % shorter
+//!   (the shipped 10 cm end 4 mm before the bore's bottom);
 //! - hand noise: a smooth tremor of 0.1-0.5 mm RMS per axis (four
 //!   sinusoids of 0.5-3 Hz) and an angular wobble of 0.1-0.5 degrees RMS,
 //!   with a slow drift of 0.1-0.5 mm and 0.1-0.5 degrees RMS (two
@@ -56,7 +56,8 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
 use super::demo::{DemoSample, Demonstration};
-use crate::scene::Scene;
+use super::trace::goal_holds;
+use crate::scene::{Scene, Task};
 use crate::sim::{RodModel, SimError, World};
 use crate::skills::{
     guarded_move, motion_direction, GuardSettings, MotionPrimitive, MoveStatus, SkillError, Slope,
@@ -230,7 +231,19 @@ enum Phase {
     Hold(f64),
     /// Where an accidental touch goes, if the member has one.
     TouchSlot,
+    /// Back off a touch made along `toward`: by `by` m, or (None) to where
+    /// the touch began.
+    Back { toward: Vector3<f64>, by: Option<f64> },
+    /// Push into the goal's bore by this vector; in the family up to 20 %
+    /// further and on until the goal holds (a person sees the end go in),
+    /// at most [`PUSH_ON_M`] more, then [`PRESS_ON_M`] beyond.
+    PushIn(Vector3<f64>),
 }
+
+/// The most a member pushes on past its script's push for the goal, m.
+pub const PUSH_ON_M: f64 = 0.02;
+/// How far a member goes on past where the goal first holds, m.
+pub const PRESS_ON_M: f64 = 0.002;
 
 /// The motions of the paper's §3 for sub-task A or B of paper_block.
 fn script(task: &str) -> Vec<Phase> {
@@ -247,8 +260,7 @@ fn script(task: &str) -> Vec<Phase> {
             // where it first does, hand noise may leave it on V148).
             Phase::Until { dir: v(-1.0, 0.0, 0.0), slope: Slope::None, extra: 0.0, press: 0.002 },
             // Push in, a little down under the bore's lintel.
-            // (At least the shipped 1 cm: less leaves the end short of goal A's 10 mm.)
-            Phase::By(v(0.0, 1.0, -0.6).normalize() * 0.01, [1.0, 1.2]),
+            Phase::PushIn(v(0.0, 1.0, -0.6).normalize() * 0.01),
             Phase::Hold(0.5),
         ],
         "B" => vec![
@@ -353,7 +365,7 @@ pub fn demo_with_style(
         r.set_stream(VARIATION_STREAM);
         draws.variation = Some(r);
     }
-    let points = waypoints(&mut world, task, style, &mut draws)?;
+    let points = waypoints(&mut world, &t, style, &mut draws)?;
     let drawn = draw(&points, style, &mut draws, t.grip.distance);
     let file = format!("family:{task}:{seed}");
     Ok(FamilyDemo {
@@ -371,10 +383,12 @@ const PRESSED: &[MoveStatus] = &[MoveStatus::Transferred, MoveStatus::WrenchLimi
 /// The waypoints: each phase carried out in the nominal simulation.
 fn waypoints(
     world: &mut World<Scene>,
-    task: &str,
+    task: &Task,
     style: &DemoStyle,
     draws: &mut Draws,
 ) -> Result<Vec<Waypoint>, FamilyError> {
+    let goal = &task.goal;
+    let task = task.name.as_str();
     let settings = GuardSettings::default();
     // A touch's depth counts from first contact, found to a tenth of a millimetre.
     let fine = GuardSettings { increment: 1e-4, ..settings };
@@ -386,8 +400,7 @@ fn waypoints(
             (Phase::TouchSlot, Some(t)) => {
                 let dir = Vector3::from(t.toward);
                 phases.push((Phase::Until { dir, slope: Slope::None, extra: t.depth, press: t.depth }, true));
-                // A bump's way back is known once it is made (NAN until then).
-                phases.push((Phase::By(-dir * t.back.unwrap_or(f64::NAN), [1.0, 1.0]), true));
+                phases.push((Phase::Back { toward: dir, by: t.back }, true));
             }
             (Phase::TouchSlot, None) => {}
             (p, _) => phases.push((p, false)),
@@ -424,12 +437,28 @@ fn waypoints(
                 run(world, MotionPrimitive::transfer(d, extra), PRESSED)?;
             }
             Phase::By(shift, [lo, hi]) => {
-                let shift = match (touch, shift.iter().any(|v| v.is_nan())) {
-                    (true, true) => touched_from - world.state.pose.translation.vector,
-                    (true, false) => shift,
-                    (false, _) => shift * draws.between(lo, hi),
+                let shift = shift * draws.between(lo, hi);
+                run(world, MotionPrimitive::transfer(shift, shift.norm()), PRESSED)?;
+            }
+            Phase::Back { toward, by } => {
+                let shift = match by {
+                    Some(d) => -toward * d,
+                    None => touched_from - world.state.pose.translation.vector,
                 };
                 run(world, MotionPrimitive::transfer(shift, shift.norm()), PRESSED)?;
+            }
+            Phase::PushIn(shift) => {
+                let shift = shift * draws.between(1.0, 1.2);
+                run(world, MotionPrimitive::transfer(shift, shift.norm()), PRESSED)?;
+                if style.varied {
+                    let d = shift.normalize();
+                    let mut on = 0.0;
+                    while !goal_holds(world, goal) && on < PUSH_ON_M {
+                        run(world, MotionPrimitive::transfer(d, 1e-3), PRESSED)?;
+                        on += 1e-3;
+                    }
+                    run(world, MotionPrimitive::transfer(d, PRESS_ON_M), PRESSED)?;
+                }
             }
         }
         let mut dwell = draws.main.random_range(0.15..0.4);

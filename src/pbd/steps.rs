@@ -42,7 +42,10 @@
 //! [`PASS_THROUGH_M`] in the same piece, is no target either: the move goes
 //! on to the next one, or is a transfer; nor is one made once the task's
 //! goal holds (the end coming off the corner at the bottom of bore B): the
-//! task is done, the motion on is a transfer.
+//! task is done, the motion on is a transfer; nor one the end makes inside
+//! the goal's hole (the end of A meeting the corner of bore A's floor and
+//! side wall on the way in): the bore guides it, the push to the goal's
+//! depth is a transfer.
 //!
 //! A transition that changes only contacts of the body the piece's motion
 //! does not press on (the body coming to rest across the lintel edge of
@@ -516,8 +519,9 @@ pub fn steps(
     end: CableEnd,
 ) -> Steps {
     let done = trace.records.iter().position(|r| r.goal).unwrap_or(trace.records.len());
+    let guided = |u: &Unit| trace.records[u.leave.saturating_sub(1)].in_goal_hole;
     let all: Vec<Unit> =
-        units(scene, params, &runs.runs, end).into_iter().filter(|u| u.stop <= done).collect();
+        units(scene, params, &runs.runs, end).into_iter().filter(|u| u.stop <= done && !guided(u)).collect();
     let first = &runs.runs[0].part;
     let mut drafter = Drafter {
         scene,

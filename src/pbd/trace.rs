@@ -57,6 +57,9 @@ pub struct Record {
     pub body_force: f64,
     /// Whether the task's goal holds.
     pub goal: bool,
+    /// Whether the end the goal concerns is inside the goal's hole, at any
+    /// depth (false for a goal that is no hole).
+    pub in_goal_hole: bool,
 }
 
 /// The cable simulated along a demonstration.
@@ -178,6 +181,15 @@ pub fn goal_holds(world: &World<Scene>, goal: &Goal) -> bool {
     goal.holds(&world.env, &Point3::from(tip), &(tip - world.state.nodes[next]).normalize())
 }
 
+/// Whether the end `goal` concerns is inside its hole in `world`, at any depth.
+pub fn in_goal_hole(world: &World<Scene>, goal: &Goal) -> bool {
+    let tip = Point3::from(world.state.nodes[world.model.end_node(goal.end())]);
+    match goal {
+        Goal::InHole { hole, .. } => world.env.holes()[*hole].depth_of(&tip).is_some(),
+        Goal::AtFeature { .. } => false,
+    }
+}
+
 /// Simulates the cable along `demo` in `world` (its state is replaced by
 /// the cable straight at the first pose, settled there); `goal` is the
 /// task's.
@@ -239,6 +251,7 @@ pub fn trace(world: &mut World<Scene>, demo: &Demonstration, goal: &Goal) -> Res
                 end_force,
                 body_force,
                 goal: goal_holds(world, goal),
+                in_goal_hole: in_goal_hole(world, goal),
             });
         }
         previous = Some((s.t, s.pose));
