@@ -440,3 +440,28 @@ fn exec_reports_the_simulators_work_per_step_and_for_the_run() {
     );
     assert_eq!(n(&s[0]["increments"]), 0);
 }
+
+#[test]
+fn what_a_nop_relies_on_is_the_end_and_the_body_contacts_the_next_move_presses_on() {
+    use dlonet::contact::{ContactSituation, ContactState};
+    use dlonet::dlo::CableEnd;
+    use dlonet::exec::relied_on;
+    use nalgebra::Vector3;
+    let scene = dlonet::scene::Scene::load(Path::new(&scene())).expect("scene");
+    let part = |t: &str| t.parse::<ContactSituation>().expect("situation").states().to_vec();
+    let names = |v: Vec<ContactState>| v.iter().map(ToString::to_string).collect::<Vec<_>>();
+    let relies = |t: &str, end, d: Option<Vector3<f64>>| names(relied_on(&scene, &part(t), end, d.as_ref()));
+    let push = Vector3::new(0.0, 1.0, -0.6).normalize();
+    // The body on the floor F1 (normal +z): pressed by the push in (down 31°).
+    assert_eq!(relies("V_S/F1 ∧ E/F1 ∧ E/N ∧ E/G", CableEnd::Start, Some(push)), ["V_S/F1", "E/F1"]);
+    // Across the convex edge E4_12 (F4 facing -y, F12 facing +x): the push
+    // goes into F4 but along F12, not into the edge.
+    assert_eq!(relies("V_S/F1 ∧ E/N ∧ E/E4_12^PS ∧ E/N ∧ E/G", CableEnd::Start, Some(push)), ["V_S/F1"]);
+    // Along the concave corner E34 (F3 up, F4 facing -y): down presses into
+    // it, along it (+x, the push into bore B) does not.
+    let corner = "E/G ∧ E/N ∧ E/E34^LS ∧ V_E/E34^S";
+    assert_eq!(relies(corner, CableEnd::End, Some(-Vector3::z())), ["V_E/E34^S", "E/E34^LS"]);
+    assert_eq!(relies(corner, CableEnd::End, Some(Vector3::x())), ["V_E/E34^S"]);
+    // No move after the nop: the end alone.
+    assert_eq!(relies(corner, CableEnd::End, None), ["V_E/E34^S"]);
+}

@@ -341,8 +341,10 @@ fn an_established_contact_gets_a_press_and_a_slide_in_contact_a_transfer() {
 #[test]
 fn a_body_contact_the_motion_does_not_press_on_is_no_step() {
     // After the snap into bore A, the push in (+y, down 31 degrees) lays the
-    // body across the bore's lintel edge E4_12; the push goes away from its
-    // ceiling face, so the contact is incidental: the push stays a transfer.
+    // body across the side edge E4_12 of the bore's mouth (F4 and the
+    // bore's side wall F12, facing +x); the push presses on the wall but
+    // not on F12, so on the convex edge not at all: the contact is
+    // incidental, the push stays a transfer.
     let push = Vector3::new(0.0, 1.0, -0.6).normalize() * 0.01;
     let t = synthetic(
         &[

@@ -27,7 +27,7 @@
 //!   of the program relies on ([`relied_on`]): the manipulated end's state,
 //!   and the body's contacts the next move presses on, not incidental ones
 //!   (after the snap past V148 the body may or may not rest on the bore's
-//!   lintel edge E4_12, and the push into the bore goes away from it);
+//!   mouth's side edge E4_12, and the push into the bore goes away from it);
 //!   [`NopCheck::Strict`] checks the whole manipulated part, and
 //!   [`NopCheck::Off`] nothing;
 //! - `open` ends the program (the gripper is not simulated opening: the

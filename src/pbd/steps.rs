@@ -23,7 +23,8 @@
 //!
 //! Motion parameters:
 //! - the direction is the piece's chord (of the averaged motion), taken
-//!   along a coordinate axis when within [`AXIS_SNAP_DEG`] of one; a piece
+//!   along a coordinate axis or in a coordinate plane when within
+//!   [`AXIS_SNAP_DEG`] of it; a piece
 //!   that runs within [`SLOPE_FACE_DEG`] of the plane of a tilted face the
 //!   end lies on follows that face ([`Slope::FollowFace`]), one that rises
 //!   or falls more than [`SLOPE_FACE_DEG`] otherwise gets [`Slope::Degrees`];
@@ -48,8 +49,8 @@
 //! depth is a transfer.
 //!
 //! A transition that changes only contacts of the body the piece's motion
-//! does not press on (the body coming to rest across the lintel edge of
-//! bore A while the end is pushed in) is incidental: no step, as a `nop`
+//! does not press on (the body coming to rest across the side edge E4_12
+//! of bore A's mouth while the end is pushed in) is incidental: no step, as a `nop`
 //! does not check it either ([`crate::exec::relied_on`]).
 //!
 //! Free-space pieces before a contact is established (an approach with a
