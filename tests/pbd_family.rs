@@ -5,9 +5,13 @@
 //! touches dropped.
 //!
 //! Seeds: segmentation and program generation were tuned on members 1-30
-//! of both sub-tasks; seeds from 1001 on were never used while tuning.
+//! of both sub-tasks, then measured on 1001-1020; one of those (B 1017, a
+//! body contact lost for a second while the hand rested, taught as a
+//! release) changed the flicker rule, so 1001-1020 count as tuned too, as
+//! does A 2002 (the end meeting a corner inside bore A). Seeds 3001-3020
+//! were never looked at before the measurement that uses them.
 //! `held_out_family_measurement` (slow, `--ignored`) teaches members
-//! 1001-1020 of A and of B through the command line, one process each
+//! 3001-3020 of A and of B through the command line, one process each
 //! with a time limit, runs each program with `dlonet exec --level 0`, and
 //! checks issue 11's "Done when": Fig. 7's rows for at least 95 %, no
 //! simulation failure, every program at its goal in the nominal world.
@@ -27,9 +31,9 @@ mod fig7;
 
 use fig7::{fig7_b_taught, rows_differ, FIG7_A};
 
-/// Seeds never used while tuning (tuning used 1-30), for the measurement.
-const HELD_OUT: std::ops::RangeInclusive<u64> = 1001..=1020;
-/// More seeds never used while tuning, for the tests that run every time.
+/// Seeds never used while tuning, for the measurement.
+const HELD_OUT: std::ops::RangeInclusive<u64> = 3001..=3020;
+/// Seeds for the tests that run every time (2002 was looked into once).
 const CHECKED: std::ops::RangeFrom<u64> = 2001..;
 
 fn root() -> &'static Path {

@@ -177,6 +177,39 @@ fn a_contact_flickering_as_it_is_made_is_made_where_it_first_appears() {
 }
 
 #[test]
+fn a_contact_lost_while_the_hand_rests_is_not_released() {
+    // The body on the wall, the hand resting: its drift takes the body off
+    // the wall for 1.5 s and back, within half a millimetre.
+    let wall = "E/G ∧ E/N ∧ E/F4 ∧ V_E/E34^S";
+    let corner = "E/G ∧ E/N ∧ V_E/E34^S";
+    let t = synthetic(
+        &[
+            seg(corner, 1.0, [0.0, 0.01, -0.01]),
+            seg(wall, 1.5, [0.0, 0.0003, 0.0]).force(0.3, 0.02),
+            seg(corner, 1.5, [0.0, -0.0003, 0.0]).force(0.3, 0.0),
+            seg(wall, 2.0, [0.0, 0.0, -0.01]).force(0.3, 0.05),
+        ],
+        50.0,
+        [0.1, 0.0, 0.05],
+    );
+    let r = contact_runs(&t, CableEnd::End, &settings_a());
+    assert_eq!(summary(&t, &r).iter().map(|x| x.0.as_str()).collect::<Vec<_>>(), [corner, wall]);
+    assert_eq!(r.mistakes[0].kind, MistakeKind::Flicker);
+    // Moving 5 mm away meanwhile is a release.
+    let t = synthetic(
+        &[
+            seg(corner, 1.0, [0.0, 0.01, -0.01]),
+            seg(wall, 1.5, [0.0, 0.0003, 0.0]).force(0.3, 0.02),
+            seg(corner, 1.5, [0.0, -0.005, 0.0]).force(0.3, 0.0),
+            seg(wall, 2.0, [0.0, 0.005, -0.01]).force(0.3, 0.05),
+        ],
+        50.0,
+        [0.1, 0.0, 0.05],
+    );
+    assert_eq!(contact_runs(&t, CableEnd::End, &settings_a()).runs.len(), 4);
+}
+
+#[test]
 fn a_situation_passed_on_the_way_joins_the_next_and_one_moved_through_stays() {
     let via = "V_S/F1 ∧ E/F1 ∧ E/N ∧ E/G";
     let passing = |secs: f64, moved: f64| {
@@ -504,4 +537,46 @@ fn the_trace_refuses_a_gripper_in_the_wall_or_out_of_the_workspace_by_line() {
         }
         other => panic!("expected line 32 out of the workspace, got {other:?}"),
     }
+}
+
+#[test]
+fn a_press_stops_half_way_to_a_change_of_situation() {
+    use dlonet::pbd::sizing::{size_transfer, TransferLimit, TransferSettings};
+    use dlonet::skills::{guarded_move, GuardSettings, MotionPrimitive, MoveStatus};
+    // Task A's end down onto F1, 13 mm in front of the wall: pressed on
+    // straight down it slides into the corner E14 after about 2 cm.
+    let s = scene();
+    let task = s.task("A").expect("A").clone();
+    let mut pw = world_for(s, &task, &task.start).expect("world");
+    let w = &mut pw.world;
+    w.move_to(&task.start).expect("settles");
+    let down = MotionPrimitive::guarded(-Vector3::z(), 0.0, 0.05);
+    assert_eq!(
+        guarded_move(w, &down, &GuardSettings::default()).expect("moves").status,
+        MoveStatus::SituationChanged
+    );
+    let before = w.state.clone();
+    // Asked for a 5 cm press (a force no stretch this short reaches in 1 cm).
+    let settings = TransferSettings { target_force: 50.0, max_transfer: 0.05, probe_step: 0.5e-3 };
+    let mut counts = SimCounts::default();
+    let (d, force, limit) = size_transfer(w, &-Vector3::z(), &settings, &mut counts).expect("sizes");
+    assert_eq!(limit, TransferLimit::Situation);
+    assert_eq!(w.state, before, "the world is left as found");
+    // Where does the situation change? Probe by hand, 0.5 mm at a time.
+    let p0 = w.state.pose;
+    let mut change = None;
+    for k in 1..=100 {
+        let target = Isometry3::from_parts(
+            Translation3::from(p0.translation.vector - Vector3::z() * (k as f64 * 5e-4)),
+            p0.rotation,
+        );
+        w.move_to(&target).expect("moves");
+        if dlonet::pbd::trace::manipulated_part(w).to_string() != ON_F1 {
+            change = Some(k as f64 * 5e-4);
+            break;
+        }
+    }
+    let change = change.expect("the end reaches the corner");
+    assert!((d - (change / 2.0 * 1e3).floor() / 1e3).abs() < 1e-9, "press {d} m, change at {change} m");
+    assert!(force > 0.0 && counts.increments > 0);
 }

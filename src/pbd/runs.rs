@@ -10,11 +10,13 @@
 //! A stable situation is not held, and so no step of the program, when the
 //! demonstrator neither stayed in it nor pressed on it nor moved through it:
 //! - a flicker: between two runs of the same contact, it lost or changed
-//!   a contact for less than [`RunSettings::touch_s`] while the gripper
-//!   moved less than [`RunSettings::flicker_m`] (the hand's noise moving a
-//!   contact in and out); its samples merge into the runs around it;
+//!   a contact while the gripper moved less than [`RunSettings::flicker_m`]
+//!   (the hand's noise moving a contact in and out), however long: a
+//!   contact is released by moving away, and a hand resting on a body
+//!   contact may drift off and back for a second or more. Its samples
+//!   merge into the runs around it;
 //! - a passing situation: between two different situations, held less
-//!   than `touch_s` over less than `flicker_m` of gripper motion: passed on
+//!   than [`RunSettings::touch_s`] over less than `flicker_m` of gripper motion: passed on
 //!   the way from its predecessor to its successor, whose samples it joins.
 //!   One held over more motion than that is a situation the motion went
 //!   through, however fast the hand;
@@ -42,7 +44,7 @@ use crate::dlo::{CableEnd, Dlo, GRAVITY};
 /// Thresholds of the mistake filter (s, N, m); see [`RunSettings::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunSettings {
-    /// A situation held shorter than this may be a touch, s.
+    /// A situation held shorter than this may be a touch or passed, s.
     pub touch_s: f64,
     /// A touch whose contact carries less than this is light, N.
     pub touch_force: f64,
@@ -109,8 +111,8 @@ impl Run {
 pub enum MistakeKind {
     /// A brief, light contact added between two runs of the same contact.
     Touch,
-    /// A brief loss or change of contact, with hardly any motion, between
-    /// two runs of the same contact.
+    /// A loss or change of contact with hardly any motion between two runs
+    /// of the same contact.
     Flicker,
     /// A brief situation passed between two different ones.
     Passing,
@@ -247,15 +249,14 @@ pub fn contact_runs(trace: &Trace, end: CableEnd, s: &RunSettings) -> ContactRun
                 let returning = same_contact(runs[k - 1].part.states(), runs[k + 1].part.states());
                 let duration = held(trace, &runs, k);
                 let still = motion(trace, &runs[k]) < s.flicker_m;
+                let brief = duration < s.touch_s;
                 let kind = if !runs[k].stable() {
                     (returning && runs[k - 1].stable()).then_some((MistakeKind::Returning, 0.0))
-                } else if duration >= s.touch_s {
-                    None
                 } else if !returning {
-                    still.then_some((MistakeKind::Passing, 0.0))
+                    (brief && still).then_some((MistakeKind::Passing, 0.0))
                 } else if adds_contact(&runs[k - 1].part, &runs[k].part, end) {
                     let force = touch_force(trace, &runs[k - 1], &runs[k], end);
-                    (force < s.touch_force).then_some((MistakeKind::Touch, force))
+                    (brief && force < s.touch_force).then_some((MistakeKind::Touch, force))
                 } else {
                     still.then_some((MistakeKind::Flicker, 0.0))
                 };
