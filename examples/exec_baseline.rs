@@ -65,6 +65,35 @@ fn default_programs(scene: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
+/// What the simulator paid per task over all cells: the slowest trial and
+/// the Newton iterations of every 1 mm gripper increment.
+fn print_solver_cost(runs: &[ExecReport]) {
+    println!();
+    println!("| task | trials | max trial wall s | increments | Newton iterations per increment: median | p95 | p99 | max |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut tasks: Vec<&str> = runs.iter().map(|r| r.task.as_str()).collect();
+    tasks.dedup();
+    for task in tasks {
+        let of_task: Vec<&ExecReport> = runs.iter().filter(|r| r.task == task).collect();
+        let mut its: Vec<usize> = of_task
+            .iter()
+            .flat_map(|r| r.steps.iter().flat_map(|s| s.increment_iterations.iter().copied()))
+            .collect();
+        its.sort_unstable();
+        let q = |p: f64| its.get(((its.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0);
+        let wall = of_task.iter().map(|r| r.wall_seconds).fold(0.0, f64::max);
+        println!(
+            "| {task} | {} | {wall:.2} | {} | {} | {} | {} | {} |",
+            of_task.len(),
+            its.len(),
+            q(0.5),
+            q(0.95),
+            q(0.99),
+            its.last().copied().unwrap_or(0)
+        );
+    }
+}
+
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let source = SceneSource::load(&args.scene)?;
@@ -126,6 +155,7 @@ fn main() -> anyhow::Result<()> {
     }
     println!();
     println!("wall time {:.0} s on {} threads", clock.elapsed().as_secs_f64(), rayon::current_num_threads());
+    print_solver_cost(&trace);
     if let Some(path) = &args.trace {
         let lines: Vec<String> = trace.iter().map(|r| serde_json::to_string(r).unwrap_or_default()).collect();
         std::fs::write(path, lines.join("\n") + "\n")?;

@@ -193,6 +193,8 @@ pub struct StepRecord {
     /// The simulator's work over the step's guarded moves.
     #[serde(flatten)]
     pub counts: SimCounts,
+    /// Newton iterations of each gripper increment of the step, in order.
+    pub increment_iterations: Vec<usize>,
 }
 
 /// The result of running a program open loop in a perturbed world: the
@@ -381,6 +383,7 @@ struct StepRun {
     status: Option<MoveStatus>,
     wrench: Option<Wrench>,
     counts: SimCounts,
+    increment_iterations: Vec<usize>,
 }
 
 impl StepRun {
@@ -394,6 +397,7 @@ impl StepRun {
             status: None,
             wrench: None,
             counts: SimCounts::default(),
+            increment_iterations: Vec::new(),
         }
     }
 
@@ -409,6 +413,7 @@ impl StepRun {
         self.max_force = self.max_force.max(f);
         self.status = Some(o.status);
         self.counts += o.counts;
+        self.increment_iterations.extend(o.wrench_trace.iter().map(|w| w.newton_iterations));
         if let Some(w) = o.wrench_trace.last() {
             self.wrench = Some(w.wrench);
         }
@@ -595,6 +600,7 @@ pub fn run_step(
         status: failed.as_ref().map_or("ok", |(c, _)| c.as_str()).to_string(),
         wrench_after: run.wrench,
         counts: run.counts,
+        increment_iterations: run.increment_iterations.clone(),
     };
     Ok((record, failed.map(|(cause, message)| Failure { step: Some(index), cause, message })))
 }

@@ -13,7 +13,8 @@ use nalgebra::{Matrix3, Vector3};
 /// off the diagonal. Block row i keeps its diagonal block (full, symmetric)
 /// and the blocks (i, i-1) and (i, i-2); the upper half is their transpose.
 /// After [`cholesky_in_place`](Self::cholesky_in_place) the same storage
-/// holds the lower block factor L (diagonal blocks lower triangular).
+/// holds the lower block factor L: its off-diagonal blocks, and the
+/// inverses of its (lower triangular) diagonal blocks.
 #[derive(Clone, Debug, Default)]
 pub struct BandedMatrix {
     diag: Vec<Matrix3<f64>>,
@@ -29,59 +30,32 @@ pub struct NotPositiveDefinite {
     pub row: usize,
 }
 
-/// The lower Cholesky factor of a symmetric 3x3 block, or the row of the
-/// first pivot that is not positive beyond `rel_eps` times its original
-/// diagonal entry `orig`.
-fn chol3(a: &Matrix3<f64>, orig: &Vector3<f64>, rel_eps: f64) -> Result<Matrix3<f64>, usize> {
-    let mut l = Matrix3::zeros();
-    for i in 0..3 {
-        for j in 0..=i {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
-            }
-            if i == j {
-                if !(s > rel_eps * orig[i].abs()) || !s.is_finite() {
-                    return Err(i);
-                }
-                l[(i, i)] = s.sqrt();
-            } else {
-                l[(i, j)] = s / l[(j, j)];
-            }
+/// The inverse of the lower Cholesky factor of a symmetric 3x3 block, or
+/// the row of the first pivot that is not positive beyond `rel_eps` times
+/// its original diagonal entry `orig`. The factorisation and the solves use
+/// only this inverse: products instead of divisions, which would chain
+/// their latency through every block row.
+fn chol3_inverse(a: &Matrix3<f64>, orig: &Vector3<f64>, rel_eps: f64) -> Result<Matrix3<f64>, usize> {
+    let pivot = |s: f64, i: usize| -> Result<f64, usize> {
+        if s > rel_eps * orig[i].abs() && s.is_finite() {
+            Ok(s.sqrt())
+        } else {
+            Err(i)
         }
-    }
-    Ok(l)
-}
-
-/// X L^{-T} for lower triangular L: solves X L^T = Y row by row.
-fn right_solve_lt(y: &Matrix3<f64>, l: &Matrix3<f64>) -> Matrix3<f64> {
-    let mut x = Matrix3::zeros();
-    for r in 0..3 {
-        for c in 0..3 {
-            let mut s = y[(r, c)];
-            for k in 0..c {
-                s -= x[(r, k)] * l[(c, k)];
-            }
-            x[(r, c)] = s / l[(c, c)];
-        }
-    }
-    x
-}
-
-/// L^{-1} b for lower triangular L.
-fn forward3(l: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    let x0 = b[0] / l[(0, 0)];
-    let x1 = (b[1] - l[(1, 0)] * x0) / l[(1, 1)];
-    let x2 = (b[2] - l[(2, 0)] * x0 - l[(2, 1)] * x1) / l[(2, 2)];
-    Vector3::new(x0, x1, x2)
-}
-
-/// L^{-T} b for lower triangular L.
-fn backward3(l: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    let x2 = b[2] / l[(2, 2)];
-    let x1 = (b[1] - l[(2, 1)] * x2) / l[(1, 1)];
-    let x0 = (b[0] - l[(1, 0)] * x1 - l[(2, 0)] * x2) / l[(0, 0)];
-    Vector3::new(x0, x1, x2)
+    };
+    let l00 = pivot(a[(0, 0)], 0)?;
+    let i00 = 1.0 / l00;
+    let l10 = a[(1, 0)] * i00;
+    let l20 = a[(2, 0)] * i00;
+    let l11 = pivot(a[(1, 1)] - l10 * l10, 1)?;
+    let i11 = 1.0 / l11;
+    let l21 = (a[(2, 1)] - l20 * l10) * i11;
+    let l22 = pivot(a[(2, 2)] - l20 * l20 - l21 * l21, 2)?;
+    let i22 = 1.0 / l22;
+    let i10 = -l10 * i00 * i11;
+    let i21 = -l21 * i11 * i22;
+    let i20 = -(l20 * i00 + l21 * i10) * i22;
+    Ok(Matrix3::new(i00, 0.0, 0.0, i10, i11, 0.0, i20, i21, i22))
 }
 
 impl BandedMatrix {
@@ -236,15 +210,16 @@ impl BandedMatrix {
         }
     }
 
-    /// Overwrites the storage with the block Cholesky factor L (A = L L^T).
-    /// Fails, leaving the contents unspecified, on a pivot that is not
-    /// positive beyond `rel_eps` times the original diagonal entry.
+    /// Overwrites the storage with the block Cholesky factor L (A = L L^T;
+    /// diagonal blocks stored inverted). Fails, leaving the contents
+    /// unspecified, on a pivot that is not positive beyond `rel_eps` times
+    /// the original diagonal entry.
     pub fn cholesky_in_place(&mut self, rel_eps: f64) -> Result<(), NotPositiveDefinite> {
         let n = self.diag.len();
         for i in 0..n {
             // L(i,i-2) = A(i,i-2) L(i-2,i-2)^-T
             if i >= 2 {
-                self.sub2[i] = right_solve_lt(&self.sub2[i], &self.diag[i - 2]);
+                self.sub2[i] *= self.diag[i - 2].transpose();
             }
             // L(i,i-1) = (A(i,i-1) - L(i,i-2) L(i-1,i-2)^T) L(i-1,i-1)^-T
             if i >= 1 {
@@ -252,7 +227,7 @@ impl BandedMatrix {
                 if i >= 2 {
                     y -= self.sub2[i] * self.sub1[i - 1].transpose();
                 }
-                self.sub1[i] = right_solve_lt(&y, &self.diag[i - 1]);
+                self.sub1[i] = y * self.diag[i - 1].transpose();
             }
             let orig = self.diag[i].diagonal();
             let mut a = self.diag[i];
@@ -262,7 +237,8 @@ impl BandedMatrix {
             if i >= 2 {
                 a -= self.sub2[i] * self.sub2[i].transpose();
             }
-            self.diag[i] = chol3(&a, &orig, rel_eps).map_err(|r| NotPositiveDefinite { row: 3 * i + r })?;
+            self.diag[i] =
+                chol3_inverse(&a, &orig, rel_eps).map_err(|r| NotPositiveDefinite { row: 3 * i + r })?;
         }
         Ok(())
     }
@@ -280,7 +256,7 @@ impl BandedMatrix {
             if i >= 2 {
                 s -= self.sub2[i] * get(b, i - 2);
             }
-            let y = forward3(&self.diag[i], &s);
+            let y = self.diag[i] * s;
             b[3 * i..3 * i + 3].copy_from_slice(y.as_slice());
         }
         for i in (0..n).rev() {
@@ -291,7 +267,7 @@ impl BandedMatrix {
             if i + 2 < n {
                 s -= self.sub2[i + 2].tr_mul(&get(b, i + 2));
             }
-            let x = backward3(&self.diag[i], &s);
+            let x = self.diag[i].tr_mul(&s);
             b[3 * i..3 * i + 3].copy_from_slice(x.as_slice());
         }
     }

@@ -382,7 +382,7 @@ fn newton<E: Environment + ?Sized>(
         return NewtonResult::failed(StepStatus::NonFinite, 0);
     };
     let mut it = 0;
-    let mut shift = 0.0;
+    let mut shift = Shift::default();
     loop {
         let finish = |status, iterations, at: &Evaluated| NewtonResult {
             status,
@@ -507,6 +507,18 @@ fn relist<E: Environment + ?Sized>(
     pairs.build(env, model, &ContactMemory::default(), x, x_start);
 }
 
+/// The Levenberg shift of the last solve of a Newton run.
+#[derive(Default)]
+struct Shift {
+    /// The shift lambda that made the Hessian positive definite, N/m (zero:
+    /// none was needed).
+    lambda: f64,
+    /// The last solve tried a tenth of the shift before and needed it whole:
+    /// the next starts at the shift (one factorisation instead of two), the
+    /// one after tries lowering it again.
+    lowering_failed: bool,
+}
+
 /// Cholesky of the Hessian `h` into `factor` (h is kept). Where it is not
 /// positive definite (the exact bending and compression terms of a cable
 /// far from equilibrium, or buckling) the smallest shift h + lambda I that
@@ -515,17 +527,23 @@ fn relist<E: Environment + ?Sized>(
 /// exact curvature of every mode stiffer than lambda. `shift` is the last
 /// solve's lambda (zero: none was needed): the search starts a factor of
 /// ten below it, since the Hessian changes little from one iteration to the
-/// next.
-fn factorize(h: &BandedMatrix, factor: &mut BandedMatrix, soft: f64, shift: &mut f64) -> bool {
+/// next; when that failed, the next solve starts at the shift itself.
+fn factorize(h: &BandedMatrix, factor: &mut BandedMatrix, soft: f64, shift: &mut Shift) -> bool {
     let floor = 1e-2 * soft;
-    let mut lambda = if *shift > 0.0 { (0.1 * *shift).max(floor) } else { 0.0 };
-    for _ in 0..22 {
+    let mut lambda = match (shift.lambda > 0.0, shift.lowering_failed) {
+        (false, _) => 0.0,
+        (true, true) => shift.lambda,
+        (true, false) => (0.1 * shift.lambda).max(floor),
+    };
+    let lowered = shift.lambda > 0.0 && lambda < shift.lambda;
+    for attempt in 0..22 {
         factor.copy_from(h);
         if lambda > 0.0 {
             factor.add_identity(lambda);
         }
         if factor.cholesky_in_place(1e-13).is_ok() {
-            *shift = lambda;
+            shift.lowering_failed = lowered && attempt > 0;
+            shift.lambda = lambda;
             return true;
         }
         lambda = if lambda == 0.0 { floor } else { lambda * 10.0 };

@@ -166,6 +166,9 @@ pub struct WrenchSample {
     pub distance: f64,
     /// The wrench in the gripper frame, N and N m.
     pub wrench: Wrench,
+    /// Newton iterations the simulator spent on this gripper step (what one
+    /// step of a real task costs; BENCHMARKS.md's per-increment figures).
+    pub newton_iterations: usize,
 }
 
 /// What a guarded move did.
@@ -325,7 +328,11 @@ pub fn guarded_move(
         outcome.sim_status = report.status;
         let done = (world.state.pose.translation.vector - p0).dot(&dir);
         outcome.distance = done;
-        outcome.wrench_trace.push(WrenchSample { distance: done, wrench: report.wrench });
+        outcome.wrench_trace.push(WrenchSample {
+            distance: done,
+            wrench: report.wrench,
+            newton_iterations: report.iterations,
+        });
         let situation = observe(world);
         let part = situation.manipulated_part(end);
         for s in part.iter().filter(|s| s.stability() != Stability::Stable) {
