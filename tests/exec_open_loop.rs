@@ -103,7 +103,16 @@ fn program_a_reaches_goal_a_in_the_nominal_world() {
     assert_eq!(s.len(), 9);
     for step in &s[..7] {
         assert_eq!(step["status"], "ok", "{step}");
-        if !passes_through(&step["expected_situation"]) {
+        if passes_through(&step["expected_situation"]) {
+            continue;
+        }
+        if step["command"] == "nop" {
+            // The nop after the snap names the body's incidental rest on
+            // E4_12, which the default check does not require: the end's
+            // state (V_S first) must agree.
+            let end = |v: &Value| v.as_str().and_then(|t| t.split(" & ").next()).map(str::to_string);
+            assert_eq!(end(&step["observed_situation"]), end(&step["expected_situation"]), "{step}");
+        } else {
             assert_eq!(step["observed_situation"], step["expected_situation"], "{step}");
         }
     }
@@ -345,12 +354,23 @@ fn the_taught_programs_reach_their_goals_in_the_nominal_world() {
 
 #[test]
 fn a_nop_checks_what_the_program_relies_on_and_strictly_on_request() {
-    // In the nominal world the body rests across the bore's side edge E4_12
-    // after the snap (the fixture's step 6 says so). A target without that
-    // incidental contact: the end's state and what the push in (+y, down
-    // 17°) presses on agree, so the default check passes ...
+    // After the snap the body may or may not rest across the bore's side
+    // edge E4_12 (incidental: the demonstration touched it, a replay along
+    // a slightly other path need not). A target for the nop at step 6 that
+    // differs from what the run finds there only by that contact: the end's
+    // state and what the push in (+y, down 17°) presses on agree, so the
+    // default check passes ...
+    let found = exec_json(&fixture("program_a_fig7.json"), &["--no-verify-nops"]);
+    let found = steps(&found)[6]["observed_situation"].as_str().expect("situation").to_string();
+    let incidental = "E/E4_12^PS & E/N & ";
+    let other = if found.contains(incidental) {
+        found.replace(incidental, "")
+    } else {
+        found.replacen(" & E/G", &format!(" & {}E/G", incidental), 1)
+    };
+    assert_ne!(other, found);
     let path = variant("program_a_fig7.json", "relied", |v| {
-        v["steps"][6]["situation"] = "V_S/F1 ∧ E/N ∧ E/G".into();
+        v["steps"][6]["situation"] = other.replace('&', "∧").into();
     });
     let r = exec_json(&path, &[]);
     assert_eq!(steps(&r)[6]["status"], "ok", "{}", steps(&r)[6]);
@@ -358,7 +378,7 @@ fn a_nop_checks_what_the_program_relies_on_and_strictly_on_request() {
     // ... the strict one does not.
     let strict = exec_json(&path, &["--strict-nops"]);
     let _ = std::fs::remove_file(&path);
-    assert_eq!(strict["failure"]["step"], 6);
+    assert_eq!(strict["failure"]["step"], 6, "{found} against {other}: {strict:#}");
     assert_eq!(strict["failure"]["cause"], "unexpected_situation");
     // The end elsewhere fails either way: V_S on the wall instead of the floor.
     let path = variant("program_a_fig7.json", "relied_end", |v| {

@@ -258,7 +258,7 @@ fn the_shipped_programs_load_and_have_fig7_rows() {
     let a = Program::load(&root().join("scenes/paper_block/program_a.json")).expect("program_a");
     assert_rows(&a, FIG7_A);
     let b = Program::load(&root().join("scenes/paper_block/program_b.json")).expect("program_b");
-    assert_rows(&b, &fig7_b_here());
+    assert_rows(&b, &fig7_b_taught());
     assert_eq!((a.task.as_str(), b.task.as_str()), ("A", "B"));
 }
 

@@ -95,6 +95,9 @@ pub fn run(args: TeachArgs) -> Result<(), CliError> {
     for p in taught.replay_problems() {
         eprintln!("warning: replay in the nominal world: {p}");
     }
+    for p in taught.replay_incidental() {
+        eprintln!("note: replay in the nominal world, incidental contacts only: {p}");
+    }
     if !taught.goal_reached() {
         eprintln!("warning: replay in the nominal world: goal of task {} not reached", task.name);
     }
@@ -128,6 +131,7 @@ fn teach_json(t: &Taught) -> serde_json::Value {
             "step": x.step, "distance_m": x.distance, "force_n": x.force, "limit": x.limit.as_str(),
         })).collect::<Vec<_>>(),
         "replay_problems": t.replay_problems(),
+        "replay_incidental": t.replay_incidental(),
         "goal_reached": t.goal_reached(),
         "demonstration_reaches_goal": t.demonstration_reaches_goal(),
         "increments": total.increments,

@@ -6,6 +6,7 @@ pub mod open_loop;
 pub mod perturb;
 pub mod stats;
 
+pub(crate) use open_loop::compare_parts;
 pub use open_loop::{
     check_program, execute, relied_on, run_program, run_step, start_program, ExecOptions, ExecReport,
     Failure, FailureCause, NopCheck, StepRecord, PRESS_ANGLE_DEG, ROBOT_SPEED, ROBOT_TURN_RATE_DEG,

@@ -530,19 +530,33 @@ fn check_nop(
     found: &[ContactState],
     check: NopCheck,
 ) -> Result<Option<String>, crate::skills::SkillError> {
+    let target = target_part(&step.situation, pw.world.model.grip.end);
+    compare_parts(pw, &target, found, next, check)
+}
+
+/// Whether the manipulated part `found` is the `target` as far as `check`
+/// looks, the program's next step being `next`: Some(message) when it is
+/// not. With [`NopCheck::ReliedOn`] only what the next move relies on is
+/// compared ([`relied_on`]); [`NopCheck::Off`] compares nothing.
+pub(crate) fn compare_parts(
+    pw: &PerturbedWorld,
+    target: &[ContactState],
+    found: &[ContactState],
+    next: Option<&ProgramStep>,
+    check: NopCheck,
+) -> Result<Option<String>, crate::skills::SkillError> {
     let end = pw.world.model.grip.end;
-    let target = target_part(&step.situation, end);
-    let expected = |what: String| format!("expected {}, found {what}", paper(&target));
+    let expected = |what: String| format!("expected {}, found {what}", paper(target));
     match check {
         NopCheck::Off => Ok(None),
-        NopCheck::Strict => Ok((!same_contact(found, &target)).then(|| expected(paper(found)))),
+        NopCheck::Strict => Ok((!same_contact(found, target)).then(|| expected(paper(found)))),
         NopCheck::ReliedOn => {
             let direction = match next.and_then(ProgramStep::primitive) {
                 Some(p) => Some(motion_direction(&pw.world, &p)?),
                 None => None,
             };
             let scene = &pw.world.env;
-            let want = relied_on(scene, &target, end, direction.as_ref());
+            let want = relied_on(scene, target, end, direction.as_ref());
             let have = relied_on(scene, found, end, direction.as_ref());
             Ok((want != have).then(|| {
                 expected(format!("{} (relied on: {}, found {})", paper(found), paper(&want), paper(&have)))

@@ -8,13 +8,15 @@
 //! Input: the [`SizedProgram`] of stage 5 and the nominal world. Output: a
 //! [`Replay`]: the program with its wrenches, exec's record of every step,
 //! the failure that stopped the run if one did, where the replay's
-//! situations differ from the demonstration's (incidental contacts
-//! included), and whether the task's goal holds at the end.
+//! situations differ from the demonstration's in what the program relies on
+//! (the problems) and only in incidental contacts (the notes; the strict
+//! nop check makes every difference a problem), and whether the task's goal
+//! holds at the end.
 
 use super::program::Program;
 use super::sizing::{RunError, SizedProgram};
 use crate::contact::{same_contact, ContactSituation};
-use crate::exec::{execute, ExecOptions, Failure, PerturbedWorld, StepRecord};
+use crate::exec::{compare_parts, execute, ExecOptions, Failure, NopCheck, PerturbedWorld, StepRecord};
 use crate::sim::RodState;
 use crate::skills::SimCounts;
 
@@ -28,8 +30,12 @@ pub struct Replay {
     /// The step failure that stopped the run, if one did.
     pub failure: Option<Failure>,
     /// Steps whose outcome differs from the demonstration's: the failure,
-    /// and situations that are not the same contact as demonstrated.
+    /// and situations that differ from the demonstrated ones in what the
+    /// rest of the program relies on ([`crate::exec::relied_on`]).
     pub problems: Vec<String>,
+    /// Steps whose situation differs from the demonstrated one only in
+    /// incidental contacts of the body.
+    pub incidental: Vec<String>,
     /// Whether the task's goal holds after the run.
     pub goal_reached: bool,
     /// The simulator's work over the run.
@@ -53,6 +59,7 @@ pub fn replay(
         .map_err(|e| crate::exec::ExecError::Perturb(e.into()))?;
     let (records, failure) = execute(pw, &program, file, opts)?;
     let mut problems = Vec::new();
+    let mut incidental = Vec::new();
     let mut wrench = start_wrench;
     for r in &records {
         let step = &mut program.steps[r.index];
@@ -64,7 +71,18 @@ pub fn replay(
         let observed = r.observed_situation.parse::<ContactSituation>().ok();
         if let (Some(want), Some(got)) = (&expect[r.index], observed) {
             if !same_contact(got.states(), want.states()) {
-                problems.push(format!("step {}: ends in {got}, demonstrated {want}", r.index));
+                let end = pw.world.model.grip.end;
+                let (want_part, got_part) = (want.manipulated_part(end), got.manipulated_part(end));
+                let next = program.steps.get(r.index + 1);
+                let check = if opts.nops == NopCheck::Strict { NopCheck::Strict } else { NopCheck::ReliedOn };
+                let relied = compare_parts(pw, want_part, got_part, next, check).map_err(|source| {
+                    crate::exec::ExecError::Step { file: file.to_string(), step: r.index + 1, source }
+                })?;
+                let line = format!("step {}: ends in {got}, demonstrated {want}", r.index);
+                match relied {
+                    Some(_) => problems.push(line),
+                    None => incidental.push(line),
+                }
             }
         }
     }
@@ -74,5 +92,5 @@ pub fn replay(
     }
     let goal_reached = pw.goal_holds(&program.task).unwrap_or(false);
     let counts = records.iter().map(|r| r.counts).sum();
-    Ok(Replay { program, records, failure, problems, goal_reached, counts })
+    Ok(Replay { program, records, failure, problems, incidental, goal_reached, counts })
 }

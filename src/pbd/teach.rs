@@ -180,6 +180,12 @@ impl Taught {
     pub fn replay_problems(&self) -> &[String] {
         &self.replay.problems
     }
+
+    /// Steps whose replay differs from the demonstration only in incidental
+    /// body contacts (see [`Replay::incidental`]).
+    pub fn replay_incidental(&self) -> &[String] {
+        &self.replay.incidental
+    }
 }
 
 /// Makes the program of `task` in the nominal world `pw` (whose scene and

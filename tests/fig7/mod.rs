@@ -76,7 +76,7 @@ pub fn fig7_b_taught() -> Vec<(Command, Option<TransitionClass>)> {
     // paper's system cuts a contact-preserving transfer only where the
     // motion's direction or orientation changes significantly (its §4),
     // which Fig. 7's words do not show here. scenes/paper_block/program_b.json
-    // was taught when a pause still cut, and keeps the row.
+    // is taught from demo_b.csv by this pipeline and has these rows.
     let mut expected = fig7_b_here();
     assert_eq!(expected[3], (Move, Some(Transfer)));
     expected.remove(3);
