@@ -65,12 +65,46 @@ fn default_programs(scene: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
+/// With several programs of one task (taught from different
+/// demonstrations): per level, the success rate's mean and sample standard
+/// deviation over the programs, and its range.
+fn print_spread_over_programs(runs: &[ExecReport], levels: &[f64]) {
+    let mut tasks: Vec<&str> = runs.iter().map(|r| r.task.as_str()).collect();
+    tasks.dedup();
+    let mut header = false;
+    for task in tasks {
+        for &level in levels {
+            // One rate per program: the runs of a cell are consecutive, a
+            // cell per (program, level).
+            let rates: Vec<f64> = runs
+                .chunk_by(|a, b| a.task == b.task && a.level == b.level && a.seed < b.seed)
+                .filter(|c| c[0].task == task && c[0].level == level)
+                .map(|c| c.iter().filter(|r| r.success).count() as f64 / c.len() as f64)
+                .collect();
+            if rates.len() < 2 {
+                continue;
+            }
+            if !header {
+                println!();
+                println!("| task | level | programs | mean rate | sd over programs | min | max |");
+                println!("|---|---|---|---|---|---|---|");
+                header = true;
+            }
+            let n = rates.len() as f64;
+            let mean = rates.iter().sum::<f64>() / n;
+            let sd = (rates.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            let (lo, hi) = rates.iter().fold((1.0f64, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+            println!("| {task} | {level} | {} | {mean:.3} | {sd:.3} | {lo:.2} | {hi:.2} |", rates.len());
+        }
+    }
+}
+
 /// What the simulator paid per task over all cells: the slowest trial and
 /// the Newton iterations of every 1 mm gripper increment.
 fn print_solver_cost(runs: &[ExecReport]) {
     println!();
-    println!("| task | trials | max trial wall s | increments | Newton iterations per increment: median | p95 | p99 | max |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| task | trials | mean trial wall s | max trial wall s | increments | Newton iterations per increment: median | p95 | p99 | max |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let mut tasks: Vec<&str> = runs.iter().map(|r| r.task.as_str()).collect();
     tasks.dedup();
     for task in tasks {
@@ -82,8 +116,9 @@ fn print_solver_cost(runs: &[ExecReport]) {
         its.sort_unstable();
         let q = |p: f64| its.get(((its.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0);
         let wall = of_task.iter().map(|r| r.wall_seconds).fold(0.0, f64::max);
+        let mean_wall = of_task.iter().map(|r| r.wall_seconds).sum::<f64>() / of_task.len() as f64;
         println!(
-            "| {task} | {} | {wall:.2} | {} | {} | {} | {} | {} |",
+            "| {task} | {} | {mean_wall:.3} | {wall:.2} | {} | {} | {} | {} | {} |",
             of_task.len(),
             its.len(),
             q(0.5),
@@ -155,6 +190,7 @@ fn main() -> anyhow::Result<()> {
     }
     println!();
     println!("wall time {:.0} s on {} threads", clock.elapsed().as_secs_f64(), rayon::current_num_threads());
+    print_spread_over_programs(&trace, &args.levels);
     print_solver_cost(&trace);
     if let Some(path) = &args.trace {
         let lines: Vec<String> = trace.iter().map(|r| serde_json::to_string(r).unwrap_or_default()).collect();

@@ -296,9 +296,17 @@ fn held_out_family_measurement() {
     let limit = Duration::from_secs(
         std::env::var("DLONET_MEMBER_LIMIT_S").ok().and_then(|v| v.parse().ok()).unwrap_or(300),
     );
+    // Another held-out range, e.g. DLONET_FAMILY_SEEDS=5001-5100.
+    let seeds = match std::env::var("DLONET_FAMILY_SEEDS") {
+        Ok(v) => {
+            let (a, b) = v.split_once('-').expect("DLONET_FAMILY_SEEDS: FIRST-LAST");
+            a.trim().parse().expect("first seed")..=b.trim().parse().expect("last seed")
+        }
+        Err(_) => HELD_OUT,
+    };
     let mut all = Vec::new();
     for task in ["A", "B"] {
-        for seed in HELD_OUT {
+        for seed in seeds.clone() {
             let m = measure(task, seed, &dir, limit);
             println!(
                 "{} {:4}: rows {:<5} nominal {:<5} simulation failed {:<5} {:6.1} s {}",

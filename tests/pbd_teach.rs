@@ -51,7 +51,7 @@ fn taught_b() -> &'static Taught {
     B.get_or_init(|| taught("B", "demo_b.csv"))
 }
 
-use fig7::{assert_rows, fig7_b_here, fig7_b_taught, FIG7_A};
+use fig7::{assert_rows, fig7_b_taught, FIG7_A};
 use Command::Move;
 use TransitionClass::{Establishing, Transfer};
 
