@@ -240,3 +240,36 @@ fn a_force_scale_floor_survives_an_end_force_and_never_lowers_the_scale() {
     assert!((loaded.force_scale - 2.0 * weight).abs() < 1e-12, "the floor outlives a later end force");
     assert!(m.clone().with_force_scale(f64::NAN).is_err() && m.with_force_scale(0.0).is_err());
 }
+
+#[test]
+fn a_settle_from_straight_is_no_path_and_a_rounding_turn_no_motion() {
+    // The same pose composed two ways differs by rounding (1e-17 to 1e-14 rad
+    // of turn: exec's start pose against the world's). Settling from straight to
+    // that pose must leave nothing to extrapolate: the next increment's
+    // predictor would otherwise replay the whole fall from straight.
+    let m = model(0.3);
+    let mut ws = Workspace::new();
+    let opts = StepOptions::default();
+    let pose = Isometry3::translation(0.0, 0.0, 0.5);
+    let rounding =
+        |k: f64| pose * nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, k * 1e-14));
+    let mut state = RodState::new_straight(&m, &pose).expect("valid");
+    let settle = step(&FreeSpace, &m, &mut state, &mut ws, &rounding(1.0), &opts).expect("valid");
+    assert_eq!(settle.status, StepStatus::Converged);
+    assert_eq!(settle.increments, 1);
+    assert!(settle.iterations > 0);
+    // The cable hangs: a solve at (almost) the same pose has nothing to do.
+    let again = step(&FreeSpace, &m, &mut state, &mut ws, &rounding(2.0), &opts).expect("valid");
+    assert_eq!(again.status, StepStatus::Converged);
+    assert_eq!(again.iterations, 0, "{again:?}");
+    // A real motion settled from straight is no path either: the next
+    // micrometre from the hanging equilibrium is a linear response, one or
+    // two Newton iterations, not a replay of the fall.
+    let mut state = RodState::new_straight(&m, &pose).expect("valid");
+    let micro = |k: f64| Isometry3::translation(k * 1e-6, 0.0, 0.5);
+    let settle = step(&FreeSpace, &m, &mut state, &mut ws, &micro(1.0), &opts).expect("valid");
+    assert_eq!(settle.status, StepStatus::Converged);
+    let next = step(&FreeSpace, &m, &mut state, &mut ws, &micro(2.0), &opts).expect("valid");
+    assert_eq!(next.status, StepStatus::Converged);
+    assert!(next.iterations <= 2, "{next:?}");
+}

@@ -10,6 +10,10 @@ use super::model::{RodModel, SimError, GRIPPER_RADIUS};
 use super::state::{validate_pose, Contact, LastStep, RodState, Workspace};
 use super::Environment;
 
+/// Gripper motions below this, m (a rotation counted at the cable's
+/// length), are none: rounding, not a motion to follow.
+const MOTION_RESOLUTION: f64 = 1e-12;
+
 /// Solver settings for [`step`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepOptions {
@@ -199,7 +203,9 @@ pub fn step<E: Environment + ?Sized>(
     }
     let base = 1.0 / count;
     // A jump needs a motion to follow: a static solve may settle anywhere.
-    let moving = dist > 0.0 || angle > 0.0;
+    // A pose that differs by rounding (a rotation of 1e-17 rad from
+    // composing the same frames two ways) is no motion.
+    let moving = dist > MOTION_RESOLUTION || angle * model.dlo.length > MOTION_RESOLUTION;
     let min_fail = base / f64::from(1u32 << opts.max_subdivisions.min(30));
     let min_event = base / f64::from(1u32 << opts.event_refinement.min(30));
     let pose_at = |s: f64| -> Isometry3<f64> {
@@ -277,9 +283,11 @@ pub fn step<E: Environment + ?Sized>(
         }
         report.snaps += usize::from(snapped);
         report.unsettled += usize::from(inc.unsettled);
+        let from_rest = state.at_rest;
         commit(state, ws, &pose);
-        if snapped {
-            // A jump is no path to extrapolate.
+        if snapped || !from_rest {
+            // A jump, or a settle from a shape that was no equilibrium (a
+            // straight start), is no path to extrapolate.
             state.last_step = None;
         }
         report.increments += 1;
