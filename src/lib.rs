@@ -14,6 +14,7 @@ pub mod contact;
 pub mod dlo;
 pub mod exec;
 pub mod io;
+pub mod net;
 pub mod pbd;
 pub mod render;
 pub mod scene;

@@ -1,0 +1,169 @@
+//! The net of reachable contact situations (DESIGN §9): an abstract Markov
+//! decision process over contact situations, estimated by simulation from
+//! the CAD model.
+//!
+//! A [`Net`] is immutable once built. Its parts:
+//! - [`Node`]: the task-relevant part of a contact situation (gripper to
+//!   manipulated end, as Fig. 7 writes it) in a [`Region`]: where one
+//!   situation occurs in geometrically distinct places. The rule: the
+//!   region is the named hole whose bore holds the manipulated end, or
+//!   open space. `V_S/F1` in front of the wall and `V_S/F1` on the floor of
+//!   bore A are then two nodes, as DESIGN §9 asks, and the rule needs
+//!   nothing but the scene's own holes (no grid size to tune). A node keeps
+//!   the [`Particle`]s that reached it, so that uncertainty is carried
+//!   forward along the net, never re-sampled at a node.
+//! - [`Link`]: a motion (a program step, so that a path of the net is a
+//!   program `exec` runs) applied to every particle of its source node, and
+//!   what came of it: [`Outcome`]s over nodes with the wrench at the stop
+//!   and the distance travelled, [`Risks`], and the success toward the
+//!   intended target with its Wilson interval.
+//!
+//! [`file`] writes and reads nets with their format version and the
+//! fingerprints of the scene and cable they were built for.
+
+pub mod file;
+
+use serde::{Deserialize, Serialize};
+
+use crate::contact::TransitionClass;
+use crate::pbd::{PoseRecord, ProgramStep};
+
+pub use file::{load, save, NetError, NET_FORMAT};
+
+/// Where a node's situation occurs (see the module docs for the rule).
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Region {
+    /// Outside every named hole's bore.
+    Open,
+    /// Inside the bore of the named hole.
+    InHole(String),
+}
+
+/// One sampled world carried through the net: the perturbation's seed,
+/// the cable's state and the gripper pose where it reached a node.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Particle {
+    /// Seed of the world's perturbation (`exec::SceneSource::perturbed_world`).
+    pub seed: u64,
+    /// Cable node positions, m (world frame).
+    pub nodes: Vec<[f64; 3]>,
+    /// Gripper pose.
+    pub gripper: PoseRecord,
+}
+
+/// A node of the net.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Node {
+    /// The manipulated part of the situation, the paper's notation.
+    pub situation: String,
+    /// Where it occurs.
+    pub region: Region,
+    /// Whether the task's goal holds here (for every particle).
+    pub goal: bool,
+    /// Links from the start to here on the path that found it.
+    pub depth: usize,
+    /// The particles that reached it.
+    pub particles: Vec<Particle>,
+}
+
+/// What one outcome of a link looked like to the sensors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outcome {
+    /// The node reached (index into [`Net::nodes`]).
+    pub target: usize,
+    /// Particles that reached it.
+    pub count: usize,
+    /// Mean gripper wrench at the stop `[fx, fy, fz, tx, ty, tz]`, N and N m
+    /// (gripper frame).
+    pub wrench_mean: [f64; 6],
+    /// Its covariance (row-major 6 x 6), N^2, N^2 m, N^2 m^2.
+    pub wrench_covariance: Vec<f64>,
+    /// Mean distance travelled, m.
+    pub distance_mean: f64,
+    /// Its standard deviation, m.
+    pub distance_sd: f64,
+}
+
+/// Particles a link lost to each risk.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Risks {
+    /// The force guard tripped.
+    pub force_limit: usize,
+    /// The gripper sphere touched the environment.
+    pub gripper_collision: usize,
+    /// The manipulated end left every contact and every node of the net.
+    pub cable_lost: usize,
+    /// The simulator found no equilibrium.
+    pub simulation_failed: usize,
+}
+
+/// A link of the net.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Link {
+    /// The source node (index into [`Net::nodes`]).
+    pub source: usize,
+    /// The motion, as a program step (its `situation` is the intended
+    /// target's, its `transition` the intended class).
+    pub step: ProgramStep,
+    /// The node the motion aims at (None: exploratory, any change).
+    pub intended: Option<usize>,
+    /// The transition class observed most often.
+    pub class: Option<TransitionClass>,
+    /// Particles the motion was applied to.
+    pub trials: usize,
+    /// What came of them, by node reached.
+    pub outcomes: Vec<Outcome>,
+    /// Particles lost to each risk.
+    pub risks: Risks,
+    /// Particles that reached the intended target.
+    pub successes: usize,
+    /// Wilson 95 % interval of the success probability.
+    pub success_interval: [f64; 2],
+}
+
+/// How a net was built.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BuildParams {
+    /// Particles per node (K).
+    pub samples: usize,
+    /// Uncertainty level X.
+    pub level: f64,
+    /// Seed of the build (particle seeds derive from it).
+    pub seed: u64,
+    /// Node budget.
+    pub max_nodes: usize,
+    /// Depth budget (links from the start).
+    pub max_depth: usize,
+}
+
+/// What a net file says about itself.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NetHeader {
+    /// [`NET_FORMAT`].
+    pub format: String,
+    /// The scene's name.
+    pub scene: String,
+    /// The task's name.
+    pub task: String,
+    /// Fingerprint of the scene's geometry, tasks and uncertainty model
+    /// ([`file::scene_fingerprint`]), 16 hex digits.
+    pub scene_hash: String,
+    /// Fingerprint of the cable ([`file::cable_fingerprint`]).
+    pub cable_hash: String,
+    /// How it was built.
+    pub build: BuildParams,
+}
+
+/// A built net: immutable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Net {
+    /// What it is for and how it was built.
+    pub header: NetHeader,
+    /// Index of the start node.
+    pub start: usize,
+    /// The nodes.
+    pub nodes: Vec<Node>,
+    /// The links.
+    pub links: Vec<Link>,
+}
