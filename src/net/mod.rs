@@ -21,6 +21,7 @@
 //! [`file`] writes and reads nets with their format version and the
 //! fingerprints of the scene and cable they were built for.
 
+pub mod candidates;
 pub mod file;
 
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,229 @@
+//! Candidate motions from a node, generated from the scene's features and
+//! never from a task's script or a demonstration (DESIGN §9).
+//!
+//! The manipulated end's contact state says which feature it touches; the
+//! candidates are the motions a person would try there, in the model's
+//! (nominal) geometry:
+//! - end free: an approach along the normal of each face the end is in
+//!   front of (its projection onto the face's plane inside the face);
+//! - end on a face: a slide toward each edge of that face, and a retreat
+//!   along the face's normal;
+//! - end on an edge: a slide along the edge both ways, a press into it
+//!   along the bisector of its faces' normals (the body swings onto a
+//!   face), a press against each face (the body turns to lie along the
+//!   edge: point to line), and a retreat along the bisector;
+//! - end at a vertex: a slide along each of its edges, away from it;
+//! - after every contact: a transfer that presses on (a fixed distance into
+//!   the contact, as the paper's program steps);
+//! - anywhere: release.
+//!
+//! Every guarded move's maximal distance is the distance to its target
+//! feature plus [`REACH_MARGIN`] (beyond it the motion has missed and the
+//! cable is at risk); its minimal distance is zero (a net does not know
+//! yet where a transition will come). The gripper keeps its orientation:
+//! re-orientations are the next step of this generator.
+
+use nalgebra::{Point3, Vector3};
+
+use crate::contact::{ContactState, EnvPrimitive, TransitionClass};
+use crate::pbd::steps::words_axis;
+use crate::pbd::{Command, ProgramStep};
+use crate::scene::Scene;
+use crate::skills::Slope;
+
+/// How far past its target feature a guarded move may go, m: a few cable
+/// radii (the end slips or springs by about that much at a transition).
+pub const REACH_MARGIN: f64 = 0.02;
+
+/// The length of a transfer that presses on after a contact, m: the
+/// paper's program steps press 1 cm after establishing a contact.
+pub const TRANSFER_DISTANCE: f64 = 0.01;
+
+/// The length of a retreat, m.
+pub const RETREAT_DISTANCE: f64 = 0.02;
+
+/// Motions farther than this are not tried, m: the reach of one guarded
+/// move of a cable a few decimetres long.
+pub const MAX_REACH: f64 = 0.2;
+
+/// A candidate motion and what it aims at.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// The motion as a program step (its `situation` is left empty: the
+    /// build fills in the situation the motion reached).
+    pub step: ProgramStep,
+    /// The feature the motion aims at, by name (None: a transfer, retreat
+    /// or release, which aim at no new feature).
+    pub target: Option<String>,
+}
+
+fn step(
+    command: Command,
+    class: Option<TransitionClass>,
+    d: Vector3<f64>,
+    max: f64,
+    fixed: Option<f64>,
+) -> ProgramStep {
+    ProgramStep {
+        command,
+        transition: class,
+        situation: String::new(),
+        direction: d.into(),
+        direction_words: if d.norm() > 0.0 { words_axis(&d) } else { "-".into() },
+        slope: Slope::None,
+        orientation: None,
+        orientation_words: "unchanged".into(),
+        min_distance_m: 0.0,
+        max_distance_m: max,
+        fixed_distance_m: fixed,
+        passed: Vec::new(),
+        wrench_before: None,
+        wrench_after: None,
+    }
+}
+
+fn guarded(d: Vector3<f64>, distance: f64, class: TransitionClass, target: &str) -> Option<Candidate> {
+    let n = d.norm();
+    (n > 1e-9 && distance <= MAX_REACH).then(|| Candidate {
+        step: step(Command::Move, Some(class), d / n, distance + REACH_MARGIN, None),
+        target: Some(target.to_string()),
+    })
+}
+
+fn fixed(d: Vector3<f64>, distance: f64) -> Candidate {
+    Candidate {
+        step: step(Command::Move, Some(TransitionClass::Transfer), d.normalize(), distance, Some(distance)),
+        target: None,
+    }
+}
+
+/// The class of reaching an edge from one of its faces: a concave edge (a
+/// corner) is established, a convex one is passed over.
+fn edge_class(scene: &Scene, edge: usize) -> TransitionClass {
+    if scene.edges()[edge].convex {
+        TransitionClass::Transient
+    } else {
+        TransitionClass::Establishing
+    }
+}
+
+/// The point of segment `a`-`b` nearest to `p`.
+fn nearest_on_segment(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> Point3<f64> {
+    let ab = b - a;
+    let t = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+    a + ab * t
+}
+
+/// Whether `p` projects into face `f` (its outer loop, holes ignored).
+fn in_front_of(scene: &Scene, f: usize, p: &Point3<f64>) -> Option<f64> {
+    let face = &scene.faces()[f];
+    let ring = face.outline.first()?;
+    let n = face.normal;
+    let d = (p - ring[0]).dot(&n);
+    if d <= 0.0 {
+        return None;
+    }
+    let q = p - n * d;
+    // Inside a convex or concave polygon in its plane: the winding about n.
+    let mut winding = 0.0;
+    for (i, a) in ring.iter().enumerate() {
+        let b = ring[(i + 1) % ring.len()];
+        let (u, v) = (a - q, b - q);
+        winding += u.cross(&v).dot(&n).atan2(u.dot(&v));
+    }
+    (winding.abs() > std::f64::consts::PI).then_some(d)
+}
+
+/// The candidates from a node whose manipulated end is in state `end`
+/// at `p` (m, world).
+pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    let face = |name: &str| scene.faces().iter().position(|f| f.name == name);
+    let edge = |name: &str| scene.edges().iter().position(|e| e.name == name);
+    let vertex = |name: &str| scene.vertices().iter().position(|v| v.name == name);
+    match end.env() {
+        EnvPrimitive::Nothing => {
+            for (i, f) in scene.faces().iter().enumerate() {
+                if let Some(d) = in_front_of(scene, i, p) {
+                    out.extend(guarded(-f.normal, d, TransitionClass::Establishing, &f.name));
+                }
+            }
+        }
+        EnvPrimitive::Face(name) => {
+            if let Some(i) = face(name) {
+                let f = &scene.faces()[i];
+                for &e in &f.edges {
+                    let edge = &scene.edges()[e];
+                    let q = nearest_on_segment(p, &edge.ends[0], &edge.ends[1]);
+                    // In the face's plane: the end slides on the face.
+                    let w = q - p;
+                    let w = w - f.normal * w.dot(&f.normal);
+                    out.extend(guarded(w, w.norm(), edge_class(scene, e), &edge.name));
+                }
+                out.push(fixed(-f.normal, TRANSFER_DISTANCE));
+                out.push(Candidate {
+                    step: step(Command::Move, None, f.normal, RETREAT_DISTANCE, Some(RETREAT_DISTANCE)),
+                    target: None,
+                });
+            }
+        }
+        EnvPrimitive::Edge(name) => {
+            if let Some(i) = edge(name) {
+                let e = &scene.edges()[i];
+                for (k, end_point) in e.ends.iter().enumerate() {
+                    let w = end_point - p;
+                    let target = e.vertices[k].map_or(e.name.clone(), |v| scene.vertices()[v].name.clone());
+                    out.extend(guarded(w, w.norm(), TransitionClass::Transient, &target));
+                }
+                let [a, b] = e.faces;
+                // Pressed against one of its faces the end stays on the edge
+                // and the body turns toward lying along it (point to line).
+                for f in [a, b] {
+                    let n = scene.faces()[f].normal;
+                    out.extend(guarded(-n, MAX_REACH - REACH_MARGIN, TransitionClass::PointLine, &e.name));
+                }
+                let inward = -(scene.faces()[a].normal + scene.faces()[b].normal);
+                if inward.norm() > 1e-9 {
+                    // Pressed in along the bisector the end stays on the
+                    // edge and the body swings onto one of its faces.
+                    let faces = format!("{}/{}", scene.faces()[a].name, scene.faces()[b].name);
+                    out.extend(guarded(
+                        inward,
+                        MAX_REACH - REACH_MARGIN,
+                        TransitionClass::Establishing,
+                        &faces,
+                    ));
+                    out.push(fixed(inward, TRANSFER_DISTANCE));
+                    out.push(Candidate {
+                        step: step(
+                            Command::Move,
+                            None,
+                            -inward.normalize(),
+                            RETREAT_DISTANCE,
+                            Some(RETREAT_DISTANCE),
+                        ),
+                        target: None,
+                    });
+                }
+            }
+        }
+        EnvPrimitive::Vertex(name) => {
+            if let Some(i) = vertex(name) {
+                let v = &scene.vertices()[i];
+                for &e in &v.edges {
+                    let edge = &scene.edges()[e];
+                    let far = if (edge.ends[0] - v.position).norm() < (edge.ends[1] - v.position).norm() {
+                        edge.ends[1]
+                    } else {
+                        edge.ends[0]
+                    };
+                    let w = far - p;
+                    out.extend(guarded(w, w.norm(), TransitionClass::Transient, &edge.name));
+                }
+            }
+        }
+        EnvPrimitive::Gripper => {}
+    }
+    out.push(Candidate { step: step(Command::Open, None, Vector3::zeros(), 0.0, None), target: None });
+    out
+}
