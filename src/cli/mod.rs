@@ -5,6 +5,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod exec;
+pub mod net;
 pub mod rod;
 pub mod scene;
 pub mod teach;
@@ -29,6 +30,8 @@ pub enum Command {
     Exec(exec::ExecArgs),
     /// A demonstration (CSV) to a task program (Fig. 7 of the paper).
     Teach(teach::TeachArgs),
+    /// The net of reachable contact situations: build, show, program.
+    Net(net::NetArgs),
 }
 
 /// Everything a command can fail with; each carries its exit status.
@@ -60,6 +63,10 @@ pub enum CliError {
     /// No program can be made from the demonstration.
     #[error(transparent)]
     Teach(#[from] crate::pbd::TeachError),
+    /// A net that cannot be built or used (bad input: a net file, its
+    /// scene, the task).
+    #[error("{0}")]
+    Net(String),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
@@ -73,7 +80,11 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Write { .. } | CliError::Solver { .. } => 1,
-            CliError::Scene(_) | CliError::Rod { .. } | CliError::Exec(_) | CliError::Demo(_) => 2,
+            CliError::Scene(_)
+            | CliError::Rod { .. }
+            | CliError::Exec(_)
+            | CliError::Demo(_)
+            | CliError::Net(_) => 2,
             CliError::Teach(e) => {
                 if e.is_bad_input() {
                     2
@@ -92,5 +103,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Rod(args) => rod::run(args),
         Command::Exec(args) => exec::run(args),
         Command::Teach(args) => teach::run(args),
+        Command::Net(args) => net::run(args),
     }
 }

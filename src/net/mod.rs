@@ -21,8 +21,10 @@
 //! [`file`] writes and reads nets with their format version and the
 //! fingerprints of the scene and cable they were built for.
 
+pub mod build;
 pub mod candidates;
 pub mod file;
+pub mod path;
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,112 @@
+//! `dlonet net build|show|program` (issue 12): a net is the same file
+//! whatever the thread count; its most reliable path becomes a program that
+//! `exec` runs; a stale or broken net is refused with exit 2.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn dlonet(args: &[&str], threads: Option<&str>) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dlonet"));
+    c.args(args).current_dir(root());
+    if let Some(t) = threads {
+        c.env("RAYON_NUM_THREADS", t);
+    }
+    c.output().expect("dlonet runs")
+}
+
+/// A file in a folder of this test's own (`test` names it: tests run in
+/// parallel and each removes its folder).
+fn temp(test: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dlonet-net-build-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+fn build(out: &Path, threads: &str) {
+    let o = dlonet(
+        &[
+            "net",
+            "build",
+            "scenes/paper_block",
+            "--task",
+            "A",
+            "--samples",
+            "4",
+            "-o",
+            out.to_str().expect("path"),
+            "--json",
+        ],
+        Some(threads),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_net_is_the_same_file_on_one_and_two_threads_and_its_path_runs() {
+    let (one, two) = (temp("threads", "one.net.json"), temp("threads", "two.net.json"));
+    build(&one, "1");
+    build(&two, "2");
+    assert!(
+        std::fs::read(&one).expect("one") == std::fs::read(&two).expect("two"),
+        "nets differ by thread count"
+    );
+    let show = dlonet(
+        &["net", "show", one.to_str().expect("path"), "--scene", "scenes/paper_block", "--json"],
+        None,
+    );
+    assert!(show.status.success(), "{}", String::from_utf8_lossy(&show.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&show.stdout).expect("json");
+    assert!(v["nodes"].as_u64().expect("nodes") >= 2);
+    if v["goal_reachable"] == true {
+        let p = v["best_path_success"].as_f64().expect("success");
+        assert!(p > 0.0 && p <= 1.0);
+        let program = temp("threads", "path.json");
+        let o = dlonet(
+            &[
+                "net",
+                "program",
+                one.to_str().expect("path"),
+                "--scene",
+                "scenes/paper_block",
+                "-o",
+                program.to_str().expect("path"),
+            ],
+            None,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let run = dlonet(&["exec", "scenes/paper_block", program.to_str().expect("path"), "--json"], None);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    }
+    let _ = std::fs::remove_dir_all(one.parent().expect("dir"));
+}
+
+#[test]
+fn a_stale_or_broken_net_is_refused_with_exit_2() {
+    let net = temp("stale", "stale.net.json");
+    build(&net, "2");
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&net).expect("read")).expect("json");
+    v["header"]["cable_hash"] = "0000000000000000".into();
+    std::fs::write(&net, serde_json::to_string(&v).expect("text")).expect("write");
+    let n = net.to_str().expect("path");
+    for args in [
+        vec!["net", "show", n, "--scene", "scenes/paper_block"],
+        vec!["net", "program", n, "--scene", "scenes/paper_block", "-o", "/tmp/never.json"],
+    ] {
+        let o = dlonet(&args, None);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(n) && err.contains("stale") && err.contains("cable"), "{err}");
+    }
+    std::fs::write(&net, "{\"header\": {\"format\": \"dlonet-net/1\"").expect("write");
+    let o = dlonet(&["net", "show", n, "--scene", "scenes/paper_block"], None);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("line"));
+    let o = dlonet(&["net", "build", "scenes/paper_block", "--task", "Z"], None);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no task \"Z\""));
+    let _ = std::fs::remove_dir_all(net.parent().expect("dir"));
+}
