@@ -48,7 +48,7 @@ pub struct BuildSettings {
 
 impl Default for BuildSettings {
     fn default() -> Self {
-        BuildSettings { samples: 32, level: 1.0, seed: 0, max_nodes: 40, max_depth: 14, target_success: 0.9 }
+        BuildSettings { samples: 32, level: 1.0, seed: 0, max_nodes: 150, max_depth: 14, target_success: 0.9 }
     }
 }
 

@@ -82,10 +82,15 @@ fn step(
     }
 }
 
+/// A distance rounded up to whole millimetres, as program steps give them.
+fn whole_mm(d: f64) -> f64 {
+    (d * 1e3).ceil() / 1e3
+}
+
 fn guarded(d: Vector3<f64>, distance: f64, class: TransitionClass, target: &str) -> Option<Candidate> {
     let n = d.norm();
     (n > 1e-9 && distance <= MAX_REACH).then(|| Candidate {
-        step: step(Command::Move, Some(class), d / n, distance + REACH_MARGIN, None),
+        step: step(Command::Move, Some(class), d / n, whole_mm(distance + REACH_MARGIN), None),
         target: Some(target.to_string()),
     })
 }
