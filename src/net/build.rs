@@ -5,9 +5,11 @@
 //!
 //! Particle k lives in world k throughout the build (the perturbation of
 //! seed `particle_seed(seed, k)`): uncertainty is carried along the net,
-//! never re-sampled at a node. Worlds are simulated in parallel (rayon over
-//! a node's particles) and results are collected in particle order, so a
-//! net does not depend on the thread count.
+//! never re-sampled at a node. A node's candidates and particles are
+//! simulated in parallel (rayon over every (candidate, particle), each in
+//! its own copy of the particle's world) and results are collected in
+//! candidate and particle order, so a net does not depend on the thread
+//! count.
 //!
 //! Best-first: the node expanded next is the one reached with the highest
 //! probability along the links and outcomes found so far (ties: the
@@ -235,6 +237,9 @@ pub fn build(source: &SceneSource, task_name: &str, settings: &BuildSettings) ->
             source.perturbed_world(task.grip, &task.start, settings.level, particle_seed(settings.seed, k))
         })
         .collect::<Result<_, _>>()?;
+    // Copies of each world, so that several candidates can run a particle
+    // at once (made when first needed).
+    let mut spare: Vec<Vec<PerturbedWorld>> = (0..settings.samples).map(|_| Vec::new()).collect();
     let settled: Vec<Option<(Key, RodState)>> = worlds
         .par_iter_mut()
         .map(|pw| {
@@ -342,18 +347,41 @@ pub fn build(source: &SceneSource, task_name: &str, settings: &BuildSettings) ->
         let s = observe(rep_world, &guard);
         let Some(end_state) = s.end_state(end).cloned() else { continue };
         let (p, _) = rep_world.end_point(end);
-        for c in candidates(scene, &end_state, &p) {
-            if c.step.command == Command::Open && !nodes[src].0.goal {
-                continue;
+        let cands: Vec<Candidate> = candidates(scene, &end_state, &p)
+            .into_iter()
+            .filter(|c| c.step.command != Command::Open || nodes[src].0.goal)
+            .collect();
+        // Every (candidate, particle) at once, in parallel: candidate i runs
+        // particle k in replica i of world k (identical copies of one
+        // perturbed world; a job sets the whole cable state first, so which
+        // copy runs it changes nothing). Results in candidate, then
+        // particle order.
+        for l in &lives {
+            while spare[l.world].len() + 1 < cands.len() {
+                let pw = &worlds[l.world];
+                let copy =
+                    source.perturbed_world(task.grip, &task.start, settings.level, pw.perturbation.seed)?;
+                spare[l.world].push(copy);
             }
-            // Each particle in its own world, in parallel; results in
-            // particle order.
-            let results: Vec<Result<(Result1, RodState), BuildError>> = {
-                let mut slots: Vec<Option<&mut PerturbedWorld>> = worlds.iter_mut().map(Some).collect();
-                let jobs: Vec<(&Live, &mut PerturbedWorld)> =
-                    lives.iter().filter_map(|l| Some((l, slots[l.world].take()?))).collect();
-                jobs.into_par_iter().map(|(l, pw)| apply(pw, &task, l, &c, &guard)).collect()
-            };
+        }
+        let mut all_results: Vec<Result<(Result1, RodState), BuildError>> = {
+            let mut slots: Vec<Vec<Option<&mut PerturbedWorld>>> = worlds
+                .iter_mut()
+                .zip(spare.iter_mut())
+                .map(|(w, extra)| std::iter::once(w).chain(extra.iter_mut()).map(Some).collect())
+                .collect();
+            let mut jobs: Vec<(&Candidate, &Live, &mut PerturbedWorld)> = Vec::new();
+            for (i, c) in cands.iter().enumerate() {
+                for l in &lives {
+                    if let Some(pw) = slots[l.world][i].take() {
+                        jobs.push((c, l, pw));
+                    }
+                }
+            }
+            jobs.into_par_iter().map(|(c, l, pw)| apply(pw, &task, l, c, &guard)).collect()
+        };
+        for c in &cands {
+            let results: Vec<_> = all_results.drain(..lives.len()).collect();
             let mut risks = Risks::default();
             let mut by_target: BTreeMap<usize, Reached> = BTreeMap::new();
             for (l, r) in lives.iter().zip(results) {
