@@ -9,7 +9,6 @@ use std::collections::BinaryHeap;
 use super::Net;
 use crate::pbd::{Command, PoseRecord, Program, ProgramStep, PROGRAM_FORMAT};
 use crate::scene::Scene;
-use crate::skills::Slope;
 
 /// The most reliable path and its predicted success.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,29 +93,13 @@ pub fn best_path(net: &Net) -> Option<BestPath> {
 pub fn to_program(net: &Net, scene: &Scene, path: &BestPath) -> Option<Program> {
     let task = scene.task(&net.header.task)?;
     let start = &net.nodes[net.start];
-    let still = |command: Command, situation: String, transition| ProgramStep {
-        command,
-        transition,
-        situation,
-        direction: [0.0; 3],
-        direction_words: "-".into(),
-        slope: Slope::None,
-        orientation: None,
-        orientation_words: "-".into(),
-        min_distance_m: 0.0,
-        max_distance_m: 0.0,
-        fixed_distance_m: None,
-        passed: Vec::new(),
-        wrench_before: None,
-        wrench_after: None,
-    };
-    let mut steps = vec![still(Command::Nop, start.situation.clone(), None)];
+    let mut steps = vec![ProgramStep::still(Command::Nop, start.situation.clone(), None)];
     for (&i, &t) in path.links.iter().zip(&path.nodes[1..]) {
         let mut step = net.links[i].step.clone();
         step.situation = net.nodes[t].situation.clone();
         steps.push(step);
     }
-    steps.push(still(Command::Open, String::new(), None));
+    steps.push(ProgramStep::still(Command::Open, String::new(), None));
     Some(Program {
         format: PROGRAM_FORMAT,
         scene: net.header.scene.clone(),

@@ -98,6 +98,26 @@ pub struct ProgramStep {
 }
 
 impl ProgramStep {
+    /// A step without motion (`nop` or `open`) whose target is `situation`.
+    pub fn still(command: Command, situation: String, transition: Option<TransitionClass>) -> Self {
+        ProgramStep {
+            command,
+            transition,
+            situation,
+            direction: [0.0; 3],
+            direction_words: "-".into(),
+            slope: Slope::None,
+            orientation: None,
+            orientation_words: "-".into(),
+            min_distance_m: 0.0,
+            max_distance_m: 0.0,
+            fixed_distance_m: None,
+            passed: Vec::new(),
+            wrench_before: None,
+            wrench_after: None,
+        }
+    }
+
     /// The motion primitive of a `move` (None for `nop` and `open`).
     pub fn primitive(&self) -> Option<MotionPrimitive> {
         if self.command != Command::Move {

@@ -193,22 +193,7 @@ fn mm_round(x: f64) -> f64 {
 
 /// A step with no motion (`nop`; `open` with the command changed).
 fn still(situation: &ContactSituation, transition: Option<TransitionClass>) -> ProgramStep {
-    ProgramStep {
-        command: Command::Nop,
-        transition,
-        situation: situation.to_string(),
-        direction: [0.0; 3],
-        direction_words: "-".into(),
-        slope: Slope::None,
-        orientation: None,
-        orientation_words: "-".into(),
-        min_distance_m: 0.0,
-        max_distance_m: 0.0,
-        fixed_distance_m: None,
-        passed: Vec::new(),
-        wrench_before: None,
-        wrench_after: None,
-    }
+    ProgramStep::still(Command::Nop, situation.to_string(), transition)
 }
 
 fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
