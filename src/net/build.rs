@@ -103,7 +103,7 @@ struct Live {
 }
 
 /// What one particle did under one candidate.
-enum Result1 {
+enum JobOutcome {
     Reached { key: Key, state: Box<RodState>, wrench: [f64; 6], distance: f64 },
     Lost(fn(&mut Risks)),
 }
@@ -136,40 +136,37 @@ fn apply(
     live: &Live,
     c: &Candidate,
     guard: &GuardSettings,
-) -> Result<(Result1, RodState), BuildError> {
+) -> Result<JobOutcome, BuildError> {
     pw.world.state = live.state.clone();
     let Some(primitive) = c.step.primitive() else {
         // Release: the situation as it is (the goal must hold without the
         // gripper pushing; the release itself is not simulated further).
         let s = observe(pw, guard);
         let key = key_of(pw, task, &s);
-        return Ok((
-            Result1::Reached {
-                key,
-                state: Box::new(pw.world.state.clone()),
-                wrench: [0.0; 6],
-                distance: 0.0,
-            },
-            live.state.clone(),
-        ));
+        return Ok(JobOutcome::Reached {
+            key,
+            state: Box::new(pw.world.state.clone()),
+            wrench: [0.0; 6],
+            distance: 0.0,
+        });
     };
     let o = pw.guarded_move(&primitive, guard)?;
     let r = match o.status {
-        MoveStatus::WrenchLimit => Result1::Lost(|r| r.force_limit += 1),
+        MoveStatus::WrenchLimit => JobOutcome::Lost(|r| r.force_limit += 1),
         MoveStatus::SimulationFailed if o.sim_status == StepStatus::GripperCollision => {
-            Result1::Lost(|r| r.gripper_collision += 1)
+            JobOutcome::Lost(|r| r.gripper_collision += 1)
         }
-        MoveStatus::SimulationFailed => Result1::Lost(|r| r.simulation_failed += 1),
+        MoveStatus::SimulationFailed => JobOutcome::Lost(|r| r.simulation_failed += 1),
         _ => {
             let end = pw.world.model.grip.end;
             let (p, _) = pw.end_point(end);
             let touches = o.situation.end_state(end).is_some_and(|s| *s.env() != EnvPrimitive::Nothing);
             if !touches && pw.world.env.distance(&p) > super::candidates::MAX_REACH {
-                Result1::Lost(|r| r.cable_lost += 1)
+                JobOutcome::Lost(|r| r.cable_lost += 1)
             } else {
                 let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
                 let wrench = [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z];
-                Result1::Reached {
+                JobOutcome::Reached {
                     key: key_of(pw, task, &o.situation),
                     state: Box::new(pw.world.state.clone()),
                     wrench,
@@ -178,7 +175,7 @@ fn apply(
             }
         }
     };
-    Ok((r, live.state.clone()))
+    Ok(r)
 }
 
 fn observe(pw: &PerturbedWorld, guard: &GuardSettings) -> ContactSituation {
@@ -364,7 +361,7 @@ pub fn build(source: &SceneSource, task_name: &str, settings: &BuildSettings) ->
                 spare[l.world].push(copy);
             }
         }
-        let mut all_results: Vec<Result<(Result1, RodState), BuildError>> = {
+        let mut all_results: Vec<Result<JobOutcome, BuildError>> = {
             let mut slots: Vec<Vec<Option<&mut PerturbedWorld>>> = worlds
                 .iter_mut()
                 .zip(spare.iter_mut())
@@ -385,10 +382,10 @@ pub fn build(source: &SceneSource, task_name: &str, settings: &BuildSettings) ->
             let mut risks = Risks::default();
             let mut by_target: BTreeMap<usize, Reached> = BTreeMap::new();
             for (l, r) in lives.iter().zip(results) {
-                let (r, _) = r?;
+                let r = r?;
                 match r {
-                    Result1::Lost(count) => count(&mut risks),
-                    Result1::Reached { key, state, wrench, distance } => {
+                    JobOutcome::Lost(count) => count(&mut risks),
+                    JobOutcome::Reached { key, state, wrench, distance } => {
                         let before = nodes.len();
                         let t = add_particle(
                             &mut nodes,
