@@ -105,6 +105,25 @@ fn a_stale_or_broken_net_is_refused_with_exit_2() {
     let o = dlonet(&["net", "show", n, "--scene", "scenes/paper_block"], None);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("line"));
+    // Without a terminal the progress bar draws nothing.
+    let quiet = temp("stale", "quiet.net.json");
+    let o = dlonet(
+        &[
+            "net",
+            "build",
+            "scenes/paper_block",
+            "--task",
+            "A",
+            "--samples",
+            "2",
+            "-o",
+            quiet.to_str().expect("path"),
+        ],
+        None,
+    );
+    assert!(o.status.success());
+    assert!(o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("written to"));
     let o = dlonet(&["net", "build", "scenes/paper_block", "--task", "Z"], None);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no task \"Z\""));

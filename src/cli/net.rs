@@ -12,7 +12,9 @@ use serde_json::json;
 
 use super::CliError;
 use crate::exec::SceneSource;
-use crate::net::build::{build, BuildSettings};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::net::build::{build_with, BuildSettings};
 use crate::net::path::{best_path, to_program, BestPath};
 use crate::net::{load, save, Net};
 use crate::scene::Scene;
@@ -185,7 +187,22 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
             }
             let settings = BuildSettings { samples, level, seed, max_nodes, ..BuildSettings::default() };
             let clock = std::time::Instant::now();
-            let net = build(&source, &task, &settings).map_err(|e| CliError::Net(e.to_string()))?;
+            // On stderr, drawn only when it is a terminal; none under --json.
+            let bar = if json {
+                ProgressBar::hidden()
+            } else {
+                ProgressBar::with_draw_target(Some(max_nodes as u64), ProgressDrawTarget::stderr())
+            };
+            bar.set_style(
+                ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} nodes {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            let net = build_with(&source, &task, &settings, &mut |p| {
+                bar.set_position(p.nodes.min(p.max_nodes) as u64);
+                bar.set_message(format!("{} expanded, goal reached with {:.2}", p.expanded, p.goal));
+            })
+            .map_err(|e| CliError::Net(e.to_string()))?;
+            bar.finish_and_clear();
             let seconds = clock.elapsed().as_secs_f64();
             let out = output.unwrap_or_else(|| {
                 PathBuf::from("nets").join(format!("{}-{}.net.json", source.nominal().name(), task))

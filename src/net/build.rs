@@ -214,8 +214,31 @@ fn mean_sd(xs: &[f64]) -> (f64, f64) {
     (m, v.sqrt())
 }
 
+/// How far a build is, told after every node it expands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Nodes found so far.
+    pub nodes: usize,
+    /// Nodes expanded so far.
+    pub expanded: usize,
+    /// The node budget.
+    pub max_nodes: usize,
+    /// The probability of reaching the goal along the best path so far.
+    pub goal: f64,
+}
+
 /// Builds the net of `task` in `source`'s scene.
 pub fn build(source: &SceneSource, task_name: &str, settings: &BuildSettings) -> Result<Net, BuildError> {
+    build_with(source, task_name, settings, &mut |_| {})
+}
+
+/// [`build`], telling `progress` after every node it expands.
+pub fn build_with(
+    source: &SceneSource,
+    task_name: &str,
+    settings: &BuildSettings,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Net, BuildError> {
     let scene = source.nominal();
     let task = scene.task(task_name).ok_or_else(|| BuildError::NoTask(task_name.to_string()))?.clone();
     if settings.samples == 0 {
@@ -322,6 +345,12 @@ pub fn build(source: &SceneSource, task_name: &str, settings: &BuildSettings) ->
     loop {
         let best_goal =
             nodes.iter().enumerate().filter(|(_, (n, _))| n.goal).map(|(i, _)| reach[i]).fold(0.0, f64::max);
+        progress(Progress {
+            nodes: nodes.len(),
+            expanded: expanded.iter().filter(|e| **e).count(),
+            max_nodes: settings.max_nodes,
+            goal: best_goal,
+        });
         if best_goal >= settings.target_success {
             break;
         }
