@@ -61,6 +61,31 @@ fn a_net_is_the_same_file_on_one_and_two_threads_and_its_path_runs() {
     assert!(show.status.success(), "{}", String::from_utf8_lossy(&show.stderr));
     let v: serde_json::Value = serde_json::from_slice(&show.stdout).expect("json");
     assert!(v["nodes"].as_u64().expect("nodes") >= 2);
+    // The DOT file: every node once, the best path's links in bold.
+    let dot = temp("threads", "net.dot");
+    let o = dlonet(
+        &[
+            "net",
+            "show",
+            one.to_str().expect("path"),
+            "--scene",
+            "scenes/paper_block",
+            "--dot",
+            dot.to_str().expect("path"),
+        ],
+        None,
+    );
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(&dot).expect("dot");
+    assert!(text.starts_with("digraph net {") && text.trim_end().ends_with('}'));
+    let nodes = v["nodes"].as_u64().expect("nodes") as usize;
+    let is_node = |l: &&str| {
+        let l = l.trim_start();
+        l.starts_with('n') && l[1..].starts_with(|c: char| c.is_ascii_digit()) && l.contains("[shape=")
+    };
+    assert_eq!(text.lines().filter(is_node).count(), nodes);
+    let path_len = v["best_path"].as_array().map_or(0, Vec::len);
+    assert_eq!(text.matches("penwidth=3").count(), path_len);
     if v["goal_reachable"] == true {
         let p = v["best_path_success"].as_f64().expect("success");
         assert!(p > 0.0 && p <= 1.0);

@@ -1,5 +1,5 @@
 //! `dlonet net build SCENE --task T [-o NET] [--samples K] [--level X]
-//! [--seed S] [--json]`, `dlonet net show NET [--scene SCENE] [--json]`,
+//! [--seed S] [--json]`, `dlonet net show NET [--scene SCENE] [--dot FILE] [--json]`,
 //! `dlonet net program NET [--scene SCENE] -o PROGRAM` (DESIGN §12).
 //!
 //! `show` and `program` check the net against its scene (the folder
@@ -15,7 +15,7 @@ use crate::exec::SceneSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::net::build::{build_with, BuildSettings};
-use crate::net::path::{best_path, to_program, BestPath};
+use crate::net::path::{best_path, to_dot, to_program, BestPath};
 use crate::net::{load, save, Net};
 use crate::scene::Scene;
 
@@ -63,6 +63,9 @@ pub enum NetCommand {
         /// The scene it must be of (default: found from the net's name).
         #[arg(long)]
         scene: Option<PathBuf>,
+        /// Also write the net in Graphviz's DOT language here.
+        #[arg(long)]
+        dot: Option<PathBuf>,
         /// Print JSON on stdout.
         #[arg(long)]
         json: bool,
@@ -227,9 +230,13 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
             }
             Ok(())
         }
-        NetCommand::Show { net, scene, json } => {
+        NetCommand::Show { net, scene, dot, json } => {
             let (n, _) = load_checked(&net, scene.as_ref())?;
             let best = best_path(&n);
+            if let Some(path) = &dot {
+                crate::io::write_atomic(path, to_dot(&n, best.as_ref()).as_bytes())
+                    .map_err(|source| CliError::Write { path: path.display().to_string(), source })?;
+            }
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary(&n, best.as_ref())).unwrap_or_default());
             } else {

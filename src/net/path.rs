@@ -109,3 +109,46 @@ pub fn to_program(net: &Net, scene: &Scene, path: &BestPath) -> Option<Program> 
         steps,
     })
 }
+
+/// The net in Graphviz's DOT language: nodes by situation (the start a
+/// box, goal nodes doubled), links labelled with their motion, class and
+/// particles reached out of trials, the most reliable path in bold.
+pub fn to_dot(net: &Net, best: Option<&BestPath>) -> String {
+    use std::fmt::Write;
+    let on_path = |link: usize, target: usize| {
+        best.is_some_and(|b| b.links.iter().zip(&b.nodes[1..]).any(|(&l, &t)| l == link && t == target))
+    };
+    let quote = |s: &str| s.replace('\\', "\\\\").replace('"', "\\\"");
+    let mut o = String::from("digraph net {\n  rankdir=LR;\n  node [shape=ellipse, fontsize=10];\n");
+    for (i, n) in net.nodes.iter().enumerate() {
+        let shape = if i == net.start {
+            "box"
+        } else if n.goal {
+            "doublecircle"
+        } else {
+            "ellipse"
+        };
+        let region = match &n.region {
+            super::Region::Open => String::new(),
+            super::Region::InHole(h) => format!("\\nin hole {h}"),
+        };
+        let _ = writeln!(o, "  n{i} [shape={shape}, label=\"{}{region}\"];", quote(&n.situation));
+    }
+    for (i, l) in net.links.iter().enumerate() {
+        let class = l.class.map_or("-".to_string(), |c| format!("{c:?}").to_lowercase());
+        for t in &l.outcomes {
+            let bold = if on_path(i, t.target) { ", penwidth=3" } else { "" };
+            let _ = writeln!(
+                o,
+                "  n{} -> n{} [label=\"{} {class} {}/{}\"{bold}];",
+                l.source,
+                t.target,
+                quote(&l.step.direction_words),
+                t.count,
+                l.trials
+            );
+        }
+    }
+    o.push_str("}\n");
+    o
+}
