@@ -26,22 +26,33 @@ fn temp(test: &str, name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// `dlonet net SUB NET --scene scenes/paper_block EXTRA...`.
+fn net_of_paper_block(sub: &str, net: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["net", sub, net.to_str().expect("path"), "--scene", "scenes/paper_block"];
+    args.extend_from_slice(extra);
+    dlonet(&args, None)
+}
+
+/// `dlonet net build` of paper_block's task A with `samples` particles
+/// into `out`, with `extra` arguments and `threads` rayon threads.
+fn build_a(out: &Path, samples: &str, extra: &[&str], threads: Option<&str>) -> std::process::Output {
+    let mut args = vec![
+        "net",
+        "build",
+        "scenes/paper_block",
+        "--task",
+        "A",
+        "--samples",
+        samples,
+        "-o",
+        out.to_str().expect("path"),
+    ];
+    args.extend_from_slice(extra);
+    dlonet(&args, threads)
+}
+
 fn build(out: &Path, threads: &str) {
-    let o = dlonet(
-        &[
-            "net",
-            "build",
-            "scenes/paper_block",
-            "--task",
-            "A",
-            "--samples",
-            "4",
-            "-o",
-            out.to_str().expect("path"),
-            "--json",
-        ],
-        Some(threads),
-    );
+    let o = build_a(out, "4", &["--json"], Some(threads));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -54,27 +65,13 @@ fn a_net_is_the_same_file_on_one_and_two_threads_and_its_path_runs() {
         std::fs::read(&one).expect("one") == std::fs::read(&two).expect("two"),
         "nets differ by thread count"
     );
-    let show = dlonet(
-        &["net", "show", one.to_str().expect("path"), "--scene", "scenes/paper_block", "--json"],
-        None,
-    );
+    let show = net_of_paper_block("show", &one, &["--json"]);
     assert!(show.status.success(), "{}", String::from_utf8_lossy(&show.stderr));
     let v: serde_json::Value = serde_json::from_slice(&show.stdout).expect("json");
     assert!(v["nodes"].as_u64().expect("nodes") >= 2);
     // The DOT file: every node once, the best path's links in bold.
     let dot = temp("threads", "net.dot");
-    let o = dlonet(
-        &[
-            "net",
-            "show",
-            one.to_str().expect("path"),
-            "--scene",
-            "scenes/paper_block",
-            "--dot",
-            dot.to_str().expect("path"),
-        ],
-        None,
-    );
+    let o = net_of_paper_block("show", &one, &["--dot", dot.to_str().expect("path")]);
     assert!(o.status.success());
     let text = std::fs::read_to_string(&dot).expect("dot");
     assert!(text.starts_with("digraph net {") && text.trim_end().ends_with('}'));
@@ -90,18 +87,7 @@ fn a_net_is_the_same_file_on_one_and_two_threads_and_its_path_runs() {
         let p = v["best_path_success"].as_f64().expect("success");
         assert!(p > 0.0 && p <= 1.0);
         let program = temp("threads", "path.json");
-        let o = dlonet(
-            &[
-                "net",
-                "program",
-                one.to_str().expect("path"),
-                "--scene",
-                "scenes/paper_block",
-                "-o",
-                program.to_str().expect("path"),
-            ],
-            None,
-        );
+        let o = net_of_paper_block("program", &one, &["-o", program.to_str().expect("path")]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let run = dlonet(&["exec", "scenes/paper_block", program.to_str().expect("path"), "--json"], None);
         assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
@@ -117,35 +103,19 @@ fn a_stale_or_broken_net_is_refused_with_exit_2() {
     v["header"]["cable_hash"] = "0000000000000000".into();
     std::fs::write(&net, serde_json::to_string(&v).expect("text")).expect("write");
     let n = net.to_str().expect("path");
-    for args in [
-        vec!["net", "show", n, "--scene", "scenes/paper_block"],
-        vec!["net", "program", n, "--scene", "scenes/paper_block", "-o", "/tmp/never.json"],
-    ] {
-        let o = dlonet(&args, None);
+    for (sub, extra) in [("show", vec![]), ("program", vec!["-o", "/tmp/never.json"])] {
+        let o = net_of_paper_block(sub, &net, &extra);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert!(err.contains(n) && err.contains("stale") && err.contains("cable"), "{err}");
     }
     std::fs::write(&net, "{\"header\": {\"format\": \"dlonet-net/1\"").expect("write");
-    let o = dlonet(&["net", "show", n, "--scene", "scenes/paper_block"], None);
+    let o = net_of_paper_block("show", &net, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("line"));
     // Without a terminal the progress bar draws nothing.
     let quiet = temp("stale", "quiet.net.json");
-    let o = dlonet(
-        &[
-            "net",
-            "build",
-            "scenes/paper_block",
-            "--task",
-            "A",
-            "--samples",
-            "2",
-            "-o",
-            quiet.to_str().expect("path"),
-        ],
-        None,
-    );
+    let o = build_a(&quiet, "2", &[], None);
     assert!(o.status.success());
     assert!(o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("written to"));
