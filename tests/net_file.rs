@@ -35,6 +35,8 @@ fn net(scene: &Scene) -> Net {
     let node = |situation: &str, depth: usize, particles: Vec<Particle>| Node {
         situation: situation.into(),
         region: Region::Open,
+        pressed: false,
+        via: None,
         goal: false,
         depth,
         particles,

@@ -15,7 +15,7 @@ use crate::exec::SceneSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::net::build::{build_with, BuildSettings};
-use crate::net::path::{best_path, to_dot, to_program, BestPath};
+use crate::net::path::{best_path, link_steps, to_dot, to_program, BestPath};
 use crate::net::{load, save, Net};
 use crate::scene::Scene;
 
@@ -156,23 +156,18 @@ fn table(net: &Net, best: Option<&BestPath>) -> String {
             row(&mut o, "nop", "-", &net.nodes[net.start].situation, "-", "");
             for (&i, &t) in b.links.iter().zip(&b.nodes[1..]) {
                 let l = &net.links[i];
-                let class = l.step.transition.map_or("-".to_string(), |c| format!("{c:?}").to_lowercase());
                 let reached = l.outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count);
-                let motion = match l.step.fixed_distance_m {
-                    Some(d) => format!("{}, fixed {:.0} mm", l.step.direction_words, d * 1e3),
-                    None => {
-                        format!("{}, up to {:.0} mm", l.step.direction_words, l.step.max_distance_m * 1e3)
-                    }
-                };
-                let cmd = format!("{:?}", l.step.command).to_lowercase();
-                row(
-                    &mut o,
-                    &cmd,
-                    &motion,
-                    &net.nodes[t].situation,
-                    &class,
-                    &format!("{reached}/{}", l.trials),
-                );
+                for (k, step) in link_steps(net, i, t).iter().enumerate() {
+                    let class = step.transition.map_or("-".to_string(), |c| format!("{c:?}").to_lowercase());
+                    let motion = match (step.force_target_n, step.fixed_distance_m) {
+                        (Some(_), Some(d)) => format!("{}, at most {:.0} mm", step.direction_words, d * 1e3),
+                        (None, Some(d)) => format!("{}, fixed {:.0} mm", step.direction_words, d * 1e3),
+                        _ => format!("{}, up to {:.0} mm", step.direction_words, step.max_distance_m * 1e3),
+                    };
+                    let cmd = format!("{:?}", step.command).to_lowercase();
+                    let reached = if k == 0 { format!("{reached}/{}", l.trials) } else { String::new() };
+                    row(&mut o, &cmd, &motion, &step.situation, &class, &reached);
+                }
             }
             row(&mut o, "open", "-", "", "-", "");
         }

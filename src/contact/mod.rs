@@ -11,7 +11,7 @@ pub use classify::{classify, classify_with, feature_stability, locate, Tolerance
 pub use probe::{probe_stability, Arrival, ProbeHold, ProbeReport, ProbeSettings, MIN_FREE_SEGMENTS};
 pub use stability::{critical_free_angle_deg, edge_stability, StabilityParams};
 pub use state::{
-    essential, face_numbers, same_contact, CablePrimitive, ContactSituation, ContactState, Dimension,
-    EnvPrimitive, NotationError, Stability,
+    essential, face_numbers, guiding, same_contact, CablePrimitive, ContactSituation, ContactState,
+    Dimension, EnvPrimitive, NotationError, Stability,
 };
 pub use transition::TransitionClass;

@@ -423,6 +423,30 @@ pub fn essential(part: &[ContactState]) -> Vec<ContactState> {
     out
 }
 
+/// The states of a part of a situation that guide its manipulated end:
+/// the [`essential`] contact without the body's point contacts with edges
+/// and vertices (E/E^P, E/V), neighbouring equal states merged again. A
+/// cable body crossing an edge touches it at a point that moves along the
+/// cable as the gripper moves; it neither guides the end nor holds the
+/// body along a feature (issue 11 found such crossings incidental to
+/// every program that met them), whereas a body lying on a face or along
+/// an edge (E/F, E/E^L) does. The net's nodes and the execution of a
+/// program's moves compare situations by this part.
+pub fn guiding(part: &[ContactState]) -> Vec<ContactState> {
+    let crossing = |s: &ContactState| {
+        s.cable == CablePrimitive::Edge
+            && s.dimension == Dimension::Point
+            && matches!(s.env, EnvPrimitive::Edge(_) | EnvPrimitive::Vertex(_))
+    };
+    let mut out: Vec<ContactState> = Vec::with_capacity(part.len());
+    for s in essential(part).into_iter().filter(|s| !crossing(s)) {
+        if out.last() != Some(&s) {
+            out.push(s);
+        }
+    }
+    out
+}
+
 /// Whether two parts of situations are the same contact: equal after
 /// [`essential`]. Segmentation, guarded moves and execution all count a
 /// change of contact by this.

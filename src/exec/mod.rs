@@ -2,6 +2,7 @@
 //! every strategy runs in ([`perturb`]) and the paper's own baseline, the
 //! open-loop program ([`open_loop`]).
 
+pub mod motion;
 pub mod open_loop;
 pub mod perturb;
 pub mod stats;

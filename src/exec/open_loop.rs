@@ -48,12 +48,13 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 
+use super::motion::{MotionResult, Risk};
 use super::perturb::{Perturbation, PerturbedWorld, SceneSource};
 use super::ExecError;
 use crate::contact::EnvPrimitive;
 use crate::contact::{
-    classify_with, same_contact, ContactSituation, ContactState, Stability, StabilityParams, Tolerances,
-    TransitionClass,
+    classify_with, guiding, same_contact, ContactSituation, ContactState, Stability, StabilityParams,
+    Tolerances, TransitionClass,
 };
 use crate::dlo::CableEnd;
 use crate::pbd::{Command, Program, ProgramError, ProgramStep};
@@ -450,9 +451,12 @@ fn run_move(
         let from = pw.gripper_pose();
         let o = pw.guarded_move(&primitive, &opts.guard).map_err(step_err)?;
         run.add(&o, &from, &pw.gripper_pose());
-        let done = o.status == MoveStatus::Transferred
+        let done = matches!(o.status, MoveStatus::Transferred | MoveStatus::ForceReached)
             || (o.status == MoveStatus::WrenchLimit && !opts.abort_on_force_limit);
         return Ok((!done).then(|| move_failure(&o, opts.guard.force_limit, run.distance)));
+    }
+    if let Some(aim) = &step.aim {
+        return run_aimed(pw, step, aim, file, index, opts, run);
     }
     let target = target_part(&step.situation, end);
     let required: Vec<ContactState> = if step.passed.is_empty() {
@@ -476,16 +480,20 @@ fn run_move(
             min_distance: (primitive.min_distance - run.distance).max(0.0),
             max_distance: rest,
             fixed_distance: None,
+            force_target: None,
         };
         let from = pw.gripper_pose();
         let o = pw.guarded_move(&chunk, &opts.guard).map_err(step_err)?;
         run.add(&o, &from, &pw.gripper_pose());
         let part = o.situation.manipulated_part(end);
-        let reached =
-            is_subsequence(&required, &run.passed) && final_target.is_none_or(|t| same_contact(part, t));
+        // Body crossings of edges neither guide the end nor hold the body
+        // (`contact::guiding`): a move has reached its target when the
+        // guiding states are the target's.
+        let reached = is_subsequence(&required, &run.passed)
+            && final_target.is_none_or(|t| same_contact(part, t) || guiding(part) == guiding(t));
         match o.status {
             MoveStatus::WrenchLimit if reached && !opts.abort_on_force_limit => return Ok(None),
-            MoveStatus::SituationChanged | MoveStatus::Transferred => {
+            MoveStatus::SituationChanged | MoveStatus::Transferred | MoveStatus::ForceReached => {
                 if reached {
                     return Ok(None);
                 }
@@ -506,6 +514,62 @@ fn run_move(
             paper(&target),
             primitive.max_distance,
             if required.is_empty() { String::new() } else { format!(" passing {}", paper(&required)) }
+        ),
+    )))
+}
+
+/// Runs a move that came from a net as the net ran it
+/// ([`super::motion::run_motion`]): it has done its step when the guiding
+/// states of the situation where it ended are its target's.
+fn run_aimed(
+    pw: &mut PerturbedWorld,
+    step: &ProgramStep,
+    aim: &str,
+    file: &str,
+    index: usize,
+    opts: &ExecOptions,
+    run: &mut StepRun,
+) -> Result<Option<(FailureCause, String)>, ExecError> {
+    let end = pw.world.model.grip.end;
+    let target = target_part(&step.situation, end);
+    let result = super::motion::run_motion(pw, step, None, Some(aim), &opts.guard, &mut |o, from, to| {
+        run.add(o, from, to);
+    })
+    .map_err(|source| ExecError::Step { file: file.to_string(), step: index, source })?;
+    let done = run.distance;
+    let arrival = match result {
+        MotionResult::Arrived(a) => a,
+        MotionResult::Lost(risk) => {
+            let (cause, what) = match risk {
+                Risk::ForceLimit => {
+                    (FailureCause::WrenchLimit, format!("gripper force above {} N", opts.guard.force_limit))
+                }
+                Risk::GripperCollision => {
+                    (FailureCause::GripperCollision, "the gripper touches the environment".to_string())
+                }
+                Risk::SimulationFailed => {
+                    (FailureCause::SimulationFailed, "the simulator found no equilibrium".into())
+                }
+                Risk::CableLost => {
+                    (FailureCause::TransitionNotObserved, "the cable end left every contact".into())
+                }
+            };
+            return Ok(Some((cause, format!("{what} after {done:.4} m"))));
+        }
+    };
+    let part = arrival.situation.manipulated_part(end);
+    // The net's path may go on from an outcome other than the aim: the
+    // step is judged by the situation it expects, as the path was.
+    if guiding(part) == guiding(&target) {
+        return Ok(None);
+    }
+    Ok(Some((
+        FailureCause::TransitionNotObserved,
+        format!(
+            "expected {} on the way to {aim} within {} m, at the end {}",
+            paper(&target),
+            step.max_distance_m,
+            paper(part)
         ),
     )))
 }

@@ -18,18 +18,19 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::Point3;
 use rayon::prelude::*;
 
 use super::candidates::{candidates, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
-use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Region, Risks, NET_FORMAT};
-use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams, TransitionClass};
+use super::key::{key_of, NodeKey};
+use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
+use crate::contact::{ContactSituation, StabilityParams, TransitionClass};
+use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
 use crate::exec::{wilson_interval, PerturbError, PerturbedWorld, SceneSource};
 use crate::pbd::{Command, PoseRecord};
-use crate::scene::{Scene, Task};
+use crate::scene::Task;
 use crate::sim::{RodState, SimError, StepStatus};
-use crate::skills::{GuardSettings, MoveStatus, SkillError};
+use crate::skills::{GuardSettings, SkillError};
 
 /// What a build may spend and aim for.
 #[derive(Clone, Debug, PartialEq)]
@@ -92,9 +93,6 @@ pub fn particle_seed(seed: u64, k: usize) -> u64 {
 /// wrenches at the stop and their distances travelled.
 type Reached = (usize, Vec<[f64; 6]>, Vec<f64>);
 
-/// What identifies a node.
-type Key = (String, Region, bool);
-
 /// A particle during the build: its world's index and its cable state.
 #[derive(Clone)]
 struct Live {
@@ -102,31 +100,73 @@ struct Live {
     state: RodState,
 }
 
+/// The particles one link brought to a node not yet expanded.
+struct Offer {
+    /// The probability of reaching the node this way.
+    weight: f64,
+    /// Links from the start this way.
+    depth: usize,
+    /// The link (None: the start).
+    link: Option<usize>,
+    lives: Vec<Live>,
+}
+
+/// A node while the net grows. Until it is expanded, every link that
+/// reaches it offers the particles it brought; when it is expanded it keeps
+/// those of the most probable way in, so that its links continue the very
+/// states that way leaves (a press and a plain approach end in the same
+/// situation with other preloads; one world's state from one way in and
+/// another's from another would be a mixture no path produces).
+struct Growing {
+    node: Node,
+    lives: Vec<Live>,
+    offers: Vec<Offer>,
+    /// The probability of reaching it along the best path found so far.
+    reach: f64,
+    expanded: bool,
+}
+
+impl Growing {
+    /// Takes the particles of the most probable way in (ties: the
+    /// earliest) and closes the node to further offers.
+    fn settle_particles(&mut self, worlds: &[PerturbedWorld]) {
+        self.expanded = true;
+        let Some(best) = self
+            .offers
+            .iter()
+            .enumerate()
+            .max_by(|(i, a), (j, b)| a.weight.total_cmp(&b.weight).then(j.cmp(i)))
+            .map(|(i, _)| i)
+        else {
+            return;
+        };
+        let offer = self.offers.swap_remove(best);
+        self.offers.clear();
+        self.node.depth = offer.depth;
+        self.node.via = offer.link;
+        self.node.particles = offer
+            .lives
+            .iter()
+            .map(|live| {
+                let pw = &worlds[live.world];
+                Particle {
+                    seed: pw.perturbation.seed,
+                    nodes: live.state.nodes.iter().map(|v| [v.x, v.y, v.z]).collect(),
+                    gripper: PoseRecord::from_isometry(&nalgebra::Isometry3::from_parts(
+                        live.state.pose.translation,
+                        live.state.pose.rotation * pw.hold.inverse(),
+                    )),
+                }
+            })
+            .collect();
+        self.lives = offer.lives;
+    }
+}
+
 /// What one particle did under one candidate.
 enum JobOutcome {
-    Reached { key: Key, state: Box<RodState>, wrench: [f64; 6], distance: f64 },
-    Lost(fn(&mut Risks)),
-}
-
-fn paper(states: &[crate::contact::ContactState]) -> String {
-    states.iter().map(ToString::to_string).collect::<Vec<_>>().join(" ∧ ")
-}
-
-/// The region of the manipulated end at `p` (see the module docs of
-/// [`super`]): the named hole whose bore holds it, or open space.
-fn region(scene: &Scene, p: &Point3<f64>) -> Region {
-    scene
-        .holes()
-        .iter()
-        .find(|h| h.depth_of(p).is_some())
-        .map_or(Region::Open, |h| Region::InHole(h.name.clone()))
-}
-
-fn key_of(pw: &PerturbedWorld, task: &Task, situation: &ContactSituation) -> Key {
-    let end = pw.world.model.grip.end;
-    let (p, _) = pw.end_point(end);
-    let goal = pw.goal_holds(&task.name).unwrap_or(false);
-    (paper(situation.manipulated_part(end)), region(&pw.world.env, &p), goal)
+    Reached { key: NodeKey, state: Box<RodState>, wrench: [f64; 6], distance: f64, aimed: bool },
+    Lost(Risk),
 }
 
 /// Runs candidate `c` on one particle in its world.
@@ -138,51 +178,17 @@ fn apply(
     guard: &GuardSettings,
 ) -> Result<JobOutcome, BuildError> {
     pw.world.state = live.state.clone();
-    let Some(primitive) = c.step.primitive() else {
-        // Release: the situation as it is (the goal must hold without the
-        // gripper pushing; the release itself is not simulated further).
-        let s = observe(pw, guard);
-        let key = key_of(pw, task, &s);
-        return Ok(JobOutcome::Reached {
-            key,
+    let r = match run_motion(pw, &c.step, c.press.as_ref(), c.target.as_deref(), guard, &mut |_, _, _| {})? {
+        MotionResult::Lost(risk) => JobOutcome::Lost(risk),
+        MotionResult::Arrived(a) => JobOutcome::Reached {
+            key: key_of(pw, task, &a.situation, &a.wrench),
             state: Box::new(pw.world.state.clone()),
-            wrench: [0.0; 6],
-            distance: 0.0,
-        });
-    };
-    let o = pw.guarded_move(&primitive, guard)?;
-    let r = match o.status {
-        MoveStatus::WrenchLimit => JobOutcome::Lost(|r| r.force_limit += 1),
-        MoveStatus::SimulationFailed if o.sim_status == StepStatus::GripperCollision => {
-            JobOutcome::Lost(|r| r.gripper_collision += 1)
-        }
-        MoveStatus::SimulationFailed => JobOutcome::Lost(|r| r.simulation_failed += 1),
-        _ => {
-            let end = pw.world.model.grip.end;
-            let (p, _) = pw.end_point(end);
-            let touches = o.situation.end_state(end).is_some_and(|s| *s.env() != EnvPrimitive::Nothing);
-            if !touches && pw.world.env.distance(&p) > super::candidates::MAX_REACH {
-                JobOutcome::Lost(|r| r.cable_lost += 1)
-            } else {
-                let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
-                let wrench = [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z];
-                JobOutcome::Reached {
-                    key: key_of(pw, task, &o.situation),
-                    state: Box::new(pw.world.state.clone()),
-                    wrench,
-                    distance: o.distance,
-                }
-            }
-        }
+            wrench: a.wrench,
+            distance: a.distance,
+            aimed: a.reached_aim,
+        },
     };
     Ok(r)
-}
-
-fn observe(pw: &PerturbedWorld, guard: &GuardSettings) -> ContactSituation {
-    let w = &pw.world;
-    let params =
-        guard.stability.unwrap_or_else(|| StabilityParams::nominal(&w.model.dlo, w.model.grip.distance));
-    crate::contact::classify_with(&w.env, &w.model, &w.state, &crate::contact::Tolerances::default(), &params)
 }
 
 /// The mean and covariance (row-major 6 x 6) of wrenches.
@@ -260,59 +266,44 @@ pub fn build_with(
     // Copies of each world, so that several candidates can run a particle
     // at once (made when first needed).
     let mut spare: Vec<Vec<PerturbedWorld>> = (0..settings.samples).map(|_| Vec::new()).collect();
-    let settled: Vec<Option<(Key, RodState)>> = worlds
+    let settled: Vec<Option<(NodeKey, RodState)>> = worlds
         .par_iter_mut()
         .map(|pw| {
             let r = pw.settle().ok()?;
             (r.status == StepStatus::Converged).then(|| {
                 let s = observe(pw, &guard);
-                (key_of(pw, &task, &s), pw.world.state.clone())
+                let w = r.wrench;
+                let wrench = [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z];
+                (key_of(pw, &task, &s, &wrench), pw.world.state.clone())
             })
         })
         .collect();
 
-    let mut keys: BTreeMap<Key, usize> = BTreeMap::new();
-    let mut nodes: Vec<(Node, Vec<Live>)> = Vec::new();
+    let mut keys: BTreeMap<NodeKey, usize> = BTreeMap::new();
+    let mut nodes: Vec<Growing> = Vec::new();
     let mut links: Vec<Link> = Vec::new();
-    let add_particle = |nodes: &mut Vec<(Node, Vec<Live>)>,
-                        keys: &mut BTreeMap<Key, usize>,
-                        key: Key,
-                        depth: usize,
-                        live: Live,
-                        worlds: &[PerturbedWorld]|
-     -> usize {
-        let i = *keys.entry(key.clone()).or_insert_with(|| {
-            nodes.push((
-                Node {
-                    situation: key.0.clone(),
-                    region: key.1.clone(),
-                    goal: key.2,
-                    depth,
+    let node_of = |nodes: &mut Vec<Growing>, keys: &mut BTreeMap<NodeKey, usize>, key: NodeKey| -> usize {
+        *keys.entry(key.clone()).or_insert_with(|| {
+            nodes.push(Growing {
+                node: Node {
+                    situation: key.0,
+                    region: key.1,
+                    pressed: key.2,
+                    goal: key.3,
+                    depth: 0,
+                    via: None,
                     particles: Vec::new(),
                 },
-                Vec::new(),
-            ));
-            nodes.len() - 1
-        });
-        let (node, lives) = &mut nodes[i];
-        // One particle per world: the first to arrive (a world reached by
-        // two links is one sample, not two).
-        if lives.len() < settings.samples && lives.iter().all(|l| l.world != live.world) {
-            let pw = &worlds[live.world];
-            node.particles.push(Particle {
-                seed: pw.perturbation.seed,
-                nodes: live.state.nodes.iter().map(|v| [v.x, v.y, v.z]).collect(),
-                gripper: PoseRecord::from_isometry(&nalgebra::Isometry3::from_parts(
-                    live.state.pose.translation,
-                    live.state.pose.rotation * pw.hold.inverse(),
-                )),
+                lives: Vec::new(),
+                offers: Vec::new(),
+                reach: 0.0,
+                expanded: false,
             });
-            lives.push(live);
-        }
-        i
+            nodes.len() - 1
+        })
     };
     // The start: the situation most particles settle in.
-    let mut start_counts: BTreeMap<Key, usize> = BTreeMap::new();
+    let mut start_counts: BTreeMap<NodeKey, usize> = BTreeMap::new();
     for (key, _) in settled.iter().flatten() {
         *start_counts.entry(key.clone()).or_default() += 1;
     }
@@ -323,49 +314,50 @@ pub fn build_with(
     else {
         return Err(BuildError::Setting { field: "task start", expected: "a pose where the cable settles" });
     };
-    for (k, s) in settled.iter().enumerate() {
-        if let Some((key, state)) = s {
-            if *key == start_key {
-                add_particle(
-                    &mut nodes,
-                    &mut keys,
-                    key.clone(),
-                    0,
-                    Live { world: k, state: state.clone() },
-                    &worlds,
-                );
-            }
-        }
-    }
-    let start = 0;
+    let start = node_of(&mut nodes, &mut keys, start_key.clone());
+    nodes[start].reach = 1.0;
+    nodes[start].offers.push(Offer {
+        weight: 1.0,
+        depth: 0,
+        link: None,
+        lives: settled
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| s.as_ref().filter(|(key, _)| *key == start_key).map(|(_, state)| (k, state)))
+            .map(|(world, state)| Live { world, state: state.clone() })
+            .collect(),
+    });
 
     // Best-first over the probability of reaching each node.
-    let mut reach: Vec<f64> = vec![1.0];
-    let mut expanded: Vec<bool> = vec![false];
+    // The probability of reaching any goal node along the best path so far
+    // (a link's goal outcomes summed, as `path::best_path` counts them).
+    let mut best_goal = 0.0_f64;
     loop {
-        let best_goal =
-            nodes.iter().enumerate().filter(|(_, (n, _))| n.goal).map(|(i, _)| reach[i]).fold(0.0, f64::max);
         progress(Progress {
             nodes: nodes.len(),
-            expanded: expanded.iter().filter(|e| **e).count(),
+            expanded: nodes.iter().filter(|n| n.expanded).count(),
             max_nodes: settings.max_nodes,
             goal: best_goal,
         });
         if best_goal >= settings.target_success {
             break;
         }
+        let depth_of = |n: &Growing| n.offers.iter().map(|o| o.depth).min().unwrap_or(n.node.depth);
         let next = (0..nodes.len())
-            .filter(|&i| !expanded[i] && !nodes[i].0.goal && nodes[i].0.depth < settings.max_depth)
+            .filter(|&i| {
+                !nodes[i].expanded && !nodes[i].node.goal && depth_of(&nodes[i]) < settings.max_depth
+            })
             .max_by(|&a, &b| {
-                reach[a].total_cmp(&reach[b]).then(nodes[b].0.depth.cmp(&nodes[a].0.depth)).then(b.cmp(&a))
+                let (na, nb) = (&nodes[a], &nodes[b]);
+                na.reach.total_cmp(&nb.reach).then(depth_of(nb).cmp(&depth_of(na))).then(b.cmp(&a))
             });
         let Some(src) = next else { break };
         if nodes.len() >= settings.max_nodes {
             break;
         }
-        expanded[src] = true;
-        let lives = nodes[src].1.clone();
-        let depth = nodes[src].0.depth;
+        nodes[src].settle_particles(&worlds);
+        let lives = nodes[src].lives.clone();
+        let depth = nodes[src].node.depth;
         let rep = &lives[0];
         let rep_world = &mut worlds[rep.world];
         rep_world.world.state = rep.state.clone();
@@ -375,7 +367,7 @@ pub fn build_with(
         let (p, _) = rep_world.end_point(end);
         let cands: Vec<Candidate> = candidates(scene, &end_state, &p)
             .into_iter()
-            .filter(|c| c.step.command != Command::Open || nodes[src].0.goal)
+            .filter(|c| c.step.command != Command::Open || nodes[src].node.goal)
             .collect();
         // Every (candidate, particle) at once, in parallel: candidate i runs
         // particle k in replica i of world k (identical copies of one
@@ -410,28 +402,23 @@ pub fn build_with(
             let results: Vec<_> = all_results.drain(..lives.len()).collect();
             let mut risks = Risks::default();
             let mut by_target: BTreeMap<usize, Reached> = BTreeMap::new();
+            // The particles each node was reached with, and those of them
+            // that reached the motion's aim.
+            let mut arrived: BTreeMap<usize, Vec<Live>> = BTreeMap::new();
+            let mut on_aim: BTreeMap<usize, usize> = BTreeMap::new();
             for (l, r) in lives.iter().zip(results) {
-                let r = r?;
-                match r {
-                    JobOutcome::Lost(count) => count(&mut risks),
-                    JobOutcome::Reached { key, state, wrench, distance } => {
-                        let before = nodes.len();
-                        let t = add_particle(
-                            &mut nodes,
-                            &mut keys,
-                            key,
-                            depth + 1,
-                            Live { world: l.world, state: *state },
-                            &worlds,
-                        );
-                        if nodes.len() > before {
-                            reach.push(0.0);
-                            expanded.push(false);
-                        }
+                match r? {
+                    JobOutcome::Lost(risk) => risks.count(risk),
+                    JobOutcome::Reached { key, state, wrench, distance, aimed } => {
+                        let t = node_of(&mut nodes, &mut keys, key);
                         let e = by_target.entry(t).or_insert((0, Vec::new(), Vec::new()));
                         e.0 += 1;
                         e.1.push(wrench);
                         e.2.push(distance);
+                        if aimed && t != src {
+                            *on_aim.entry(t).or_default() += 1;
+                        }
+                        arrived.entry(t).or_default().push(Live { world: l.world, state: *state });
                     }
                 }
             }
@@ -451,36 +438,46 @@ pub fn build_with(
                     }
                 })
                 .collect();
-            // The intended target: the most frequent outcome that touches the
-            // candidate's feature (or, for transfers, the source itself).
-            let aims = |o: &Outcome| -> bool {
-                let n = &nodes[o.target].0;
-                match &c.target {
-                    Some(f) => {
-                        f.split('/').any(|f| n.situation.contains(&format!("/{f}"))) && o.target != src
-                    }
-                    None => o.target == src || n.goal,
+            // The intended target: the node most particles reached on the
+            // motion's aim (for a retreat, the release and other motions
+            // aimed at no feature: staying, or the goal).
+            let intended = match &c.target {
+                Some(_) => {
+                    on_aim.iter().max_by_key(|(t, k)| (**k, std::cmp::Reverse(**t))).map(|(t, k)| (*t, *k))
                 }
+                None => outcomes
+                    .iter()
+                    .filter(|o| o.target == src || nodes[o.target].node.goal)
+                    .max_by_key(|o| (o.count, std::cmp::Reverse(o.target)))
+                    .map(|o| (o.target, o.count)),
             };
-            let intended =
-                outcomes.iter().filter(|o| aims(o)).max_by_key(|o| (o.count, std::cmp::Reverse(o.target)));
-            let (intended, successes) = intended.map_or((None, 0), |o| (Some(o.target), o.count));
+            let (intended, successes) = intended.map_or((None, 0), |(t, k)| (Some(t), k));
             let (lo, hi) = wilson_interval(successes, trials, 1.96);
-            // The probability of reaching each outcome's node along the best
-            // path found so far (as `path::best_path` measures paths).
-            for o in outcomes.iter().filter(|o| o.target != src) {
-                reach[o.target] = reach[o.target].max(reach[src] * o.count as f64 / trials as f64);
-            }
+            let to_goal: usize = outcomes.iter().filter(|o| nodes[o.target].node.goal).map(|o| o.count).sum();
+            best_goal = best_goal.max(nodes[src].reach * to_goal as f64 / trials as f64);
             if outcomes.iter().all(|o| o.target == src) && c.step.fixed_distance_m.is_none() {
                 // A guarded move that changes nothing is no link.
                 continue;
             }
+            // Every node this link reached, not yet expanded, is offered its
+            // particles; the probability of reaching it along the best path
+            // found so far (as `path::best_path` measures paths).
+            let weight_from = nodes[src].reach;
+            for (t, lives) in arrived {
+                let n = &mut nodes[t];
+                if t == src || n.expanded {
+                    continue;
+                }
+                let weight = weight_from * lives.len() as f64 / trials as f64;
+                n.reach = n.reach.max(weight);
+                n.offers.push(Offer { weight, depth: depth + 1, link: Some(links.len()), lives });
+            }
             let mut step = c.step.clone();
             if let Some(t) = intended {
-                step.situation = nodes[t].0.situation.clone();
+                step.situation = nodes[t].node.situation.clone();
             }
             let class = intended.and_then(|t| {
-                let (a, b) = (&nodes[src].0.situation, &nodes[t].0.situation);
+                let (a, b) = (&nodes[src].node.situation, &nodes[t].node.situation);
                 let (a, b) = (a.parse::<ContactSituation>().ok()?, b.parse::<ContactSituation>().ok()?);
                 Some(TransitionClass::between(&a, &b, &[]))
             });
@@ -488,6 +485,8 @@ pub fn build_with(
             links.push(Link {
                 source: src,
                 step,
+                press: c.press.clone(),
+                aim: c.target.clone(),
                 intended,
                 class,
                 trials,
@@ -497,6 +496,10 @@ pub fn build_with(
                 success_interval: [lo, hi],
             });
         }
+    }
+    // Nodes never expanded keep the particles of their best way in.
+    for n in nodes.iter_mut().filter(|n| !n.expanded) {
+        n.settle_particles(&worlds);
     }
     Ok(Net {
         header: NetHeader {
@@ -514,7 +517,7 @@ pub fn build_with(
             },
         },
         start,
-        nodes: nodes.into_iter().map(|(n, _)| n).collect(),
+        nodes: nodes.into_iter().map(|n| n.node).collect(),
         links,
     })
 }

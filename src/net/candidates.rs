@@ -13,8 +13,13 @@
 //!   face), a press against each face (the body turns to lie along the
 //!   edge: point to line), and a retreat along the bisector;
 //! - end at a vertex: a slide along each of its edges, away from it;
-//! - after every contact: a transfer that presses on (a fixed distance into
-//!   the contact, as the paper's program steps);
+//! - after every motion that establishes a contact (or turns the body onto
+//!   an edge): the same motion followed by a press on along its direction,
+//!   of a fixed distance as the paper's program steps, or to a
+//!   contact-force target ended by the force sensor. A press is part of
+//!   the link, not a link of its own: the pressed cable is a different
+//!   state of the same contact situation, and the next motion must start
+//!   from it;
 //! - anywhere: release.
 //!
 //! Every guarded move's maximal distance is the distance to its target
@@ -39,6 +44,14 @@ pub const REACH_MARGIN: f64 = 0.02;
 /// paper's program steps press 1 cm after establishing a contact.
 pub const TRANSFER_DISTANCE: f64 = 0.01;
 
+/// The contact-force target of a press, N: a fifth of the guard's 5 N, so
+/// that the slide after it (Coulomb friction up to half the press at the
+/// sampled mu <= 0.5, plus the cable's bending) stays below the guard.
+pub const PRESS_FORCE: f64 = 1.0;
+
+/// The farthest a press to [`PRESS_FORCE`] may go, m.
+pub const PRESS_REACH: f64 = 0.02;
+
 /// The length of a retreat, m.
 pub const RETREAT_DISTANCE: f64 = 0.02;
 
@@ -52,9 +65,11 @@ pub struct Candidate {
     /// The motion as a program step (its `situation` is left empty: the
     /// build fills in the situation the motion reached).
     pub step: ProgramStep,
-    /// The feature the motion aims at, by name (None: a transfer, retreat
-    /// or release, which aim at no new feature).
+    /// The feature the motion aims at, by name, several separated by `/`
+    /// (None: a retreat or the release, which aim at no new feature).
     pub target: Option<String>,
+    /// The press after it (a transfer along the same direction), if any.
+    pub press: Option<ProgramStep>,
 }
 
 fn step(
@@ -76,6 +91,8 @@ fn step(
         min_distance_m: 0.0,
         max_distance_m: max,
         fixed_distance_m: fixed,
+        aim: None,
+        force_target_n: None,
         passed: Vec::new(),
         wrench_before: None,
         wrench_after: None,
@@ -92,14 +109,31 @@ fn guarded(d: Vector3<f64>, distance: f64, class: TransitionClass, target: &str)
     (n > 1e-9 && distance <= MAX_REACH).then(|| Candidate {
         step: step(Command::Move, Some(class), d / n, whole_mm(distance + REACH_MARGIN), None),
         target: Some(target.to_string()),
+        press: None,
     })
 }
 
+/// A motion of fixed length aimed at no feature (a retreat).
 fn fixed(d: Vector3<f64>, distance: f64) -> Candidate {
     Candidate {
-        step: step(Command::Move, Some(TransitionClass::Transfer), d.normalize(), distance, Some(distance)),
+        step: step(Command::Move, None, d.normalize(), distance, Some(distance)),
         target: None,
+        press: None,
     }
+}
+
+/// The presses that may follow a motion along `d`: the paper's fixed
+/// distance and the force target.
+fn presses(d: Vector3<f64>) -> [ProgramStep; 2] {
+    let transfer =
+        |distance: f64| step(Command::Move, Some(TransitionClass::Transfer), d, distance, Some(distance));
+    let mut force = transfer(PRESS_REACH);
+    force.force_target_n = Some(PRESS_FORCE);
+    force.direction_words = format!("{}, pressed to {PRESS_FORCE} N", words_axis(&d));
+    // The force target first: of two presses that leave a world in the
+    // same node, the first run keeps its state (`build`), and a press to a
+    // force leaves the same preload whatever the perturbed geometry.
+    [force, transfer(TRANSFER_DISTANCE)]
 }
 
 /// The class of reaching an edge from one of its faces: a concave edge (a
@@ -165,18 +199,17 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>) -> Vec<Can
                     let w = w - f.normal * w.dot(&f.normal);
                     out.extend(guarded(w, w.norm(), edge_class(scene, e), &edge.name));
                 }
-                out.push(fixed(-f.normal, TRANSFER_DISTANCE));
-                out.push(Candidate {
-                    step: step(Command::Move, None, f.normal, RETREAT_DISTANCE, Some(RETREAT_DISTANCE)),
-                    target: None,
-                });
+                out.push(fixed(f.normal, RETREAT_DISTANCE));
             }
         }
         EnvPrimitive::Edge(name) => {
             if let Some(i) = edge(name) {
                 let e = &scene.edges()[i];
+                // Along the edge's own direction (not toward its end from
+                // where the end is: the edge guides, the end sits on it).
                 for (k, end_point) in e.ends.iter().enumerate() {
-                    let w = end_point - p;
+                    let along = end_point - e.ends[1 - k];
+                    let w = along.normalize() * (end_point - p).dot(&along.normalize());
                     let target = e.vertices[k].map_or(e.name.clone(), |v| scene.vertices()[v].name.clone());
                     out.extend(guarded(w, w.norm(), TransitionClass::Transient, &target));
                 }
@@ -198,17 +231,7 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>) -> Vec<Can
                         TransitionClass::Establishing,
                         &faces,
                     ));
-                    out.push(fixed(inward, TRANSFER_DISTANCE));
-                    out.push(Candidate {
-                        step: step(
-                            Command::Move,
-                            None,
-                            -inward.normalize(),
-                            RETREAT_DISTANCE,
-                            Some(RETREAT_DISTANCE),
-                        ),
-                        target: None,
-                    });
+                    out.push(fixed(-inward, RETREAT_DISTANCE));
                 }
             }
         }
@@ -229,6 +252,23 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>) -> Vec<Can
         }
         EnvPrimitive::Gripper => {}
     }
-    out.push(Candidate { step: step(Command::Open, None, Vector3::zeros(), 0.0, None), target: None });
+    // Every motion that makes a contact, also followed by each press.
+    let pressed: Vec<Candidate> = out
+        .iter()
+        .filter(|c| {
+            matches!(c.step.transition, Some(TransitionClass::Establishing | TransitionClass::PointLine))
+        })
+        .flat_map(|c| {
+            presses(Vector3::from(c.step.direction))
+                .into_iter()
+                .map(move |p| Candidate { press: Some(p), ..c.clone() })
+        })
+        .collect();
+    out.extend(pressed);
+    out.push(Candidate {
+        step: step(Command::Open, None, Vector3::zeros(), 0.0, None),
+        target: None,
+        press: None,
+    });
     out
 }

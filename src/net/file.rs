@@ -17,7 +17,7 @@ use crate::dlo::Dlo;
 use crate::scene::Scene;
 
 /// The format version written into and required of net files.
-pub const NET_FORMAT: &str = "dlonet-net/1";
+pub const NET_FORMAT: &str = "dlonet-net/2";
 
 /// Why a net file cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -218,6 +218,12 @@ fn validate(net: &Net, file: &str) -> Result<(), NetError> {
     finite("header.build.level".into(), net.header.build.level)?;
     node_ref("start".into(), net.start)?;
     for (i, node) in net.nodes.iter().enumerate() {
+        if let Some(l) = node.via.filter(|&l| l >= net.links.len()) {
+            return Err(bad(
+                format!("nodes[{i}].via"),
+                format!("link {l} does not exist (the net has {})", net.links.len()),
+            ));
+        }
         for (j, p) in node.particles.iter().enumerate() {
             let at = format!("nodes[{i}].particles[{j}]");
             for (k, x) in p.nodes.iter().enumerate() {

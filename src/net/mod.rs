@@ -24,6 +24,7 @@
 pub mod build;
 pub mod candidates;
 pub mod file;
+pub mod key;
 pub mod path;
 
 use serde::{Deserialize, Serialize};
@@ -62,10 +63,17 @@ pub struct Node {
     pub situation: String,
     /// Where it occurs.
     pub region: Region,
+    /// Whether the cable is pressed into its contacts
+    /// ([`key::pressed`]): the same situation with a preload is another
+    /// node, since the next motion starts from another state.
+    pub pressed: bool,
     /// Whether the task's goal holds here (for every particle).
     pub goal: bool,
-    /// Links from the start to here on the path that found it.
+    /// Links from the start to here on the way in its particles came.
     pub depth: usize,
+    /// The link whose particles the node holds: its most probable way in
+    /// when it was expanded (None: the start).
+    pub via: Option<usize>,
     /// The particles that reached it.
     pub particles: Vec<Particle>,
 }
@@ -109,6 +117,14 @@ pub struct Link {
     /// The motion, as a program step (its `situation` is the intended
     /// target's, its `transition` the intended class).
     pub step: ProgramStep,
+    /// The press after the motion, once it reached its feature (a transfer
+    /// on along its direction; see [`crate::exec::motion`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub press: Option<ProgramStep>,
+    /// The features the motion aims at, by name, several separated by `/`
+    /// (None: a retreat or the release).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aim: Option<String>,
     /// The node the motion aims at (None: exploratory, any change).
     pub intended: Option<usize>,
     /// The transition class observed most often.

@@ -17,7 +17,8 @@ pub struct BestPath {
     pub links: Vec<usize>,
     /// The nodes the path goes through, start to goal (one more than links).
     pub nodes: Vec<usize>,
-    /// The product of the links' success rates.
+    /// The product of the steps' fractions of particles (the path is chosen
+    /// by [`step_estimate`], reported by fractions).
     pub success: f64,
     /// The products of the outcomes' Wilson bounds: a conservative interval
     /// (each step's 95 % interval at once).
@@ -42,50 +43,90 @@ impl PartialOrd for Entry {
     }
 }
 
+/// The fraction of link `l`'s particles that reached a goal node, and the
+/// goal node most of them reached (None: none did). A link's goal outcomes
+/// are one success however the goal's situation varies: the task asks
+/// for the goal, not for one of its situations.
+pub fn goal_outcome(net: &Net, l: &super::Link) -> Option<(usize, usize)> {
+    let goals = l.outcomes.iter().filter(|o| net.nodes[o.target].goal && o.count > 0);
+    let count = goals.clone().map(|o| o.count).sum();
+    goals.max_by_key(|o| (o.count, std::cmp::Reverse(o.target))).map(|o| (count, o.target))
+}
+
+/// What a path step counts as its probability when paths are compared:
+/// the lower bound of the one-sigma Wilson interval of `count` of
+/// `trials`, not the bare fraction. Among hundreds of paths the one whose
+/// few particles happened to do best would win on fractions (the winner's
+/// curse); the bound charges a step for how few particles it rests on.
+pub fn step_estimate(count: usize, trials: usize) -> f64 {
+    crate::exec::wilson_interval(count, trials, 1.0).0.max(f64::MIN_POSITIVE)
+}
+
 /// The most reliable path from the start to a goal node (None: no goal
-/// node is reachable along links that ever succeeded).
+/// node is reachable along links that ever succeeded). A step into the
+/// goal counts every goal node its link reached ([`goal_outcome`]).
 pub fn best_path(net: &Net) -> Option<BestPath> {
     let n = net.nodes.len();
-    let mut cost = vec![f64::INFINITY; n];
-    let mut via: Vec<Option<usize>> = vec![None; n];
+    // Node n stands for "any goal node".
+    let goal = n;
+    let mut cost = vec![f64::INFINITY; n + 1];
+    let mut via: Vec<Option<(usize, usize, usize)>> = vec![None; n + 1];
     let mut heap = BinaryHeap::new();
     cost[net.start] = 0.0;
     heap.push(Entry(0.0, net.start));
     while let Some(Entry(c, u)) = heap.pop() {
-        if c > cost[u] {
+        if c > cost[u] || u == goal {
             continue;
         }
         for (i, l) in net.links.iter().enumerate().filter(|(_, l)| l.source == u) {
-            for o in l.outcomes.iter().filter(|o| o.target != u && o.count > 0) {
-                let nc = c - (o.count as f64 / l.trials as f64).ln();
-                if nc < cost[o.target] {
-                    cost[o.target] = nc;
-                    via[o.target] = Some(i);
-                    heap.push(Entry(nc, o.target));
+            let steps = l
+                .outcomes
+                .iter()
+                .filter(|o| o.target != u && o.count > 0 && !net.nodes[o.target].goal)
+                .map(|o| (o.target, o.count, o.target))
+                .chain(goal_outcome(net, l).map(|(count, node)| (goal, count, node)));
+            for (to, count, node) in steps {
+                let nc = c - step_estimate(count, l.trials).ln();
+                if nc < cost[to] {
+                    cost[to] = nc;
+                    via[to] = Some((i, count, node));
+                    heap.push(Entry(nc, to));
                 }
             }
         }
     }
-    let goal = (0..n)
-        .filter(|&i| net.nodes[i].goal && cost[i].is_finite())
-        .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))?;
-    let mut links = Vec::new();
-    let mut nodes = vec![goal];
-    let mut at = goal;
-    while let Some(i) = via[at] {
-        links.push(i);
-        at = net.links[i].source;
-        nodes.push(at);
+    if !cost[goal].is_finite() {
+        return None;
     }
+    let (mut links, mut nodes, mut counts) = (Vec::new(), Vec::new(), Vec::new());
+    let mut at = goal;
+    while let Some((i, count, node)) = via[at] {
+        links.push(i);
+        nodes.push(node);
+        counts.push(count);
+        at = net.links[i].source;
+    }
+    nodes.push(net.start);
     links.reverse();
     nodes.reverse();
-    let (lo, hi) = links.iter().zip(&nodes[1..]).fold((1.0, 1.0), |(lo, hi), (&i, &t)| {
-        let l = &net.links[i];
-        let k = l.outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count);
-        let (a, b) = crate::exec::wilson_interval(k, l.trials, 1.96);
-        (lo * a, hi * b)
+    counts.reverse();
+    let (lo, hi, success) = links.iter().zip(&counts).fold((1.0, 1.0, 1.0), |(lo, hi, p), (&i, &k)| {
+        let trials = net.links[i].trials;
+        let (a, b) = crate::exec::wilson_interval(k, trials, 1.96);
+        (lo * a, hi * b, p * k as f64 / trials as f64)
     });
-    Some(BestPath { links, nodes, success: (-cost[goal]).exp(), interval: [lo, hi] })
+    Some(BestPath { links, nodes, success, interval: [lo, hi] })
+}
+
+/// The program steps of link `link` followed to node `target`: its motion
+/// and the press after it, each with `target`'s situation.
+pub fn link_steps(net: &Net, link: usize, target: usize) -> Vec<ProgramStep> {
+    let l = &net.links[link];
+    let situation = &net.nodes[target].situation;
+    let motion = ProgramStep { situation: situation.clone(), aim: l.aim.clone(), ..l.step.clone() };
+    std::iter::once(motion)
+        .chain(l.press.iter().map(|p| ProgramStep { situation: situation.clone(), ..p.clone() }))
+        .collect()
 }
 
 /// The path as a program for `scene`'s task: the start's `nop`, the links'
@@ -95,9 +136,7 @@ pub fn to_program(net: &Net, scene: &Scene, path: &BestPath) -> Option<Program> 
     let start = &net.nodes[net.start];
     let mut steps = vec![ProgramStep::still(Command::Nop, start.situation.clone(), None)];
     for (&i, &t) in path.links.iter().zip(&path.nodes[1..]) {
-        let mut step = net.links[i].step.clone();
-        step.situation = net.nodes[t].situation.clone();
-        steps.push(step);
+        steps.extend(link_steps(net, i, t));
     }
     steps.push(ProgramStep::still(Command::Open, String::new(), None));
     Some(Program {

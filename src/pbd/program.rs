@@ -87,8 +87,18 @@ pub struct ProgramStep {
     pub min_distance_m: f64,
     /// Beyond this travel the cable or the robot is at risk, m.
     pub max_distance_m: f64,
-    /// A transfer's exact travel, m (null for a guarded move).
+    /// A transfer's exact travel, m (null for a guarded move); for a
+    /// press, the farthest it may go.
     pub fixed_distance_m: Option<f64>,
+    /// A move that came from a net: the features it aims at (names joined
+    /// by `/`). It runs as the net ran it (`exec::motion`): on past
+    /// situations that do not touch them, until it reaches or passes them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aim: Option<String>,
+    /// A press: a transfer ended by the force sensor once the environment
+    /// pushes back this much, N (absent: a transfer of fixed distance).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_target_n: Option<f64>,
     /// The transient or in-stable states the transition is expected to pass.
     pub passed: Vec<String>,
     /// The gripper wrench expected before the step (simulated, gripper frame).
@@ -112,6 +122,8 @@ impl ProgramStep {
             min_distance_m: 0.0,
             max_distance_m: 0.0,
             fixed_distance_m: None,
+            aim: None,
+            force_target_n: None,
             passed: Vec::new(),
             wrench_before: None,
             wrench_after: None,
@@ -132,6 +144,7 @@ impl ProgramStep {
             min_distance: self.min_distance_m,
             max_distance: self.max_distance_m,
             fixed_distance: self.fixed_distance_m,
+            force_target: self.force_target_n,
         })
     }
 }
@@ -259,6 +272,14 @@ impl Program {
                 if let Some(d) = s.fixed_distance_m {
                     if !(d.is_finite() && d >= 0.0) {
                         return Err(bad(f("fixed_distance_m"), "a finite distance >= 0 (m) or null"));
+                    }
+                }
+                if let Some(t) = s.force_target_n {
+                    if !(t.is_finite() && t > 0.0 && s.fixed_distance_m.is_some()) {
+                        return Err(bad(
+                            f("force_target_n"),
+                            "a finite positive force (N), on a step with fixed_distance_m",
+                        ));
                     }
                 }
             }

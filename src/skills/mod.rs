@@ -89,6 +89,11 @@ pub struct MotionPrimitive {
     pub max_distance: f64,
     /// A transfer: move exactly this far and stop, m.
     pub fixed_distance: Option<f64>,
+    /// A transfer ended by the force sensor: stop once the environment
+    /// pushes back along the motion this much more than at the start, N
+    /// (the fixed distance, if any, is then the farthest the press may go).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_target: Option<f64>,
 }
 
 impl MotionPrimitive {
@@ -102,6 +107,7 @@ impl MotionPrimitive {
             min_distance,
             max_distance,
             fixed_distance: None,
+            force_target: None,
         }
     }
 
@@ -114,7 +120,14 @@ impl MotionPrimitive {
             min_distance: distance,
             max_distance: distance,
             fixed_distance: Some(distance),
+            force_target: None,
         }
+    }
+
+    /// A press: along `direction` until the environment pushes back
+    /// `force` (N) more than at the start, at most `distance` (m).
+    pub fn press(direction: Vector3<f64>, force: f64, distance: f64) -> Self {
+        MotionPrimitive { force_target: Some(force), ..MotionPrimitive::transfer(direction, distance) }
     }
 
     /// The same primitive with a slope.
@@ -151,6 +164,8 @@ pub enum MoveStatus {
     SituationChanged,
     /// A transfer's fixed distance was done.
     Transferred,
+    /// A press reached its force target.
+    ForceReached,
     /// The gripper force crossed the threshold.
     WrenchLimit,
     /// The maximal distance was reached without a change.
@@ -288,6 +303,11 @@ pub fn guarded_move(
             return Err(bad("fixed_distance", "a finite distance >= 0"));
         }
     }
+    if let Some(f) = p.force_target {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(bad("force_target", "a finite positive force"));
+        }
+    }
     let dir = motion_direction(world, p)?;
     let end = world.model.grip.end;
     let params = settings
@@ -301,6 +321,13 @@ pub fn guarded_move(
     let reorient_over = p.fixed_distance.unwrap_or(p.min_distance).max(settings.increment);
     let q0 = world.state.pose.rotation;
     let p0 = world.state.pose.translation.vector;
+    // What the environment pushes back along the motion (N): the sensed
+    // force, turned into the world frame, against the direction. A press
+    // counts from the least push-back met along it (the sensor tared as
+    // the press goes: the first millimetre may still be lifting off a
+    // preload).
+    let push_back = |w: &World<Scene>, f: &Vector3<f64>| -(w.state.pose.rotation * f).dot(&dir);
+    let mut least_push_back = f64::INFINITY;
 
     let mut outcome = MoveOutcome {
         status: MoveStatus::MaxDistance,
@@ -349,6 +376,14 @@ pub fn guarded_move(
         if report.wrench.force.norm() > settings.force_limit {
             outcome.status = MoveStatus::WrenchLimit;
             break;
+        }
+        if let Some(target) = p.force_target {
+            let f = push_back(world, &report.wrench.force);
+            least_push_back = least_push_back.min(f);
+            if f - least_push_back >= target {
+                outcome.status = MoveStatus::ForceReached;
+                break;
+            }
         }
         if p.fixed_distance.is_none()
             && travelled >= p.min_distance - 1e-12

@@ -1,0 +1,67 @@
+//! What identifies a node of the net (see [`super::Region`] and
+//! [`super::Node`]): the guiding part of the contact situation, the
+//! region, the preload, the goal.
+
+use nalgebra::Point3;
+
+use super::candidates::PRESS_FORCE;
+use super::{Region, Risks};
+use crate::contact::{guiding, ContactSituation, ContactState};
+use crate::exec::motion::Risk;
+use crate::exec::PerturbedWorld;
+use crate::scene::{Scene, Task};
+
+impl Risks {
+    /// Counts one particle lost to `risk`.
+    pub fn count(&mut self, risk: Risk) {
+        match risk {
+            Risk::ForceLimit => self.force_limit += 1,
+            Risk::GripperCollision => self.gripper_collision += 1,
+            Risk::CableLost => self.cable_lost += 1,
+            Risk::SimulationFailed => self.simulation_failed += 1,
+        }
+    }
+}
+
+/// The region of the manipulated end at `p` (see the docs of
+/// [`super::Region`]): the named hole whose bore holds it, or open space.
+pub fn region(scene: &Scene, p: &Point3<f64>) -> Region {
+    scene
+        .holes()
+        .iter()
+        .find(|h| h.depth_of(p).is_some())
+        .map_or(Region::Open, |h| Region::InHole(h.name.clone()))
+}
+
+/// The situation's manipulated part in the paper's notation (states
+/// joined by ` ∧ `).
+pub fn paper(states: &[ContactState]) -> String {
+    states.iter().map(ToString::to_string).collect::<Vec<_>>().join(" ∧ ")
+}
+
+/// What identifies a node: the manipulated part's guiding states
+/// ([`guiding`]), its region, whether the
+/// cable is pressed into its contacts, whether the goal holds.
+pub type NodeKey = (String, Region, bool, bool);
+
+/// Whether a gripper wrench says the cable is pressed into its contacts:
+/// the force is above the whole weight of the (nominal) cable by half a
+/// press's target. A cable that only rests on its contacts loads the
+/// gripper with at most its weight; one pressed to [`PRESS_FORCE`] is a
+/// different state of the same situation (the next motion starts from a
+/// preload), and the force sensor tells the two apart by 10 of its noise's
+/// standard deviations (DESIGN §10: 0.05 N).
+pub fn pressed(scene: &Scene, wrench: &[f64; 6]) -> bool {
+    let f = (wrench[0].powi(2) + wrench[1].powi(2) + wrench[2].powi(2)).sqrt();
+    f > scene.cable().weight() + PRESS_FORCE / 2.0
+}
+
+/// The node key of `pw`'s world in `situation`, the gripper feeling
+/// `wrench`.
+pub fn key_of(pw: &PerturbedWorld, task: &Task, situation: &ContactSituation, wrench: &[f64; 6]) -> NodeKey {
+    let end = pw.world.model.grip.end;
+    let (p, _) = pw.end_point(end);
+    let goal = pw.goal_holds(&task.name).unwrap_or(false);
+    let env = &pw.world.env;
+    (paper(&guiding(situation.manipulated_part(end))), region(env, &p), pressed(env, wrench), goal)
+}
