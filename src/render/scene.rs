@@ -1,4 +1,4 @@
-//! SVG drawings for people: the scene from an oblique viewpoint (front-left,
+//! The scene drawing: the scene from an oblique viewpoint (front-left,
 //! above) and orthographically from above and from the front, so that the
 //! feature names can be checked against the paper.
 //!
@@ -20,6 +20,7 @@ use std::fmt::Write;
 
 use nalgebra::{Point3, Vector3};
 
+use super::{esc, open_svg, overlaps, CHAR_W, LABEL_H};
 use crate::scene::{FeatureRef, Scene};
 
 /// Page width, px.
@@ -30,11 +31,6 @@ const MARGIN: f64 = 30.0;
 const PAD: f64 = 34.0;
 /// Largest drawing height of a view, px.
 const MAX_VIEW_H: f64 = 560.0;
-/// Width of one character of the 11 px label and legend font, px (a
-/// generous average for digits and letters of sans-serif fonts).
-const CHAR_W: f64 = 6.6;
-/// Label box height, px.
-const LABEL_H: f64 = 13.0;
 /// Height of a hole's detail view, px.
 const DETAIL_H: f64 = 330.0;
 /// Samples across a face's longer side, for painter's order and labels.
@@ -282,11 +278,6 @@ fn shade(n: &Vector3<f64>) -> String {
     format!("rgb({},{},{})", c(n.x), c(n.y), c(n.z))
 }
 
-/// Escapes text for XML.
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Kind {
     Face,
@@ -310,10 +301,6 @@ struct Request {
     index: usize,
     text: String,
     anchor: [f64; 2],
-}
-
-fn overlaps(a: &[f64; 4], b: &[f64; 4]) -> bool {
-    a[0] < b[2] && a[2] > b[0] && a[1] < b[3] && a[3] > b[1]
 }
 
 /// Greedy label placement in one view: each label goes at the first spot,
@@ -751,10 +738,7 @@ pub fn scene_svg(scene: &Scene) -> String {
     let height = (y + 15.0 * (legend.len() + 1) as f64 + 10.0).ceil();
 
     let mut svg = String::new();
-    let _ = writeln!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{PAGE_W}" height="{height}" viewBox="0 0 {PAGE_W} {height}">"#
-    );
+    open_svg(&mut svg, PAGE_W, height);
     let _ = writeln!(
         svg,
         "<style>\
