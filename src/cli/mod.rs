@@ -45,6 +45,15 @@ pub enum CliError {
         /// The cause.
         source: std::io::Error,
     },
+    /// An output path given on the command line that cannot be written
+    /// to: no such folder, a folder, no permission (bad input).
+    #[error("cannot write {path}: {source}")]
+    Output {
+        /// The file that could not be written.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
     /// A scene file that cannot be read or is not a valid scene (bad input).
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
@@ -80,7 +89,8 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Write { .. } | CliError::Solver { .. } => 1,
-            CliError::Scene(_)
+            CliError::Output { .. }
+            | CliError::Scene(_)
             | CliError::Rod { .. }
             | CliError::Exec(_)
             | CliError::Demo(_)

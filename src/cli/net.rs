@@ -1,10 +1,15 @@
 //! `dlonet net build SCENE --task T [-o NET] [--samples K] [--level X]
-//! [--seed S] [--json]`, `dlonet net show NET [--scene SCENE] [--dot FILE] [--json]`,
+//! [--seed S] [--json]`, `dlonet net show NET [--scene SCENE] [--dot FILE]
+//! [--svg FILE] [--json]`,
 //! `dlonet net program NET [--scene SCENE] -o PROGRAM` (DESIGN §12).
 //!
 //! `show` and `program` check the net against its scene (the folder
 //! `scenes/<name>` beside the net's `nets/` folder unless `--scene` names
 //! it): a net of another scene or cable is refused as stale, exit 2.
+//!
+//! `show` writes its drawings (`--dot`, `--svg`) atomically; a path that
+//! cannot be written to (no such folder, a folder, no permission) is bad
+//! input, exit 2, with the file named.
 
 use std::path::{Path, PathBuf};
 
@@ -66,6 +71,10 @@ pub enum NetCommand {
         /// Also write the net in Graphviz's DOT language here.
         #[arg(long)]
         dot: Option<PathBuf>,
+        /// Also write a drawing of the net here (SVG, laid out in layers
+        /// from the start, the most reliable path highlighted).
+        #[arg(long)]
+        svg: Option<PathBuf>,
         /// Print JSON on stdout.
         #[arg(long)]
         json: bool,
@@ -95,6 +104,24 @@ fn scene_of(net_path: &Path, name: &str, given: Option<&PathBuf>) -> PathBuf {
     }
     let beside = net_path.parent().and_then(Path::parent).map(|d| d.join("scenes").join(name));
     beside.filter(|p| p.exists()).unwrap_or_else(|| PathBuf::from("scenes").join(name))
+}
+
+/// Writes a drawing asked for on the command line (see the module docs
+/// for which failures are bad input).
+fn write_drawing(path: &Path, text: &str) -> Result<(), CliError> {
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|source| {
+        use std::io::ErrorKind as K;
+        let path = path.display().to_string();
+        match source.kind() {
+            K::NotFound
+            | K::NotADirectory
+            | K::IsADirectory
+            | K::PermissionDenied
+            | K::InvalidInput
+            | K::ReadOnlyFilesystem => CliError::Output { path, source },
+            _ => CliError::Write { path, source },
+        }
+    })
 }
 
 fn load_checked(path: &Path, scene: Option<&PathBuf>) -> Result<(Net, Scene), CliError> {
@@ -230,12 +257,16 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
             }
             Ok(())
         }
-        NetCommand::Show { net, scene, dot, json } => {
+        NetCommand::Show { net, scene, dot, svg, json } => {
             let (n, _) = load_checked(&net, scene.as_ref())?;
             let best = best_path(&n);
             if let Some(path) = &dot {
-                crate::io::write_atomic(path, to_dot(&n, best.as_ref()).as_bytes())
-                    .map_err(|source| CliError::Write { path: path.display().to_string(), source })?;
+                write_drawing(path, &to_dot(&n, best.as_ref()))?;
+            }
+            if let Some(path) = &svg {
+                let drawing = crate::render::net_svg(&n, best.as_ref())
+                    .map_err(|e| CliError::Net(format!("{}: {e}", net.display())))?;
+                write_drawing(path, &drawing)?;
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary(&n, best.as_ref())).unwrap_or_default());

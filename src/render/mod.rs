@@ -3,16 +3,21 @@
 //! - [`scene`]: the scene's faces, edges and vertices with their names,
 //!   from an oblique viewpoint, from above and from the front
 //!   ([`scene_svg`]).
+//! - [`net`]: a built net of contact situations, laid out in layers from
+//!   the start ([`net_svg`]), with the layout itself in [`layered`].
 //!
 //! This module holds what the drawings share: XML escaping, the SVG root
 //! element, the text metrics labels are sized with, and box overlap for
 //! label placement. The drawings are plain strings; nothing here touches
 //! files.
 
+pub mod layered;
+pub mod net;
 pub mod scene;
 
 use std::fmt::Write;
 
+pub use net::{net_svg, NetSvgError};
 pub use scene::scene_svg;
 
 /// Width of one character of the 11 px label and legend font, px (a
