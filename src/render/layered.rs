@@ -322,8 +322,9 @@ pub fn place(order: &Order, height: &dyn Fn(Item) -> f64, gap: f64) -> Vec<Vec<f
             at.insert(it, (l, k));
         }
     }
-    let mut nbrs: Vec<Vec<[Vec<(usize, usize)>; 2]>> =
-        rows.iter().map(|r| vec![[Vec::new(), Vec::new()]; r.len()]).collect();
+    // Per (layer, slot): the (layer, slot)s of its neighbours before and after.
+    type Sides = [Vec<(usize, usize)>; 2];
+    let mut nbrs: Vec<Vec<Sides>> = rows.iter().map(|r| vec![[Vec::new(), Vec::new()]; r.len()]).collect();
     for route in &order.routes {
         for w in route.windows(2) {
             let (a, b) = (at[&w[0]], at[&w[1]]);
