@@ -30,9 +30,10 @@
 //!   reached (ties: the lower link index); thin and dashed. So a chain of
 //!   arrows leads from the start to every node it reaches.
 //!
-//! Links of the same kinds between the same two nodes share one arrow: the
-//! path's link if it is one of them, else the one whose outcome there is
-//! most probable (ties: lower index); its label counts the others (`+k`).
+//! The links chosen between the same two nodes share one arrow, of the
+//! strongest kind among them (best, intended, explore): the path's link if
+//! it is one of them, else the one whose outcome there is most probable
+//! (ties: lower index); its label counts the others (`+k`).
 //! An arrow's label is the link's transition class (its program step's,
 //! as `net show` prints it) and the particles that reached the arrow's end
 //! out of those tried. Arrows to a column to the right leave a node's right
