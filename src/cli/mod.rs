@@ -8,6 +8,7 @@ pub mod exec;
 pub mod net;
 pub mod rod;
 pub mod scene;
+pub mod sweep;
 pub mod teach;
 
 /// dlonet: environment-guided handling of deformable linear objects.
@@ -32,6 +33,9 @@ pub enum Command {
     Teach(teach::TeachArgs),
     /// The net of reachable contact situations: build, show, program.
     Net(net::NetArgs),
+    /// Success rates over seeded trials per strategy and uncertainty level;
+    /// `sweep merge` joins a sweep's shards.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Everything a command can fail with; each carries its exit status.
@@ -67,6 +71,9 @@ pub enum CliError {
     /// scene, the task).
     #[error("{0}")]
     Net(String),
+    /// A sweep that cannot run, or results that cannot be merged.
+    #[error(transparent)]
+    Sweep(#[from] crate::sweep::SweepError),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
@@ -85,6 +92,13 @@ impl CliError {
             | CliError::Exec(_)
             | CliError::Demo(_)
             | CliError::Net(_) => 2,
+            CliError::Sweep(e) => {
+                if e.is_bad_input() {
+                    2
+                } else {
+                    1
+                }
+            }
             CliError::Teach(e) => {
                 if e.is_bad_input() {
                     2
@@ -104,5 +118,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Exec(args) => exec::run(args),
         Command::Teach(args) => teach::run(args),
         Command::Net(args) => net::run(args),
+        Command::Sweep(args) => sweep::run(args),
     }
 }

@@ -85,7 +85,7 @@ pub enum NetError {
 }
 
 /// FNV-1a, 64 bit.
-fn fnv1a(text: &str) -> String {
+pub(crate) fn fnv1a(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= u64::from(b);
