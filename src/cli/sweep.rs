@@ -37,7 +37,7 @@ pub struct SweepArgs {
     #[arg(long, value_delimiter = ',', required = true)]
     pub strategies: Vec<String>,
     /// Uncertainty levels X, comma-separated (0: the nominal world).
-    #[arg(long, value_delimiter = ',', required = true, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', required = true, allow_hyphen_values = true)]
     pub levels: Vec<f64>,
     /// Trials per strategy and level.
     #[arg(long, required = true)]

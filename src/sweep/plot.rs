@@ -6,7 +6,7 @@
 //!
 //! SVG by plotters' SVG backend (no font library needed): each strategy's
 //! line is one `<polyline>` of stroke width 2 (the axes' and ticks' are 1),
-//! intervals and the legend's keys are `<rect>`s.
+//! each cell's rate a `<circle>`, intervals and the legend's keys `<rect>`s.
 
 use plotters::prelude::*;
 
@@ -47,6 +47,7 @@ pub fn plot_svg(report: &SweepReport) -> Result<String, SweepError> {
             .map_err(plot_error)?;
         chart
             .configure_mesh()
+            .light_line_style(TRANSPARENT)
             .x_desc("uncertainty level X")
             .y_desc("success rate")
             .draw()
@@ -65,6 +66,9 @@ pub fn plot_svg(report: &SweepReport) -> Result<String, SweepError> {
                 }))
                 .map_err(plot_error)?;
             let points: Vec<(f64, f64)> = of.iter().map(|c| (c.level + shift, c.success_rate)).collect();
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                .map_err(plot_error)?;
             chart
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
                 .map_err(plot_error)?

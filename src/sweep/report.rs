@@ -404,21 +404,30 @@ pub fn read_dir(dir: &Path) -> Result<(SweepReport, Option<serde_json::Value>), 
 }
 
 /// The first setting in which `b` (read from `file`) differs from `a`
-/// (read from `first`), as a merge error naming it.
+/// (read from `first`), in the order of [`Settings`]' fields, as a merge
+/// error naming it.
 fn compare_settings(a: &Settings, first: &str, b: &Settings, file: &str) -> Result<(), SweepError> {
-    let (va, vb) = (serde_json::to_value(a).unwrap_or_default(), serde_json::to_value(b).unwrap_or_default());
-    let (Some(ma), Some(mb)) = (va.as_object(), vb.as_object()) else { return Ok(()) };
-    for (key, x) in ma {
-        let y = &mb[key];
-        if x != y {
-            return Err(SweepError::Merge {
-                file: file.to_string(),
-                field: format!("settings.{key}"),
-                problem: format!("{y}, but {first} has {x}: only runs of one sweep merge"),
-            });
-        }
+    use serde_json::json;
+    let fields = [
+        ("scene", json!(a.scene), json!(b.scene)),
+        ("scene_hash", json!(a.scene_hash), json!(b.scene_hash)),
+        ("cable_hash", json!(a.cable_hash), json!(b.cable_hash)),
+        ("task", json!(a.task), json!(b.task)),
+        ("strategies", json!(a.strategies), json!(b.strategies)),
+        ("levels", json!(a.levels), json!(b.levels)),
+        ("trials", json!(a.trials), json!(b.trials)),
+        ("seed", json!(a.seed), json!(b.seed)),
+        ("program_hash", json!(a.program_hash), json!(b.program_hash)),
+        ("net", json!(a.net), json!(b.net)),
+    ];
+    match fields.into_iter().find(|(_, x, y)| x != y) {
+        None => Ok(()),
+        Some((key, x, y)) => Err(SweepError::Merge {
+            file: file.to_string(),
+            field: format!("settings.{key}"),
+            problem: format!("{y}, but {first} has {x}: only runs of one sweep merge"),
+        }),
     }
-    Ok(())
 }
 
 /// Merges the sweeps `inputs` (each with the file it was read from) into
