@@ -470,3 +470,33 @@ fn sweeps_of_other_settings_do_not_merge() {
     refused(&["sweep", "merge", s(&edited), "-o", s(&dir.join("never"))], &["results", "recount"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_record_is_what_exec_reports_for_its_seed_and_level() {
+    let dir = temp("exec");
+    ok(&sweep(&dir.join("out"), &[], None));
+    let v = json(&dir.join("out").join("sweep.json"));
+    let records = v["records"].as_array().expect("records");
+    let path = dir.join("path.json");
+    ok(&dlonet(&["net", "program", s(net_a()), "--scene", "scenes/paper_block", "-o", s(&path)], None));
+    // The first trial of each strategy at each level.
+    for r in records.iter().filter(|r| r["trial"] == 0) {
+        let program = match r["strategy"].as_str() {
+            Some("open-loop") => "scenes/paper_block/program_a.json".to_string(),
+            _ => s(&path).to_string(),
+        };
+        let (seed, level) = (r["seed"].to_string(), r["level"].to_string());
+        let o = dlonet(
+            &["exec", "scenes/paper_block", &program, "--seed", &seed, "--level", &level, "--json"],
+            None,
+        );
+        ok(&o);
+        let e: Value = serde_json::from_slice(&o.stdout).expect("exec json");
+        assert_eq!(e["success"], r["success"], "{r}");
+        assert_eq!(e["motion_length_m"], r["motion_m"], "{r}");
+        assert_eq!(e["robot_time_s"], r["robot_time_s"], "{r}");
+        let cause = if e["failure"].is_null() { Value::Null } else { e["failure"]["cause"].clone() };
+        assert_eq!(cause, r["failure"], "{r}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
