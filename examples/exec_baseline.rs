@@ -4,6 +4,10 @@
 //!
 //! cargo run --release --example exec_baseline -- [--trials 100] [--levels 0.5,1,2]
 //!
+//! `dlonet sweep` is the command for sweeps (shards, merge, files, plot);
+//! this example stays for its tables of the spread over programs and of
+//! the solver's cost per increment.
+//!
 //! Trial i of a cell uses seed `--seed-base + i`; trials run in parallel
 //! (rayon) and are collected in seed order, so the table does not depend on
 //! the thread count.

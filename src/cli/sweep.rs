@@ -109,7 +109,8 @@ fn finish(
     } else {
         print!("{}", report.table());
         let wall = timing["wall_seconds"].as_f64().unwrap_or(0.0);
-        println!("\nwall {wall:.1} s; written to {}", written.join(", "));
+        let what = if timing.get("merged_from").is_some() { "the inputs' wall, summed" } else { "wall" };
+        println!("\n{what} {wall:.1} s; written to {}", written.join(", "));
         if let Some(p) = plot {
             println!("plot: {}", p.display());
         }
