@@ -3,8 +3,10 @@
 //! The pipeline, one module per stage (see `DESIGN.md` §2 of the project):
 //! [`scene`] (polyhedral environment and its named features), [`dlo`] (the
 //! immutable cable model), [`sim`] (quasi-static cable simulation with contact
-//! and friction), [`contact`], [`skills`], [`pbd`], [`exec`], [`net`],
-//! [`sweep`] (success rates over seeded trials) and [`cli`] (the command line). SI units throughout.
+//! and friction), [`contact`] (contact situations), [`skills`] (guarded
+//! moves), [`pbd`] (teaching), [`exec`] (open-loop execution), [`net`] (the
+//! net of contact situations), [`sweep`] (success rates over seeded trials)
+//! and [`cli`] (the command line). SI units throughout.
 
 // `!(x > 0.0)` is how input checks here reject NaN along with the bad
 // values; clippy's rewrite to partial_cmp would hide that.

@@ -103,10 +103,7 @@ fn check_arguments(cfg: &SweepConfig) -> Result<(), SweepError> {
         }
     }
     if cfg.strategies.contains(&Strategy::Net) && CLOSED_LOOP.is_none() {
-        return Err(SweepError::NotAvailable {
-            strategy: Strategy::Net.name(),
-            why: "the closed loop on the net is not available yet in this build; use open-loop or net-path",
-        });
+        return Err(super::strategy::not_available());
     }
     if cfg.trials == 0 {
         return Err(argument("--trials", 0, "at least 1 trial"));

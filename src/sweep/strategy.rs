@@ -36,8 +36,8 @@ pub enum Strategy {
     Net,
 }
 
-/// Every strategy, in the order of their names in errors.
-pub const DEFAULT_STRATEGIES: [Strategy; 3] = [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net];
+/// Every strategy, in the order errors list them.
+pub const STRATEGIES: [Strategy; 3] = [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net];
 
 impl Strategy {
     /// The name on the command line and in results.
@@ -65,8 +65,8 @@ impl FromStr for Strategy {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
-        DEFAULT_STRATEGIES.into_iter().find(|k| k.name() == s).ok_or_else(|| {
-            let names: Vec<&str> = DEFAULT_STRATEGIES.iter().map(|k| k.name()).collect();
+        STRATEGIES.into_iter().find(|k| k.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = STRATEGIES.iter().map(|k| k.name()).collect();
             format!("one of {}, found {s:?}", names.join(", "))
         })
     }
@@ -124,6 +124,14 @@ pub type ClosedLoopFn = fn(&SceneSource, &Net, f64, u64) -> Result<TrialResult, 
 /// The closed loop, once it exists: set this to `Some(the function)` (one
 /// line) and `--strategies net` runs it.
 pub const CLOSED_LOOP: Option<ClosedLoopFn> = None;
+
+/// The error of `--strategies net` while [`CLOSED_LOOP`] is None.
+pub fn not_available() -> super::SweepError {
+    super::SweepError::NotAvailable {
+        strategy: Strategy::Net.name(),
+        why: "the closed loop on the net is not available yet in this build; use open-loop or net-path",
+    }
+}
 
 /// A strategy ready to run: everything it needs loaded and checked.
 pub trait Trial: Sync {
@@ -201,11 +209,7 @@ pub fn prepare(
             Ok(Box::new(ProgramTrial { program, file, opts }))
         }
         Strategy::Net => {
-            let run = CLOSED_LOOP.ok_or(SweepError::NotAvailable {
-                strategy: Strategy::Net.name(),
-                why: "the closed loop on the net is not available yet in this build; \
-                      use open-loop or net-path",
-            })?;
+            let run = CLOSED_LOOP.ok_or_else(not_available)?;
             let (net, _) = inputs.net.ok_or_else(missing_net)?;
             Ok(Box::new(ClosedLoopTrial { net: Arc::clone(net), run }))
         }
@@ -218,7 +222,7 @@ mod tests {
 
     #[test]
     fn names_round_trip_and_unknown_names_are_listed() {
-        for s in DEFAULT_STRATEGIES {
+        for s in STRATEGIES {
             assert_eq!(s.name().parse::<Strategy>(), Ok(s));
             assert_eq!(serde_json::to_value(s).unwrap(), serde_json::json!(s.name()));
         }
