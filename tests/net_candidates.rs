@@ -39,8 +39,11 @@ fn compare(program_file: &str) -> Vec<(usize, f64, bool)> {
         if step.command == Command::Move && step.fixed_distance_m.is_none() {
             let d = Vector3::from(step.direction);
             let all = candidates(source.nominal(), &state, &p);
-            // Motions from the features, not a sweep of directions.
-            assert!(all.len() <= 16, "{program_file} step {i}: {} candidates", all.len());
+            // Motions from the features, not a sweep of directions (each
+            // that makes a contact also comes with the two presses after it).
+            let motions = all.iter().filter(|c| c.press.is_none()).count();
+            assert!(motions <= 16, "{program_file} step {i}: {motions} motions");
+            assert!(all.len() <= 3 * motions, "{program_file} step {i}: {} candidates", all.len());
             let best = all
                 .iter()
                 .filter(|c| c.step.command == Command::Move && c.step.fixed_distance_m.is_none())

@@ -60,6 +60,8 @@ fn net(scene: &Scene) -> Net {
         links: vec![Link {
             source: 0,
             step: program.steps[1].clone(),
+            press: None,
+            aim: Some("F1".into()),
             intended: Some(1),
             class: program.steps[1].transition,
             trials: 3,
