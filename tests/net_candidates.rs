@@ -38,7 +38,7 @@ fn compare(program_file: &str) -> Vec<(usize, f64, bool)> {
         let (p, _) = pw.end_point(end);
         if step.command == Command::Move && step.fixed_distance_m.is_none() {
             let d = Vector3::from(step.direction);
-            let all = candidates(source.nominal(), &state, &p);
+            let all = candidates(source.nominal(), &state, &p, program.grip.distance);
             // Motions from the features, not a sweep of directions (each
             // that makes a contact also comes with the two presses after it).
             let motions = all.iter().filter(|c| c.press.is_none()).count();

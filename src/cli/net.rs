@@ -20,7 +20,7 @@ use crate::exec::SceneSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::net::build::{build_with, BuildSettings};
-use crate::net::path::{best_path, link_steps, to_dot, to_program, BestPath};
+use crate::net::path::{best_path, link_step, to_dot, to_program, BestPath};
 use crate::net::{load, save, Net};
 use crate::scene::Scene;
 
@@ -54,7 +54,7 @@ pub enum NetCommand {
         /// Seed of the build.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Node budget.
+        /// Node budget: nodes expanded at most.
         #[arg(long, default_value_t = BuildSettings::default().max_nodes)]
         max_nodes: usize,
         /// Print JSON on stdout.
@@ -184,7 +184,9 @@ fn table(net: &Net, best: Option<&BestPath>) -> String {
             for (&i, &t) in b.links.iter().zip(&b.nodes[1..]) {
                 let l = &net.links[i];
                 let reached = l.outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count);
-                for (k, step) in link_steps(net, i, t).iter().enumerate() {
+                let step = link_step(net, i, t);
+                let press = step.press.as_deref().cloned();
+                for (k, step) in std::iter::once(step).chain(press).enumerate() {
                     let class = step.transition.map_or("-".to_string(), |c| format!("{c:?}").to_lowercase());
                     let motion = match (step.force_target_n, step.fixed_distance_m) {
                         (Some(_), Some(d)) => format!("{}, at most {:.0} mm", step.direction_words, d * 1e3),
@@ -193,7 +195,7 @@ fn table(net: &Net, best: Option<&BestPath>) -> String {
                     };
                     let cmd = format!("{:?}", step.command).to_lowercase();
                     let reached = if k == 0 { format!("{reached}/{}", l.trials) } else { String::new() };
-                    row(&mut o, &cmd, &motion, &step.situation, &class, &reached);
+                    row(&mut o, &cmd, &motion, &net.nodes[t].situation, &class, &reached);
                 }
             }
             row(&mut o, "open", "-", "", "-", "");
@@ -223,7 +225,7 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             let net = build_with(&source, &task, &settings, &mut |p| {
-                bar.set_position(p.nodes.min(p.max_nodes) as u64);
+                bar.set_position(p.expanded.min(p.max_nodes) as u64);
                 bar.set_message(format!("{} expanded, goal reached with {:.2}", p.expanded, p.goal));
             })
             .map_err(|e| CliError::Net(e.to_string()))?;

@@ -532,9 +532,16 @@ fn run_aimed(
 ) -> Result<Option<(FailureCause, String)>, ExecError> {
     let end = pw.world.model.grip.end;
     let target = target_part(&step.situation, end);
-    let result = super::motion::run_motion(pw, step, None, Some(aim), &opts.guard, &mut |o, from, to| {
-        run.add(o, from, to);
-    })
+    let result = super::motion::run_motion(
+        pw,
+        step,
+        step.press.as_deref(),
+        Some(aim),
+        &opts.guard,
+        &mut |o, from, to| {
+            run.add(o, from, to);
+        },
+    )
     .map_err(|source| ExecError::Step { file: file.to_string(), step: index, source })?;
     let done = run.distance;
     let arrival = match result {

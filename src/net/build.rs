@@ -41,7 +41,8 @@ pub struct BuildSettings {
     pub level: f64,
     /// Seed of the build.
     pub seed: u64,
-    /// Nodes at most.
+    /// Nodes expanded at most (each costs a simulation of every candidate
+    /// on every particle; the nodes it reaches cost nothing until then).
     pub max_nodes: usize,
     /// Links from the start at most.
     pub max_depth: usize,
@@ -51,7 +52,7 @@ pub struct BuildSettings {
 
 impl Default for BuildSettings {
     fn default() -> Self {
-        BuildSettings { samples: 32, level: 1.0, seed: 0, max_nodes: 150, max_depth: 14, target_success: 0.9 }
+        BuildSettings { samples: 32, level: 1.0, seed: 0, max_nodes: 60, max_depth: 14, target_success: 0.9 }
     }
 }
 
@@ -98,6 +99,13 @@ type Reached = (usize, Vec<[f64; 6]>, Vec<f64>);
 struct Live {
     world: usize,
     state: RodState,
+}
+
+/// A coordinate rounded to 0.1 µm: a file's particle is a record of where
+/// the cable was, four orders of magnitude below its radius, and half the
+/// digits of a full double.
+fn to_tenth_micrometre(x: f64) -> f64 {
+    (x * 1e7).round() / 1e7
 }
 
 /// The particles one link brought to a node not yet expanded.
@@ -151,7 +159,12 @@ impl Growing {
                 let pw = &worlds[live.world];
                 Particle {
                     seed: pw.perturbation.seed,
-                    nodes: live.state.nodes.iter().map(|v| [v.x, v.y, v.z]).collect(),
+                    nodes: live
+                        .state
+                        .nodes
+                        .iter()
+                        .map(|v| [v.x, v.y, v.z].map(to_tenth_micrometre))
+                        .collect(),
                     gripper: PoseRecord::from_isometry(&nalgebra::Isometry3::from_parts(
                         live.state.pose.translation,
                         live.state.pose.rotation * pw.hold.inverse(),
@@ -352,7 +365,7 @@ pub fn build_with(
                 na.reach.total_cmp(&nb.reach).then(depth_of(nb).cmp(&depth_of(na))).then(b.cmp(&a))
             });
         let Some(src) = next else { break };
-        if nodes.len() >= settings.max_nodes {
+        if nodes.iter().filter(|n| n.expanded).count() >= settings.max_nodes {
             break;
         }
         nodes[src].settle_particles(&worlds);
@@ -365,7 +378,7 @@ pub fn build_with(
         let s = observe(rep_world, &guard);
         let Some(end_state) = s.end_state(end).cloned() else { continue };
         let (p, _) = rep_world.end_point(end);
-        let cands: Vec<Candidate> = candidates(scene, &end_state, &p)
+        let cands: Vec<Candidate> = candidates(scene, &end_state, &p, task.grip.distance)
             .into_iter()
             .filter(|c| c.step.command != Command::Open || nodes[src].node.goal)
             .collect();

@@ -92,6 +92,7 @@ fn step(
         max_distance_m: max,
         fixed_distance_m: fixed,
         aim: None,
+        press: None,
         force_target_n: None,
         passed: Vec::new(),
         wrench_before: None,
@@ -174,8 +175,11 @@ fn in_front_of(scene: &Scene, f: usize, p: &Point3<f64>) -> Option<f64> {
 }
 
 /// The candidates from a node whose manipulated end is in state `end`
-/// at `p` (m, world).
-pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>) -> Vec<Candidate> {
+/// at `p` (m, world), held `free_length` (m) from the gripper.
+pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>, free_length: f64) -> Vec<Candidate> {
+    // A press from an edge toward a face turns the free stretch onto it
+    // within about its length; farther, the gripper meets the face.
+    let press_reach = free_length.min(MAX_REACH);
     let mut out = Vec::new();
     let face = |name: &str| scene.faces().iter().position(|f| f.name == name);
     let edge = |name: &str| scene.edges().iter().position(|e| e.name == name);
@@ -218,19 +222,14 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>) -> Vec<Can
                 // and the body turns toward lying along it (point to line).
                 for f in [a, b] {
                     let n = scene.faces()[f].normal;
-                    out.extend(guarded(-n, MAX_REACH - REACH_MARGIN, TransitionClass::PointLine, &e.name));
+                    out.extend(guarded(-n, press_reach, TransitionClass::PointLine, &e.name));
                 }
                 let inward = -(scene.faces()[a].normal + scene.faces()[b].normal);
                 if inward.norm() > 1e-9 {
                     // Pressed in along the bisector the end stays on the
                     // edge and the body swings onto one of its faces.
                     let faces = format!("{}/{}", scene.faces()[a].name, scene.faces()[b].name);
-                    out.extend(guarded(
-                        inward,
-                        MAX_REACH - REACH_MARGIN,
-                        TransitionClass::Establishing,
-                        &faces,
-                    ));
+                    out.extend(guarded(inward, press_reach, TransitionClass::Establishing, &faces));
                     out.push(fixed(-inward, RETREAT_DISTANCE));
                 }
             }

@@ -150,7 +150,7 @@ pub struct BuildParams {
     pub level: f64,
     /// Seed of the build (particle seeds derive from it).
     pub seed: u64,
-    /// Node budget.
+    /// Node budget: nodes expanded at most.
     pub max_nodes: usize,
     /// Depth budget (links from the start).
     pub max_depth: usize,

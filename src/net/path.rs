@@ -1,10 +1,8 @@
 //! The most reliable path of a net: from the start to a goal node, the
 //! sequence of links and outcomes whose probabilities (the fraction of a
 //! link's particles that reached that outcome's node) multiply to the most
-//! (Dijkstra on -ln p), and that path as a program `exec` runs.
-
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
+//! (along the ways in whose particles each node holds), and that path as a
+//! program `exec` runs.
 
 use super::Net;
 use crate::pbd::{Command, PoseRecord, Program, ProgramStep, PROGRAM_FORMAT};
@@ -23,24 +21,6 @@ pub struct BestPath {
     /// The products of the outcomes' Wilson bounds: a conservative interval
     /// (each step's 95 % interval at once).
     pub interval: [f64; 2],
-}
-
-#[derive(PartialEq)]
-struct Entry(f64, usize);
-
-impl Eq for Entry {}
-
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        // A min-heap on cost; ties by node index for determinism.
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
-}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
 }
 
 /// The fraction of link `l`'s particles that reached a goal node, and the
@@ -65,52 +45,48 @@ pub fn step_estimate(count: usize, trials: usize) -> f64 {
 /// The most reliable path from the start to a goal node (None: no goal
 /// node is reachable along links that ever succeeded). A step into the
 /// goal counts every goal node its link reached ([`goal_outcome`]).
+///
+/// A node's links were simulated from the particles of one way in, its
+/// `via` link (`build`): only along that way do the states a path leaves
+/// in a node match the states its next link was simulated from. So a path
+/// is the chain of `via` links to a node, then one link into the goal; the
+/// best is the one whose steps' [`step_estimate`]s multiply to the most.
 pub fn best_path(net: &Net) -> Option<BestPath> {
-    let n = net.nodes.len();
-    // Node n stands for "any goal node".
-    let goal = n;
-    let mut cost = vec![f64::INFINITY; n + 1];
-    let mut via: Vec<Option<(usize, usize, usize)>> = vec![None; n + 1];
-    let mut heap = BinaryHeap::new();
-    cost[net.start] = 0.0;
-    heap.push(Entry(0.0, net.start));
-    while let Some(Entry(c, u)) = heap.pop() {
-        if c > cost[u] || u == goal {
-            continue;
-        }
-        for (i, l) in net.links.iter().enumerate().filter(|(_, l)| l.source == u) {
-            let steps = l
-                .outcomes
-                .iter()
-                .filter(|o| o.target != u && o.count > 0 && !net.nodes[o.target].goal)
-                .map(|o| (o.target, o.count, o.target))
-                .chain(goal_outcome(net, l).map(|(count, node)| (goal, count, node)));
-            for (to, count, node) in steps {
-                let nc = c - step_estimate(count, l.trials).ln();
-                if nc < cost[to] {
-                    cost[to] = nc;
-                    via[to] = Some((i, count, node));
-                    heap.push(Entry(nc, to));
-                }
+    // The chain of (link, node) steps from the start to `node`; None when
+    // the node was never reached along its own way in.
+    let chain = |node: usize| -> Option<Vec<(usize, usize)>> {
+        let mut steps = Vec::new();
+        let mut at = node;
+        while at != net.start {
+            let l = net.nodes[at].via?;
+            steps.push((l, at));
+            at = net.links[l].source;
+            if steps.len() > net.nodes.len() {
+                return None;
             }
         }
+        steps.reverse();
+        Some(steps)
+    };
+    let count_to =
+        |l: usize, t: usize| net.links[l].outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count);
+    let mut best: Option<(f64, Vec<(usize, usize, usize)>)> = None;
+    for (i, l) in net.links.iter().enumerate() {
+        let Some((count, node)) = goal_outcome(net, l) else { continue };
+        let Some(way) = chain(l.source) else { continue };
+        let mut steps: Vec<(usize, usize, usize)> =
+            way.into_iter().map(|(link, t)| (link, t, count_to(link, t))).collect();
+        steps.push((i, node, count));
+        let score: f64 =
+            steps.iter().map(|&(link, _, k)| step_estimate(k, net.links[link].trials).ln()).sum();
+        if best.as_ref().is_none_or(|(b, _)| score > *b) {
+            best = Some((score, steps));
+        }
     }
-    if !cost[goal].is_finite() {
-        return None;
-    }
-    let (mut links, mut nodes, mut counts) = (Vec::new(), Vec::new(), Vec::new());
-    let mut at = goal;
-    while let Some((i, count, node)) = via[at] {
-        links.push(i);
-        nodes.push(node);
-        counts.push(count);
-        at = net.links[i].source;
-    }
-    nodes.push(net.start);
-    links.reverse();
-    nodes.reverse();
-    counts.reverse();
-    let (lo, hi, success) = links.iter().zip(&counts).fold((1.0, 1.0, 1.0), |(lo, hi, p), (&i, &k)| {
+    let (_, steps) = best?;
+    let links: Vec<usize> = steps.iter().map(|s| s.0).collect();
+    let nodes: Vec<usize> = std::iter::once(net.start).chain(steps.iter().map(|s| s.1)).collect();
+    let (lo, hi, success) = steps.iter().fold((1.0, 1.0, 1.0), |(lo, hi, p), &(i, _, k)| {
         let trials = net.links[i].trials;
         let (a, b) = crate::exec::wilson_interval(k, trials, 1.96);
         (lo * a, hi * b, p * k as f64 / trials as f64)
@@ -118,15 +94,17 @@ pub fn best_path(net: &Net) -> Option<BestPath> {
     Some(BestPath { links, nodes, success, interval: [lo, hi] })
 }
 
-/// The program steps of link `link` followed to node `target`: its motion
-/// and the press after it, each with `target`'s situation.
-pub fn link_steps(net: &Net, link: usize, target: usize) -> Vec<ProgramStep> {
+/// The program step of link `link` followed to node `target`: its motion,
+/// aimed as the net aimed it, with the press after it, `target`'s
+/// situation expected at the end.
+pub fn link_step(net: &Net, link: usize, target: usize) -> ProgramStep {
     let l = &net.links[link];
-    let situation = &net.nodes[target].situation;
-    let motion = ProgramStep { situation: situation.clone(), aim: l.aim.clone(), ..l.step.clone() };
-    std::iter::once(motion)
-        .chain(l.press.iter().map(|p| ProgramStep { situation: situation.clone(), ..p.clone() }))
-        .collect()
+    ProgramStep {
+        situation: net.nodes[target].situation.clone(),
+        aim: l.aim.clone(),
+        press: l.press.clone().map(Box::new),
+        ..l.step.clone()
+    }
 }
 
 /// The path as a program for `scene`'s task: the start's `nop`, the links'
@@ -136,7 +114,7 @@ pub fn to_program(net: &Net, scene: &Scene, path: &BestPath) -> Option<Program> 
     let start = &net.nodes[net.start];
     let mut steps = vec![ProgramStep::still(Command::Nop, start.situation.clone(), None)];
     for (&i, &t) in path.links.iter().zip(&path.nodes[1..]) {
-        steps.extend(link_steps(net, i, t));
+        steps.push(link_step(net, i, t));
     }
     steps.push(ProgramStep::still(Command::Open, String::new(), None));
     Some(Program {

@@ -95,6 +95,11 @@ pub struct ProgramStep {
     /// situations that do not touch them, until it reaches or passes them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub aim: Option<String>,
+    /// With `aim`: the press after the move once it reached its aim (a
+    /// transfer on along its direction), run and judged with it as the net
+    /// ran it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub press: Option<Box<ProgramStep>>,
     /// A press: a transfer ended by the force sensor once the environment
     /// pushes back this much, N (absent: a transfer of fixed distance).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -123,6 +128,7 @@ impl ProgramStep {
             max_distance_m: 0.0,
             fixed_distance_m: None,
             aim: None,
+            press: None,
             force_target_n: None,
             passed: Vec::new(),
             wrench_before: None,

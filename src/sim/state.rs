@@ -289,7 +289,10 @@ mod tests {
         let end = w.model.grip.end;
         let Some(end_state) = s.end_state(end) else { return Vec::new() };
         let (p, _) = pw.end_point(end);
-        candidates(source.nominal(), end_state, &p).iter().filter_map(|c| c.step.primitive()).collect()
+        candidates(source.nominal(), end_state, &p, pw.world.model.grip.distance)
+            .iter()
+            .filter_map(|c| c.step.primitive())
+            .collect()
     }
 
     fn run(
