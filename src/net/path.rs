@@ -42,6 +42,10 @@ pub fn step_estimate(count: usize, trials: usize) -> f64 {
     crate::exec::wilson_interval(count, trials, 1.0).0.max(f64::MIN_POSITIVE)
 }
 
+/// One step of a path: the link, the node it reached, how many of the
+/// link's particles reached it.
+type PathStep = (usize, usize, usize);
+
 /// The most reliable path from the start to a goal node (None: no goal
 /// node is reachable along links that ever succeeded). A step into the
 /// goal counts every goal node its link reached ([`goal_outcome`]).
@@ -70,11 +74,11 @@ pub fn best_path(net: &Net) -> Option<BestPath> {
     };
     let count_to =
         |l: usize, t: usize| net.links[l].outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count);
-    let mut best: Option<(f64, Vec<(usize, usize, usize)>)> = None;
+    let mut best: Option<(f64, Vec<PathStep>)> = None;
     for (i, l) in net.links.iter().enumerate() {
         let Some((count, node)) = goal_outcome(net, l) else { continue };
         let Some(way) = chain(l.source) else { continue };
-        let mut steps: Vec<(usize, usize, usize)> =
+        let mut steps: Vec<PathStep> =
             way.into_iter().map(|(link, t)| (link, t, count_to(link, t))).collect();
         steps.push((i, node, count));
         let score: f64 =
