@@ -181,9 +181,8 @@ fn table(net: &Net, best: Option<&BestPath>) -> String {
                 };
             row(&mut o, "cmd", "motion", "contact situation", "transition", "reached");
             row(&mut o, "nop", "-", &net.nodes[net.start].situation, "-", "");
-            for (&i, &t) in b.links.iter().zip(&b.nodes[1..]) {
+            for ((&i, &t), &reached) in b.links.iter().zip(&b.nodes[1..]).zip(&b.counts) {
                 let l = &net.links[i];
-                let reached = l.outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count);
                 let step = link_step(net, i, t);
                 let press = step.press.as_deref().cloned();
                 for (k, step) in std::iter::once(step).chain(press).enumerate() {

@@ -191,7 +191,27 @@ fn apply(
     guard: &GuardSettings,
 ) -> Result<JobOutcome, BuildError> {
     pw.world.state = live.state.clone();
-    let r = match run_motion(pw, &c.step, c.press.as_ref(), c.target.as_deref(), guard, &mut |_, _, _| {})? {
+    let mut last_wrench = [0.0; 6];
+    let result = run_motion(pw, &c.step, c.press.as_ref(), c.target.as_deref(), guard, &mut |o, _, _| {
+        if let Some(w) = o.wrench_trace.last() {
+            let (f, t) = (w.wrench.force, w.wrench.torque);
+            last_wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
+        }
+    })?;
+    let r = match result {
+        // The guard stopped a push that had already done the task (the end
+        // deep enough in its hole): the robot stops there, and `exec`
+        // counts the goal as reached, so the net does too.
+        MotionResult::Lost(Risk::ForceLimit) if pw.goal_holds(&task.name) == Some(true) => {
+            let situation = observe(pw, guard);
+            JobOutcome::Reached {
+                key: key_of(pw, task, &situation, &last_wrench),
+                state: Box::new(pw.world.state.clone()),
+                wrench: last_wrench,
+                distance: 0.0,
+                aimed: true,
+            }
+        }
         MotionResult::Lost(risk) => JobOutcome::Lost(risk),
         MotionResult::Arrived(a) => JobOutcome::Reached {
             key: key_of(pw, task, &a.situation, &a.wrench),

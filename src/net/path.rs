@@ -15,6 +15,9 @@ pub struct BestPath {
     pub links: Vec<usize>,
     /// The nodes the path goes through, start to goal (one more than links).
     pub nodes: Vec<usize>,
+    /// Particles of each link that made its step (into the goal: every goal
+    /// node together, see [`goal_outcome`]).
+    pub counts: Vec<usize>,
     /// The product of the steps' fractions of particles (the path is chosen
     /// by [`step_estimate`], reported by fractions).
     pub success: f64,
@@ -89,13 +92,14 @@ pub fn best_path(net: &Net) -> Option<BestPath> {
     }
     let (_, steps) = best?;
     let links: Vec<usize> = steps.iter().map(|s| s.0).collect();
+    let counts: Vec<usize> = steps.iter().map(|s| s.2).collect();
     let nodes: Vec<usize> = std::iter::once(net.start).chain(steps.iter().map(|s| s.1)).collect();
     let (lo, hi, success) = steps.iter().fold((1.0, 1.0, 1.0), |(lo, hi, p), &(i, _, k)| {
         let trials = net.links[i].trials;
         let (a, b) = crate::exec::wilson_interval(k, trials, 1.96);
         (lo * a, hi * b, p * k as f64 / trials as f64)
     });
-    Some(BestPath { links, nodes, success, interval: [lo, hi] })
+    Some(BestPath { links, nodes, counts, success, interval: [lo, hi] })
 }
 
 /// The program step of link `link` followed to node `target`: its motion,

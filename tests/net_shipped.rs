@@ -1,0 +1,131 @@
+//! The nets shipped in `nets/` (issue 12): each matches the scene it names
+//! (its fingerprints are the scene's and cable's today), and for
+//! paper_block the transition sequence of Fig. 7, as the taught programs
+//! (from demonstrations, an independent source) carry it, is a path of the
+//! net built from the CAD model alone.
+
+use std::path::{Path, PathBuf};
+
+use dlonet::contact::{guiding, ContactSituation, Stability};
+use dlonet::exec::SceneSource;
+use dlonet::net::{load, Net, Region};
+use dlonet::pbd::{Command, Program};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn shipped() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("nets"))
+        .expect("nets/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.to_string_lossy().ends_with(".net.json"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn load_shipped(scene: &str, task: &str) -> (SceneSource, Net) {
+    let source = SceneSource::load(&root().join(format!("scenes/{scene}/scene.toml"))).expect("scene");
+    let net = load(&root().join(format!("nets/{scene}-{task}.net.json")), Some(source.nominal())).expect("net");
+    (source, net)
+}
+
+#[test]
+fn every_shipped_net_matches_its_scene() {
+    let files = shipped();
+    let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    for want in [
+        "paper_block-A.net.json",
+        "paper_block-B.net.json",
+        "u_channel-insert.net.json",
+        "unguided_hole-insert.net.json",
+    ] {
+        assert!(names.iter().any(|n| n == want), "nets/{want} is not shipped");
+    }
+    for (file, name) in files.iter().zip(&names) {
+        let (scene, task) = name.trim_end_matches(".net.json").rsplit_once('-').expect("<scene>-<task>");
+        let (_, net) = load_shipped(scene, task);
+        assert_eq!(net.header.scene, scene, "{}", file.display());
+        assert_eq!(net.header.task, task, "{}", file.display());
+        assert_eq!(net.header.build.samples, 32, "{}: K", file.display());
+        assert_eq!(net.header.build.level, 1.0, "{}: level", file.display());
+    }
+}
+
+/// The guiding situations a program moves through, in order: after every
+/// step, its target's guiding part, the states it only passes (T, I)
+/// left out, neighbouring repeats merged. Transfers hold their situation
+/// and add nothing.
+fn program_route(program: &Program) -> Vec<String> {
+    let end = program.grip.end;
+    let mut route: Vec<String> = Vec::new();
+    for step in &program.steps {
+        if step.command == Command::Open {
+            continue;
+        }
+        let s: ContactSituation = step.situation.parse().expect("a situation");
+        let part = guiding(s.manipulated_part(end));
+        if part.iter().any(|state| state.stability() != Stability::Stable) {
+            continue;
+        }
+        let text = part.iter().map(ToString::to_string).collect::<Vec<_>>().join(" ∧ ");
+        if route.last() != Some(&text) {
+            route.push(text);
+        }
+    }
+    route
+}
+
+/// Whether `route` is a path of `net` from its start: a chain of links,
+/// each with particles reaching a node of the next situation, whose last
+/// node is inside the goal's hole or has a link with particles reaching
+/// the goal (Fig. 7's last transfer pushes the end into the bore). Returns
+/// the nodes of one such chain.
+fn route_in_net(net: &Net, route: &[String], hole: &str) -> Option<Vec<usize>> {
+    let mut frontier: Vec<Vec<usize>> = vec![vec![net.start]];
+    assert_eq!(net.nodes[net.start].situation, route[0], "the start");
+    for want in route.iter().skip(1) {
+        let mut next = Vec::new();
+        for chain in &frontier {
+            let at = *chain.last().unwrap();
+            for l in net.links.iter().filter(|l| l.source == at) {
+                for o in l.outcomes.iter().filter(|o| o.count > 0 && o.target != at) {
+                    if net.nodes[o.target].situation == *want && !chain.contains(&o.target) {
+                        let mut c = chain.clone();
+                        c.push(o.target);
+                        next.push(c);
+                    }
+                }
+            }
+        }
+        next.sort();
+        next.dedup();
+        if next.is_empty() {
+            return None;
+        }
+        frontier = next;
+    }
+    let in_hole = |n: usize| net.nodes[n].goal || net.nodes[n].region == Region::InHole(hole.to_string());
+    frontier.into_iter().find(|chain| {
+        let at = *chain.last().unwrap();
+        in_hole(at)
+            || net.links.iter().filter(|l| l.source == at).any(|l| {
+                l.outcomes.iter().any(|o| o.count > 0 && net.nodes[o.target].goal)
+            })
+    })
+}
+
+#[test]
+fn the_fig7_transition_sequences_are_paths_of_the_paper_block_nets() {
+    for (task, hole) in [("A", "A"), ("B", "B")] {
+        let (_, net) = load_shipped("paper_block", task);
+        let program =
+            Program::load(&root().join(format!("scenes/paper_block/program_{}.json", task.to_lowercase())))
+                .expect("program");
+        let route = program_route(&program);
+        assert!(route.len() >= 4, "task {task}: route {route:?}");
+        let found = route_in_net(&net, &route, hole);
+        assert!(found.is_some(), "task {task}: Fig. 7's route {route:?} is no path of the net");
+    }
+}
