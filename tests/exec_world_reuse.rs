@@ -95,3 +95,67 @@ fn a_reused_world_runs_a_move_as_a_fresh_one() {
     }
     assert!(compared > 100, "only {compared} moves compared");
 }
+
+/// The secant predictor a state carries is a warm start, not physics:
+/// a guarded move from a state with it and from the same state without
+/// it (as if the cable had come to rest by another path) ends in the
+/// same discrete outcome, with wrenches and nodes equal to within the
+/// solver's tolerance. paper_block's real motions: the net's candidates
+/// from each first node, the transfers among them going on along the
+/// approach that reached the node (where the predictor is used).
+#[test]
+fn predictor_changes_no_outcome() {
+    let source = SceneSource::load(&paper_block()).expect("paper_block loads");
+    let mut predicted = 0;
+    for task in ["A", "B"] {
+        let guard = guard(&source, task);
+        for k in 0..2 {
+            let mut pw = world(&source, task, k);
+            pw.settle().expect("settles");
+            let s0 = pw.world.state.clone();
+            let tol = pw.world.options.tolerance * pw.world.model.force_scale;
+            // A converged clamp force is off by at most the residuals of
+            // the free nodes it balances.
+            let force_tol = pw.world.model.nodes() as f64 * tol;
+            let torque_tol = force_tol * pw.world.model.dlo.length;
+            let node_tol = 1e-3 * pw.world.model.dlo.radius;
+            for m1 in motions(&source, &pw, &guard) {
+                let (_, s1) = run(&mut pw, &s0, &m1, &guard);
+                if !s1.has_predictor() {
+                    continue;
+                }
+                pw.world.state = s1.clone();
+                for m2 in motions(&source, &pw, &guard) {
+                    let (warm, s_warm) = run(&mut pw, &s1, &m2, &guard);
+                    let mut rested = s1.clone();
+                    rested.forget_predictor();
+                    let (cold, s_cold) = run(&mut pw, &rested, &m2, &guard);
+                    let what = format!("task {task}, particle {k}, {m1:?} then {m2:?}");
+                    assert_eq!(warm.status, cold.status, "{what}");
+                    assert_eq!(warm.sim_status, cold.sim_status, "{what}");
+                    assert_eq!(warm.situation, cold.situation, "{what}");
+                    assert_eq!(warm.passed, cold.passed, "{what}");
+                    assert_eq!(warm.wrench_trace.len(), cold.wrench_trace.len(), "{what}");
+                    assert!((warm.distance - cold.distance).abs() < 1e-9, "{what}");
+                    for (a, b) in warm.wrench_trace.iter().zip(&cold.wrench_trace) {
+                        assert!((a.wrench.force - b.wrench.force).norm() <= force_tol, "{what}: {a:?} {b:?}");
+                        assert!(
+                            (a.wrench.torque - b.wrench.torque).norm() <= torque_tol,
+                            "{what}: {a:?} {b:?}"
+                        );
+                    }
+                    let dn = s_warm
+                        .nodes
+                        .iter()
+                        .zip(&s_cold.nodes)
+                        .map(|(a, b)| (a - b).norm())
+                        .fold(0.0, f64::max);
+                    assert!(dn <= node_tol, "{what}: nodes differ by {dn} m");
+                    predicted += usize::from(warm != cold);
+                }
+            }
+        }
+    }
+    // Some moves must have used the predictor, or nothing was tested.
+    assert!(predicted > 0, "no move went on along its predictor");
+}

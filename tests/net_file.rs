@@ -76,6 +76,7 @@ fn net(scene: &Scene) -> Net {
             risks: Risks { force_limit: 1, ..Risks::default() },
             successes: 2,
             success_interval: [0.21, 0.94],
+            recognition: None,
         }],
     }
 }

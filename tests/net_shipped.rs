@@ -27,14 +27,16 @@ fn shipped() -> Vec<PathBuf> {
 
 fn load_shipped(scene: &str, task: &str) -> (SceneSource, Net) {
     let source = SceneSource::load(&root().join(format!("scenes/{scene}/scene.toml"))).expect("scene");
-    let net = load(&root().join(format!("nets/{scene}-{task}.net.json")), Some(source.nominal())).expect("net");
+    let net =
+        load(&root().join(format!("nets/{scene}-{task}.net.json")), Some(source.nominal())).expect("net");
     (source, net)
 }
 
 #[test]
 fn every_shipped_net_matches_its_scene() {
     let files = shipped();
-    let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> =
+        files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
     for want in [
         "paper_block-A.net.json",
         "paper_block-B.net.json",
@@ -110,9 +112,11 @@ fn route_in_net(net: &Net, route: &[String], hole: &str) -> Option<Vec<usize>> {
     frontier.into_iter().find(|chain| {
         let at = *chain.last().unwrap();
         in_hole(at)
-            || net.links.iter().filter(|l| l.source == at).any(|l| {
-                l.outcomes.iter().any(|o| o.count > 0 && net.nodes[o.target].goal)
-            })
+            || net
+                .links
+                .iter()
+                .filter(|l| l.source == at)
+                .any(|l| l.outcomes.iter().any(|o| o.count > 0 && net.nodes[o.target].goal))
     })
 }
 

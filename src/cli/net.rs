@@ -141,11 +141,11 @@ fn summary(net: &Net, best: Option<&BestPath>) -> serde_json::Value {
         "goal_reachable": best.is_some(),
         "best_path_success": best.map(|b| b.success),
         "best_path_interval": best.map(|b| b.interval),
-        "best_path": best.map(|b| b.links.iter().zip(&b.nodes[1..]).map(|(&i, &t)| {
+        "best_path": best.map(|b| b.links.iter().zip(&b.nodes[1..]).zip(&b.counts).map(|((&i, &t), &reached)| {
             let l = &net.links[i];
             json!({"command": l.step.command, "transition": l.step.transition,
                    "motion": l.step.direction_words, "situation": net.nodes[t].situation,
-                   "reached": l.outcomes.iter().find(|o| o.target == t).map_or(0, |o| o.count), "trials": l.trials})
+                   "reached": reached, "trials": l.trials, "recognition": l.recognition})
         }).collect::<Vec<_>>()),
     })
 }
@@ -153,18 +153,7 @@ fn summary(net: &Net, best: Option<&BestPath>) -> serde_json::Value {
 fn table(net: &Net, best: Option<&BestPath>) -> String {
     use std::fmt::Write;
     let mut o = String::new();
-    let goals = net.nodes.iter().filter(|n| n.goal).count();
-    let _ = writeln!(
-        o,
-        "net of {} task {}: {} nodes ({goals} at the goal), {} links; K = {}, level {}, seed {}",
-        net.header.scene,
-        net.header.task,
-        net.nodes.len(),
-        net.links.len(),
-        net.header.build.samples,
-        net.header.build.level,
-        net.header.build.seed
-    );
+    let _ = writeln!(o, "{}", net.title());
     match best {
         None => {
             let _ = writeln!(o, "no path of the net reaches the goal");
@@ -179,7 +168,7 @@ fn table(net: &Net, best: Option<&BestPath>) -> String {
                 |o: &mut String, cmd: &str, motion: &str, situation: &str, class: &str, reached: &str| {
                     let _ = writeln!(o, "{cmd:<6} {motion:<34} {situation:<44} {class:<14} {reached}");
                 };
-            row(&mut o, "cmd", "motion", "contact situation", "transition", "reached");
+            row(&mut o, "cmd", "motion", "contact situation", "transition", "reached, recognised by");
             row(&mut o, "nop", "-", &net.nodes[net.start].situation, "-", "");
             for ((&i, &t), &reached) in b.links.iter().zip(&b.nodes[1..]).zip(&b.counts) {
                 let l = &net.links[i];
@@ -193,7 +182,13 @@ fn table(net: &Net, best: Option<&BestPath>) -> String {
                         _ => format!("{}, up to {:.0} mm", step.direction_words, step.max_distance_m * 1e3),
                     };
                     let cmd = format!("{:?}", step.command).to_lowercase();
-                    let reached = if k == 0 { format!("{reached}/{}", l.trials) } else { String::new() };
+                    let reached = match (k, &l.recognition) {
+                        (0, Some(r)) => {
+                            format!("{reached}/{}, by {:?} {:.1} sd", l.trials, r.signal, r.margin_sd)
+                        }
+                        (0, None) => format!("{reached}/{}", l.trials),
+                        _ => String::new(),
+                    };
                     row(&mut o, &cmd, &motion, &net.nodes[t].situation, &class, &reached);
                 }
             }

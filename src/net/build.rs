@@ -23,6 +23,7 @@ use rayon::prelude::*;
 use super::candidates::{candidates, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
+use super::recognition::recognition;
 use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
 use crate::contact::{ContactSituation, StabilityParams, TransitionClass};
 use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
@@ -515,6 +516,7 @@ pub fn build_with(
                 Some(TransitionClass::between(&a, &b, &[]))
             });
             step.transition = class.or(step.transition);
+            let recognition = intended.and_then(|t| recognition(&outcomes, t));
             links.push(Link {
                 source: src,
                 step,
@@ -527,6 +529,7 @@ pub fn build_with(
                 risks,
                 successes,
                 success_interval: [lo, hi],
+                recognition,
             });
         }
     }

@@ -239,6 +239,9 @@ fn validate(net: &Net, file: &str) -> Result<(), NetError> {
     for (i, l) in net.links.iter().enumerate() {
         let at = format!("links[{i}]");
         node_ref(format!("{at}.source"), l.source)?;
+        if let Some(r) = &l.recognition {
+            finite(format!("{at}.recognition.margin_sd"), r.margin_sd)?;
+        }
         if let Some(t) = l.intended {
             node_ref(format!("{at}.intended"), t)?;
         }

@@ -26,6 +26,7 @@ pub mod candidates;
 pub mod file;
 pub mod key;
 pub mod path;
+pub mod recognition;
 
 use serde::{Deserialize, Serialize};
 
@@ -139,6 +140,10 @@ pub struct Link {
     pub successes: usize,
     /// Wilson 95 % interval of the success probability.
     pub success_interval: [f64; 2],
+    /// Which signal tells the intended outcome from the others, and by what
+    /// margin ([`recognition`]; None: nothing to tell apart).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recognition: Option<recognition::Recognition>,
 }
 
 /// How a net was built.
@@ -185,4 +190,22 @@ pub struct Net {
     pub nodes: Vec<Node>,
     /// The links.
     pub links: Vec<Link>,
+}
+
+impl Net {
+    /// One line on what the net is: scene, task, size, how it was built.
+    pub fn title(&self) -> String {
+        let h = &self.header;
+        format!(
+            "net of {} task {}: {} nodes ({} at the goal), {} links; K = {}, level {}, seed {}",
+            h.scene,
+            h.task,
+            self.nodes.len(),
+            self.nodes.iter().filter(|n| n.goal).count(),
+            self.links.len(),
+            h.build.samples,
+            h.build.level,
+            h.build.seed
+        )
+    }
 }

@@ -116,6 +116,19 @@ pub(crate) fn validate_pose(pose: &Isometry3<f64>) -> Result<(), SimError> {
 }
 
 impl RodState {
+    /// Whether the state carries a secant predictor (how the last
+    /// accepted increment moved it): a warm start for the next increment,
+    /// not physics.
+    pub fn has_predictor(&self) -> bool {
+        self.last_step.is_some()
+    }
+
+    /// Drops the secant predictor, as if the cable had come to rest by
+    /// another path (the friction memory, which is physics, stays).
+    pub fn forget_predictor(&mut self) {
+        self.last_step = None;
+    }
+
     /// The cable straight along the gripper's x axis through the grip point.
     pub fn new_straight(model: &RodModel, pose: &Isometry3<f64>) -> Result<Self, SimError> {
         check_pose(pose)?;
@@ -267,116 +280,5 @@ impl<E: Environment> World<E> {
     /// Moves the gripper to `target` (see [`step`]).
     pub fn move_to(&mut self, target: &Isometry3<f64>) -> Result<StepReport, SimError> {
         step(&self.env, &self.model, &mut self.state, &mut self.workspace, target, &self.options)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use std::path::Path;
-
-    use super::RodState;
-    use crate::contact::{classify_with, StabilityParams, Tolerances};
-    use crate::exec::{PerturbedWorld, SceneSource};
-    use crate::net::build::particle_seed;
-    use crate::net::candidates::candidates;
-    use crate::skills::{GuardSettings, MotionPrimitive, MoveOutcome};
-
-    /// The net's candidate motions from the world's current state.
-    fn motions(source: &SceneSource, pw: &PerturbedWorld, guard: &GuardSettings) -> Vec<MotionPrimitive> {
-        let w = &pw.world;
-        let params = guard.stability.expect("nominal stability");
-        let s = classify_with(&w.env, &w.model, &w.state, &Tolerances::default(), &params);
-        let end = w.model.grip.end;
-        let Some(end_state) = s.end_state(end) else { return Vec::new() };
-        let (p, _) = pw.end_point(end);
-        candidates(source.nominal(), end_state, &p, pw.world.model.grip.distance)
-            .iter()
-            .filter_map(|c| c.step.primitive())
-            .collect()
-    }
-
-    fn run(
-        pw: &mut PerturbedWorld,
-        s: &RodState,
-        m: &MotionPrimitive,
-        g: &GuardSettings,
-    ) -> (MoveOutcome, RodState) {
-        pw.world.state = s.clone();
-        let o = pw.guarded_move(m, g).expect("a valid motion");
-        (o, pw.world.state.clone())
-    }
-
-    /// The secant predictor a state carries is a warm start, not physics:
-    /// a guarded move from a state with it and from the same state without
-    /// it (as if the cable had come to rest by another path) ends in the
-    /// same discrete outcome, with wrenches and nodes equal to within the
-    /// solver's tolerance. paper_block's real motions: the net's candidates
-    /// from each first node, the transfers among them going on along the
-    /// approach that reached the node (where the predictor is used).
-    #[test]
-    fn predictor_changes_no_outcome() {
-        let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block/scene.toml");
-        let source = SceneSource::load(&scene).expect("paper_block loads");
-        let nominal = source.nominal();
-        let mut predicted = 0;
-        for task in ["A", "B"] {
-            let t = nominal.task(task).expect("task").clone();
-            let guard = GuardSettings {
-                stability: Some(StabilityParams::nominal(nominal.cable(), t.grip.distance)),
-                ..GuardSettings::default()
-            };
-            for k in 0..2 {
-                let mut pw =
-                    source.perturbed_world(t.grip, &t.start, 1.0, particle_seed(0, k)).expect("world");
-                pw.settle().expect("settles");
-                let s0 = pw.world.state.clone();
-                let tol = pw.world.options.tolerance * pw.world.model.force_scale;
-                // A converged clamp force is off by at most the residuals of
-                // the free nodes it balances.
-                let force_tol = pw.world.model.nodes() as f64 * tol;
-                let torque_tol = force_tol * pw.world.model.dlo.length;
-                let node_tol = 1e-3 * pw.world.model.dlo.radius;
-                for m1 in motions(&source, &pw, &guard) {
-                    let (_, s1) = run(&mut pw, &s0, &m1, &guard);
-                    if s1.last_step.is_none() {
-                        continue;
-                    }
-                    pw.world.state = s1.clone();
-                    for m2 in motions(&source, &pw, &guard) {
-                        let (warm, s_warm) = run(&mut pw, &s1, &m2, &guard);
-                        let mut rested = s1.clone();
-                        rested.last_step = None;
-                        let (cold, s_cold) = run(&mut pw, &rested, &m2, &guard);
-                        let what = format!("task {task}, particle {k}, {m1:?} then {m2:?}");
-                        assert_eq!(warm.status, cold.status, "{what}");
-                        assert_eq!(warm.sim_status, cold.sim_status, "{what}");
-                        assert_eq!(warm.situation, cold.situation, "{what}");
-                        assert_eq!(warm.passed, cold.passed, "{what}");
-                        assert_eq!(warm.wrench_trace.len(), cold.wrench_trace.len(), "{what}");
-                        assert!((warm.distance - cold.distance).abs() < 1e-9, "{what}");
-                        for (a, b) in warm.wrench_trace.iter().zip(&cold.wrench_trace) {
-                            assert!(
-                                (a.wrench.force - b.wrench.force).norm() <= force_tol,
-                                "{what}: {a:?} {b:?}"
-                            );
-                            assert!(
-                                (a.wrench.torque - b.wrench.torque).norm() <= torque_tol,
-                                "{what}: {a:?} {b:?}"
-                            );
-                        }
-                        let dn = s_warm
-                            .nodes
-                            .iter()
-                            .zip(&s_cold.nodes)
-                            .map(|(a, b)| (a - b).norm())
-                            .fold(0.0, f64::max);
-                        assert!(dn <= node_tol, "{what}: nodes differ by {dn} m");
-                        predicted += usize::from(warm != cold);
-                    }
-                }
-            }
-        }
-        // Some moves must have used the predictor, or nothing was tested.
-        assert!(predicted > 0, "no move went on along its predictor");
     }
 }

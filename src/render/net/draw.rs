@@ -82,17 +82,7 @@ fn labels(d: &Laid) -> Vec<String> {
 /// The title and the legend.
 fn legend(d: &Laid, svg: &mut String) {
     let net = d.net;
-    let goals = net.nodes.iter().filter(|n| n.goal).count();
-    let mut title = format!(
-        "net of {} task {}: {} nodes ({goals} at the goal), {} links; K = {}, level {}, seed {}",
-        net.header.scene,
-        net.header.task,
-        net.nodes.len(),
-        net.links.len(),
-        net.header.build.samples,
-        net.header.build.level,
-        net.header.build.seed
-    );
+    let mut title = net.title();
     match d.best {
         Some(b) => {
             let _ = write!(title, "; most reliable path: success {:.2}, {} links", b.success, b.links.len());
