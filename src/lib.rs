@@ -17,6 +17,7 @@ pub mod contact;
 pub mod dlo;
 pub mod exec;
 pub mod io;
+pub mod navigate;
 pub mod net;
 pub mod pbd;
 pub mod render;

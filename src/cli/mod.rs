@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 pub mod exec;
 pub mod net;
 pub mod rod;
+pub mod run;
 pub mod scene;
 pub mod sweep;
 pub mod teach;
@@ -33,6 +34,8 @@ pub enum Command {
     Teach(teach::TeachArgs),
     /// The net of reachable contact situations: build, show, program.
     Net(net::NetArgs),
+    /// One closed-loop trial on a net: belief, policy, recovery.
+    Run(run::RunArgs),
     /// Success rates over seeded trials per strategy and uncertainty level;
     /// `sweep merge` joins a sweep's shards.
     Sweep(sweep::SweepArgs),
@@ -128,6 +131,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Exec(args) => exec::run(args),
         Command::Teach(args) => teach::run(args),
         Command::Net(args) => net::run(args),
+        Command::Run(args) => run::run(args),
         Command::Sweep(args) => sweep::run(args),
     }
 }

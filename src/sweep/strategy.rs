@@ -123,7 +123,7 @@ pub type ClosedLoopFn = fn(&SceneSource, &Net, f64, u64) -> Result<TrialResult, 
 
 /// The closed loop, once it exists: set this to `Some(the function)` (one
 /// line) and `--strategies net` runs it.
-pub const CLOSED_LOOP: Option<ClosedLoopFn> = None;
+pub const CLOSED_LOOP: Option<ClosedLoopFn> = Some(crate::navigate::closed_loop);
 
 /// The error of `--strategies net` while [`CLOSED_LOOP`] is None.
 pub fn not_available() -> super::SweepError {

@@ -1,0 +1,178 @@
+//! `dlonet run SCENE NET [--seed S] [--level X] [--observer off|situation]
+//! [--trace FILE] [--json]`: one closed-loop trial on a net
+//! ([`crate::navigate`]) in the scene perturbed at level X.
+//!
+//! The net is checked against the scene (a net of another scene or cable
+//! is stale: exit 2); a level below 0 or beyond the scene's model is bad
+//! input (exit 2). The exit status is 0 when the trial ran, whether or not
+//! the goal was reached (`success` says which). `--trace` writes one JSON
+//! line per step (cable nodes, gripper pose, wrench, belief, chosen link,
+//! true node), atomically.
+
+use std::path::PathBuf;
+
+use super::CliError;
+use crate::exec::{ExecError, SceneSource};
+use crate::navigate::{run_trial, Navigator, RunOptions, RunReport};
+
+/// Whether the situation observer is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Observer {
+    /// Sensors only: pose, wrench, stop status and distance.
+    Off,
+    /// Also a situation observer, wrong 10 % of the time.
+    Situation,
+}
+
+/// Arguments of `dlonet run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The scene file (TOML), or a folder holding its scene.toml.
+    pub scene: PathBuf,
+    /// The net file (as `dlonet net build` writes it).
+    pub net: PathBuf,
+    /// Seed of the world's perturbation and of the sensors' noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Uncertainty level X.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub level: f64,
+    /// The situation observer.
+    #[arg(long, value_enum, default_value_t = Observer::Off)]
+    pub observer: Observer,
+    /// Write one JSON line per step here.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Links run at most.
+    #[arg(long, default_value_t = RunOptions::default().max_steps)]
+    pub max_steps: usize,
+    /// Recoveries at most.
+    #[arg(long, default_value_t = RunOptions::default().max_recoveries)]
+    pub max_recoveries: usize,
+    /// Print JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The report as a table for people.
+pub fn report_text(r: &RunReport) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "run {} task {}: level {}, seed {}, observer {}",
+        r.scene,
+        r.task,
+        r.level,
+        r.seed,
+        if r.observer { "situation" } else { "off" }
+    );
+    for s in &r.steps {
+        let belief: Vec<String> =
+            s.belief.iter().map(|b| format!("n{} {} {:.3}", b.node, b.situation, b.probability)).collect();
+        let link = s.link.map_or("-".to_string(), |l| format!("l{l}"));
+        let _ = writeln!(o, "\n  {:>2} {:<8} {link:<6} {}", s.index, s.kind, s.motion);
+        let w = s.wrench;
+        let f = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let _ = writeln!(
+            o,
+            "     observed: {} after {:.4} m, |F| {:.3} N (F {:.3} {:.3} {:.3}){}",
+            s.status,
+            s.distance_m,
+            f,
+            w[0],
+            w[1],
+            w[2],
+            s.observed_situation.as_ref().map_or(String::new(), |x| format!(", observer says {x}"))
+        );
+        let truth = s.true_node.map_or("outside the net".to_string(), |n| format!("n{n}"));
+        let _ = writeln!(o, "     true: {} ({truth})", s.true_situation);
+        let _ = writeln!(
+            o,
+            "     belief: {}; outside {:.3}; entropy {:.2} bits",
+            belief.join(", "),
+            s.outside,
+            s.entropy_bits
+        );
+    }
+    let _ = writeln!(o, "\n  final situation: {}", r.final_situation);
+    let _ = writeln!(
+        o,
+        "  motion {:.4} m, robot time {:.1} s, wall {:.2} s, recoveries {}",
+        r.motion_length_m, r.robot_time_s, r.wall_seconds, r.recoveries
+    );
+    match &r.failure {
+        None => {
+            let _ = writeln!(o, "  success: the goal of task {} holds", r.task);
+        }
+        Some(f) => {
+            let _ = writeln!(o, "  failure: {f}");
+        }
+    }
+    o
+}
+
+/// Writes an output file asked for on the command line: a path that
+/// cannot be written to is bad input.
+fn write_output(path: &std::path::Path, text: &str) -> Result<(), CliError> {
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|source| {
+        use std::io::ErrorKind as K;
+        let path = path.display().to_string();
+        match source.kind() {
+            K::NotFound
+            | K::NotADirectory
+            | K::IsADirectory
+            | K::PermissionDenied
+            | K::InvalidInput
+            | K::ReadOnlyFilesystem => CliError::Output { path, source },
+            _ => CliError::Write { path, source },
+        }
+    })
+}
+
+/// Runs `dlonet run`.
+pub fn run(args: RunArgs) -> Result<(), CliError> {
+    let bad_level =
+        |expected: String| ExecError::Argument { name: "--level", value: args.level.to_string(), expected };
+    if !(args.level.is_finite() && args.level >= 0.0) {
+        return Err(bad_level("a finite uncertainty level >= 0".into()).into());
+    }
+    let source = SceneSource::load(&args.scene).map_err(ExecError::from)?;
+    let (max, why) = source.max_level();
+    if args.level > max {
+        return Err(bad_level(format!(
+            "at most {max:.3} for scene {} (beyond, {why})",
+            source.nominal().name()
+        ))
+        .into());
+    }
+    let net = crate::net::load(&args.net, Some(source.nominal())).map_err(|e| CliError::Net(e.to_string()))?;
+    if source.nominal().task(&net.header.task).is_none() {
+        return Err(CliError::Net(format!(
+            "{}: header.task: the scene has no task {:?}",
+            args.net.display(),
+            net.header.task
+        )));
+    }
+    let opts = RunOptions {
+        observer: args.observer == Observer::Situation,
+        max_steps: args.max_steps,
+        max_recoveries: args.max_recoveries,
+        ..RunOptions::default()
+    };
+    let nav = Navigator::new(&net, opts.horizon);
+    let mut lines = Vec::new();
+    let report = run_trial(&source, &nav, args.level, args.seed, &opts, args.trace.as_ref().map(|_| &mut lines))
+        .map_err(|e| CliError::Solver { what: e.to_string() })?;
+    if let Some(path) = &args.trace {
+        let mut text = lines.join("\n");
+        text.push('\n');
+        write_output(path, &text)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+    } else {
+        print!("{}", report_text(&report));
+    }
+    Ok(())
+}

@@ -1,0 +1,371 @@
+//! Localisation: a belief over the net's nodes plus an explicit "outside
+//! the net" mass (DESIGN §10.2), predicted by the chosen link's outcome
+//! model and corrected by the likelihood of what the sensors saw.
+//!
+//! **Predict** with link `l` (source `s`): the mass on `s` moves along
+//! `l`'s outcomes with add-one (Dirichlet) smoothing, with one more
+//! category for "left the net":
+//!
+//! `p(o) = (count_o + 1) / (trials + |O| + 1)`,
+//! `p(outside) = (lost + 1) / (trials + |O| + 1)`, `lost = trials - Σ count_o`
+//!
+//! (the particles the link lost to its risks), so that an outcome seen
+//! once is never certain and an unseen way out of the net keeps a mass.
+//! Mass on another node `n` moves along `n`'s *twin* of `l`, a link from
+//! `n` with the very same motion (same program step, press and aim), when
+//! the net has one: the same motion from another node of the belief.
+//! Without a twin the motion's effect from `n` is unknown and its mass goes
+//! outside. Mass already outside stays outside.
+//!
+//! **Correct**: every predicted hypothesis (a node reached by a link's
+//! outcome, with that outcome's signature) is weighed by the likelihood of
+//! the observation:
+//! - wrench: Gaussian with the outcome's mean and covariance plus the
+//!   sensor noise's (diagonal, [`SensorModel::force_sd`],
+//!   [`SensorModel::torque_sd`]); each diagonal entry is floored at
+//!   `(floor_factor x sensor sd)^2`, so that an outcome seen by one or two
+//!   particles (a zero or degenerate covariance) does not claim more
+//!   precision than its particles can give;
+//! - distance: Gaussian with the outcome's mean and `sqrt(sd^2 + r^2)`,
+//!   `r` = 1 mm, the resolution of a guarded move's increments;
+//! - the situation observer, when on: `1 - e` when it reports the
+//!   hypothesis's situation, `e / (M - 1)` otherwise (`M` the net's
+//!   distinct situations, `e` its error rate, 0.1);
+//! - outside the net: uniform densities over what the sensors can read
+//!   (each force axis in ±force limit, each torque axis in ±force limit x
+//!   [`TORQUE_ARM`], the distance in [0, the motion's maximal distance])
+//!   and `1 / M` for the observer.
+//!
+//! The move's stop status is reported but not weighed: the net records no
+//! status per outcome. Everything is computed in logarithms and normalised
+//! by log-sum-exp, so that a surprising reading cannot underflow the
+//! belief to zero.
+
+use std::collections::HashMap;
+
+use nalgebra::{Matrix6, Vector6};
+
+use crate::net::{Link, Net, Outcome};
+
+/// Lever over which the outside-the-net torque range is spread from the
+/// force limit, m.
+pub const TORQUE_ARM: f64 = 0.05;
+
+/// Resolution of a guarded move's distance: its increment, m.
+pub const DISTANCE_RESOLUTION: f64 = 1e-3;
+
+/// What the robot's sensors are like.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorModel {
+    /// Force noise sd, N (DESIGN §10: 0.05).
+    pub force_sd: f64,
+    /// Torque noise sd, N m (0.002).
+    pub torque_sd: f64,
+    /// Floor of each wrench variance, as a multiple of the sensor sd.
+    pub floor_factor: f64,
+    /// The situation observer's error rate (used when it is on).
+    pub observer_error: f64,
+    /// The force guard's limit, N (the outside range).
+    pub force_limit: f64,
+}
+
+impl Default for SensorModel {
+    fn default() -> Self {
+        SensorModel { force_sd: 0.05, torque_sd: 0.002, floor_factor: 2.0, observer_error: 0.1, force_limit: 5.0 }
+    }
+}
+
+/// What the robot saw at the end of one link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observation {
+    /// The noisy gripper wrench `[fx, fy, fz, tx, ty, tz]`, N and N m.
+    pub wrench: [f64; 6],
+    /// Distance the guarded move travelled, m.
+    pub distance: f64,
+    /// The situation observer's report, when it is on.
+    pub situation: Option<String>,
+}
+
+/// The belief: a probability per node and one for "outside the net".
+#[derive(Clone, Debug, PartialEq)]
+pub struct Belief {
+    /// Probability of each node (index into the net's nodes).
+    pub nodes: Vec<f64>,
+    /// Probability that the world is in no node of the net.
+    pub outside: f64,
+}
+
+/// One predicted hypothesis: the node, its prior mass, and the outcome
+/// signature it would be seen with (None: outside the net).
+type Hypothesis<'a> = (Option<usize>, f64, Option<&'a Outcome>);
+
+/// What a belief needs of the net beyond the net itself: twins of each
+/// link and the observer's situation count, computed once per net.
+#[derive(Clone, Debug)]
+pub struct NetIndex {
+    /// For each link, its motion group.
+    group_of: Vec<usize>,
+    /// Each group's links by source node.
+    groups: Vec<HashMap<usize, usize>>,
+    /// Distinct situations of the net (M).
+    pub situations: usize,
+}
+
+impl NetIndex {
+    /// Indexes `net`.
+    pub fn new(net: &Net) -> Self {
+        let mut by_motion: HashMap<String, usize> = HashMap::new();
+        let mut groups: Vec<HashMap<usize, usize>> = Vec::new();
+        let mut group_of = Vec::with_capacity(net.links.len());
+        for (i, l) in net.links.iter().enumerate() {
+            let sig = motion_signature(l);
+            let g = *by_motion.entry(sig).or_insert_with(|| {
+                groups.push(HashMap::new());
+                groups.len() - 1
+            });
+            groups[g].entry(l.source).or_insert(i);
+            group_of.push(g);
+        }
+        let mut sits: Vec<&str> = net.nodes.iter().map(|n| n.situation.as_str()).collect();
+        sits.sort_unstable();
+        sits.dedup();
+        NetIndex { group_of, groups, situations: sits.len().max(1) }
+    }
+
+    /// The link from `node` with the same motion as `link` (None: none).
+    pub fn twin(&self, link: usize, node: usize) -> Option<usize> {
+        self.groups[*self.group_of.get(link)?].get(&node).copied()
+    }
+}
+
+/// The motion of a link, with its situation (the intended target's) left
+/// out: two links are twins when they move alike.
+fn motion_signature(l: &Link) -> String {
+    let mut step = l.step.clone();
+    step.situation.clear();
+    step.transition = None;
+    serde_json::to_string(&(step, &l.press, &l.aim)).unwrap_or_default()
+}
+
+/// The smoothed probabilities of a link's outcomes (in its order) and of
+/// leaving the net (see the module docs).
+pub fn outcome_probabilities(link: &Link) -> (Vec<f64>, f64) {
+    let seen: usize = link.outcomes.iter().map(|o| o.count).sum();
+    let lost = link.trials.saturating_sub(seen);
+    let total = (link.trials.max(seen) + link.outcomes.len() + 1) as f64;
+    let p = link.outcomes.iter().map(|o| (o.count as f64 + 1.0) / total).collect();
+    (p, (lost as f64 + 1.0) / total)
+}
+
+/// The log-density of the observed wrench and distance under `o`.
+pub fn log_likelihood_outcome(o: &Outcome, obs: &Observation, sensors: &SensorModel) -> f64 {
+    let mut cov = Matrix6::<f64>::zeros();
+    if o.wrench_covariance.len() == 36 {
+        for i in 0..6 {
+            for j in 0..6 {
+                let v = o.wrench_covariance[6 * i + j];
+                cov[(i, j)] = if v.is_finite() { v } else { 0.0 };
+            }
+        }
+    }
+    for i in 0..6 {
+        let sd = if i < 3 { sensors.force_sd } else { sensors.torque_sd };
+        cov[(i, i)] += sd * sd;
+        cov[(i, i)] = cov[(i, i)].max((sensors.floor_factor * sd).powi(2));
+    }
+    let r = Vector6::from_fn(|i, _| obs.wrench[i] - o.wrench_mean[i]);
+    let wrench = match cov.cholesky() {
+        Some(ch) => {
+            let z = ch.l().solve_lower_triangular(&r).unwrap_or(r);
+            let log_det: f64 = (0..6).map(|i| ch.l()[(i, i)].ln()).sum::<f64>() * 2.0;
+            -0.5 * (z.norm_squared() + log_det + 6.0 * std::f64::consts::TAU.ln())
+        }
+        // Not positive definite (a covariance that is not one): its diagonal.
+        None => (0..6)
+            .map(|i| {
+                let v = cov[(i, i)];
+                -0.5 * (r[i] * r[i] / v + (std::f64::consts::TAU * v).ln())
+            })
+            .sum(),
+    };
+    let sd = (o.distance_sd.powi(2) + DISTANCE_RESOLUTION.powi(2)).sqrt();
+    let d = (obs.distance - o.distance_mean) / sd;
+    wrench - 0.5 * (d * d + (std::f64::consts::TAU * sd * sd).ln())
+}
+
+/// The log-density of the observed wrench and distance outside the net
+/// (uniform, see the module docs), for a motion of at most `max_distance`.
+pub fn log_likelihood_outside(sensors: &SensorModel, max_distance: f64) -> f64 {
+    let f = 2.0 * sensors.force_limit;
+    let t = 2.0 * sensors.force_limit * TORQUE_ARM;
+    -(3.0 * f.ln() + 3.0 * t.ln() + max_distance.max(DISTANCE_RESOLUTION).ln())
+}
+
+fn observer_log(report: Option<&str>, situation: Option<&str>, m: usize, e: f64) -> f64 {
+    let Some(report) = report else { return 0.0 };
+    match situation {
+        None => -(m as f64).ln(),
+        Some(s) if s == report => (1.0 - e).ln(),
+        Some(_) if m > 1 => (e / (m - 1) as f64).ln(),
+        Some(_) => f64::NEG_INFINITY,
+    }
+}
+
+impl Belief {
+    /// Certainty at node `node` of a net of `n` nodes.
+    pub fn at(n: usize, node: usize) -> Self {
+        let mut nodes = vec![0.0; n];
+        if let Some(p) = nodes.get_mut(node) {
+            *p = 1.0;
+        }
+        Belief { nodes, outside: 0.0 }
+    }
+
+    /// The predicted hypotheses of taking `link` (see the module docs).
+    fn predict<'a>(&self, net: &'a Net, index: &NetIndex, link: usize) -> Vec<Hypothesis<'a>> {
+        let mut hyp: Vec<Hypothesis<'a>> = Vec::new();
+        let mut outside = self.outside;
+        for (n, &b) in self.nodes.iter().enumerate() {
+            if b <= 0.0 {
+                continue;
+            }
+            let l = if net.links.get(link).is_some_and(|l| l.source == n) {
+                Some(link)
+            } else {
+                index.twin(link, n)
+            };
+            let Some(l) = l else {
+                outside += b;
+                continue;
+            };
+            let l = &net.links[l];
+            let (p, lost) = outcome_probabilities(l);
+            for (o, p) in l.outcomes.iter().zip(p) {
+                hyp.push((Some(o.target), b * p, Some(o)));
+            }
+            outside += b * lost;
+        }
+        hyp.push((None, outside, None));
+        hyp
+    }
+
+    /// The belief after taking `link` and seeing `obs` (see the module
+    /// docs): predict, then correct. A belief whose every hypothesis has
+    /// zero likelihood becomes certain that the world is outside the net.
+    pub fn update(&self, net: &Net, index: &NetIndex, link: usize, obs: &Observation, sensors: &SensorModel) -> Belief {
+        let hyp = self.predict(net, index, link);
+        let max_distance = net.links.get(link).map_or(0.2, |l| l.step.max_distance_m);
+        let m = index.situations;
+        let report = obs.situation.as_deref();
+        let logs: Vec<f64> = hyp
+            .iter()
+            .map(|&(node, prior, o)| {
+                if prior <= 0.0 {
+                    return f64::NEG_INFINITY;
+                }
+                let sig = match o {
+                    Some(o) => log_likelihood_outcome(o, obs, sensors),
+                    None => log_likelihood_outside(sensors, max_distance),
+                };
+                let sit = node.map(|n| net.nodes[n].situation.as_str());
+                prior.ln() + sig + observer_log(report, sit, m, sensors.observer_error)
+            })
+            .collect();
+        let top = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut out = Belief { nodes: vec![0.0; net.nodes.len()], outside: 0.0 };
+        if !top.is_finite() {
+            out.outside = 1.0;
+            return out;
+        }
+        let mut total = 0.0;
+        for (&(node, _, _), &lg) in hyp.iter().zip(&logs) {
+            let w = (lg - top).exp();
+            total += w;
+            match node {
+                Some(n) => out.nodes[n] += w,
+                None => out.outside += w,
+            }
+        }
+        out.nodes.iter_mut().for_each(|p| *p /= total);
+        out.outside /= total;
+        out
+    }
+
+    /// The `k` most likely nodes with their probabilities, most likely
+    /// first (ties: the lower index).
+    pub fn top(&self, k: usize) -> Vec<(usize, f64)> {
+        let mut v: Vec<(usize, f64)> = self.nodes.iter().copied().enumerate().filter(|(_, p)| *p > 0.0).collect();
+        let by = |a: &(usize, f64), b: &(usize, f64)| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0));
+        if v.len() > k {
+            v.select_nth_unstable_by(k, by);
+            v.truncate(k);
+        }
+        v.sort_by(by);
+        v
+    }
+
+    /// Shannon entropy of the belief (outside counted as one more
+    /// state), bits.
+    pub fn entropy(&self) -> f64 {
+        self.nodes
+            .iter()
+            .chain(std::iter::once(&self.outside))
+            .filter(|p| **p > 0.0)
+            .map(|p| -p * p.log2())
+            .sum()
+    }
+
+    /// The probability that a goal node is reached.
+    pub fn goal_mass(&self, net: &Net) -> f64 {
+        self.nodes.iter().zip(&net.nodes).filter(|(_, n)| n.goal).map(|(p, _)| p).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(target: usize, count: usize, fz: f64, d: f64) -> Outcome {
+        Outcome {
+            target,
+            count,
+            wrench_mean: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
+            wrench_covariance: vec![0.0; 36],
+            distance_mean: d,
+            distance_sd: 0.0,
+        }
+    }
+
+    #[test]
+    fn smoothing_sums_to_one_and_keeps_a_lost_mass() {
+        let mut l: Link = serde_json::from_value(serde_json::json!({
+            "source": 0, "step": crate::pbd::ProgramStep::still(crate::pbd::Command::Nop, String::new(), None),
+            "intended": null, "class": null, "trials": 10, "outcomes": [], "risks": {
+                "force_limit": 0, "gripper_collision": 0, "cable_lost": 0, "simulation_failed": 0},
+            "successes": 0, "success_interval": [0.0, 1.0]
+        }))
+        .unwrap();
+        l.outcomes = vec![outcome(1, 6, 0.0, 0.0), outcome(2, 2, 0.0, 0.0)];
+        let (p, lost) = outcome_probabilities(&l);
+        assert!((p[0] - 7.0 / 13.0).abs() < 1e-12 && (p[1] - 3.0 / 13.0).abs() < 1e-12);
+        assert!((lost - 3.0 / 13.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn likelihood_prefers_the_nearer_outcome_and_beats_outside_near_it() {
+        let s = SensorModel::default();
+        let obs = Observation { wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
+        let near = log_likelihood_outcome(&outcome(1, 1, 1.02, 0.01), &obs, &s);
+        let far = log_likelihood_outcome(&outcome(2, 1, 2.0, 0.01), &obs, &s);
+        assert!(near > far);
+        assert!(near > log_likelihood_outside(&s, 0.05));
+        assert!(far < log_likelihood_outside(&s, 0.05));
+    }
+
+    #[test]
+    fn top_and_entropy() {
+        let b = Belief { nodes: vec![0.25, 0.5, 0.0, 0.25], outside: 0.0 };
+        assert_eq!(b.top(2), vec![(1, 0.5), (0, 0.25)]);
+        assert!((b.entropy() - 1.5).abs() < 1e-12);
+    }
+}

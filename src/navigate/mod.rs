@@ -1,0 +1,40 @@
+//! The closed loop on the net (DESIGN §10, issue 13): localisation,
+//! navigation and recovery in a perturbed world that the robot sees only
+//! through its sensors.
+//!
+//! - [`belief`]: a belief over the net's nodes plus an "outside the net"
+//!   mass, predicted by the chosen link's outcome counts and corrected by
+//!   the likelihood of the observed wrench, distance and (optionally) the
+//!   situation observer's report.
+//! - [`policy`]: value iteration on the net for the probability of reaching
+//!   a goal node within H steps (computed once per net), and QMDP over
+//!   links to act on the belief.
+//! - [`run`]: one trial: the world, the sensors, the loop, the retreat that
+//!   recovers when the world has left the net, the report; and the sweep's
+//!   closed-loop entry point.
+
+pub mod belief;
+pub mod policy;
+pub mod run;
+
+pub use belief::{Belief, NetIndex, Observation, SensorModel};
+pub use policy::{default_horizon, Policy};
+pub use run::{closed_loop, closed_loop_observed, run_trial, Navigator, RunOptions, RunReport, StepRecord};
+
+/// Why a closed-loop trial cannot run (bad input or a bug; a trial that
+/// fails is a [`RunReport`] with a failure cause).
+#[derive(Debug, thiserror::Error)]
+pub enum NavigateError {
+    /// The net's task is not in the scene.
+    #[error("the scene has no task {0:?} (the net's task)")]
+    NoTask(String),
+    /// The world cannot be perturbed as asked.
+    #[error(transparent)]
+    Perturb(#[from] crate::exec::PerturbError),
+    /// The simulator refused its input.
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
+    /// A link's motion cannot be run (a bug in the net).
+    #[error(transparent)]
+    Skill(#[from] crate::skills::SkillError),
+}

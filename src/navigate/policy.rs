@@ -1,0 +1,136 @@
+//! Navigation: a policy on the net (DESIGN §10.3), acting on the belief.
+//!
+//! **Value iteration** for `V(n)`, the probability of reaching a goal node
+//! within `H` steps: `V_0(n) = 1` on goal nodes, 0 elsewhere;
+//! `V_k(n) = 1` on goal nodes, else `max_l Σ_o p(o) V_{k-1}(o)` over the
+//! links `l` leaving `n`, with `p(o) = count_o / trials` (the particles a
+//! link lost to its risks reach nothing). `H` defaults to twice the length
+//! of the net's most reliable path, or 20 without one. Ties (within
+//! [`TIE`]) go to the link of least expected motion: its outcomes'
+//! distance means plus the expected motion of the nodes they reach, under
+//! the same probabilities. The values depend on the net alone: they are
+//! computed once per net ([`Policy::new`]), and acting is a pass over the
+//! belief.
+//!
+//! **QMDP** over links: `Q(n, l) = Σ_o p(o) V_{H-1}(o)` when `l` leaves
+//! `n`, 0 otherwise, and the chosen link is `argmax_l Σ_n b(n) Q(n, l)`
+//! (= `argmax_l b(source(l)) Q(source(l), l)`, so a pass over the nodes'
+//! best links). QMDP assumes the state will be known after one step, so it
+//! ignores the value of information: it never chooses a motion for what it
+//! would reveal. Where the belief is split, the pessimism (a motion taken
+//! from the wrong node is worth nothing: its effect there is unknown, as
+//! the net never simulated it) keeps it from betting on unlikely nodes: a
+//! link scores in proportion to the mass of its own source, so the robot
+//! acts from where it most probably is, and the next observation sorts out
+//! the rest.
+
+use crate::net::path::best_path;
+use crate::net::Net;
+
+use super::belief::Belief;
+
+/// Two values closer than this are a tie.
+pub const TIE: f64 = 1e-9;
+
+/// The policy of a net: per-link Q values and per-node best links.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Policy {
+    /// The horizon H.
+    pub horizon: usize,
+    /// V_H(n).
+    pub value: Vec<f64>,
+    /// Expected motion to the goal under the policy, m.
+    pub motion: Vec<f64>,
+    /// Q(source(l), l) for each link.
+    pub q: Vec<f64>,
+    /// Expected motion of each link (its outcomes' distances plus the
+    /// expected motion of what they reach), m.
+    pub link_motion: Vec<f64>,
+    /// The best link of each node (None: no link leaves it, or it is a goal).
+    pub best: Vec<Option<usize>>,
+}
+
+/// The default horizon of a net: twice its most reliable path, or 20.
+pub fn default_horizon(net: &Net) -> usize {
+    best_path(net).map_or(20, |p| (2 * p.links.len()).max(1))
+}
+
+/// Whether (q, motion) beats (bq, bmotion).
+fn better(q: f64, motion: f64, bq: f64, bmotion: f64) -> bool {
+    q > bq + TIE || ((q - bq).abs() <= TIE && motion < bmotion)
+}
+
+impl Policy {
+    /// Value iteration on `net` over `horizon` steps (see the module docs).
+    pub fn new(net: &Net, horizon: usize) -> Self {
+        let n = net.nodes.len();
+        let goal: Vec<bool> = net.nodes.iter().map(|x| x.goal).collect();
+        let mut value: Vec<f64> = goal.iter().map(|&g| if g { 1.0 } else { 0.0 }).collect();
+        let mut motion = vec![0.0; n];
+        let mut by_source: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (i, l) in net.links.iter().enumerate() {
+            if l.source < n {
+                by_source[l.source].push(i);
+            }
+        }
+        let backup = |value: &[f64], motion: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            let mut q = vec![0.0; net.links.len()];
+            let mut m = vec![0.0; net.links.len()];
+            for (i, l) in net.links.iter().enumerate() {
+                let trials = l.trials.max(1) as f64;
+                for o in l.outcomes.iter().filter(|o| o.target < n) {
+                    let p = o.count as f64 / trials;
+                    q[i] += p * value[o.target];
+                    m[i] += p * (o.distance_mean + motion[o.target]);
+                }
+            }
+            (q, m)
+        };
+        let mut best = vec![None; n];
+        let (mut q, mut link_motion) = (vec![0.0; net.links.len()], vec![0.0; net.links.len()]);
+        for _ in 0..horizon {
+            // Q from V_{k-1}; V_k from Q.
+            (q, link_motion) = backup(&value, &motion);
+            for node in 0..n {
+                if goal[node] {
+                    continue;
+                }
+                let mut b: Option<usize> = None;
+                for &l in &by_source[node] {
+                    if b.is_none_or(|b| better(q[l], link_motion[l], q[b], link_motion[b])) {
+                        b = Some(l);
+                    }
+                }
+                best[node] = b;
+            }
+            for node in 0..n {
+                if let (false, Some(b)) = (goal[node], best[node]) {
+                    value[node] = q[b];
+                    motion[node] = link_motion[b];
+                }
+            }
+        }
+        Policy { horizon, value, motion, q, link_motion, best }
+    }
+
+    /// The link QMDP chooses on `belief` and its score `Σ_n b(n) Q(n, l)`
+    /// (None: no link has a positive score).
+    pub fn choose(&self, belief: &Belief) -> Option<(usize, f64)> {
+        let mut pick: Option<(usize, f64, f64)> = None;
+        for (node, &b) in belief.nodes.iter().enumerate() {
+            let Some(l) = self.best.get(node).copied().flatten() else { continue };
+            if b <= 0.0 {
+                continue;
+            }
+            let score = b * self.q[l];
+            if score <= 0.0 {
+                continue;
+            }
+            let m = self.link_motion[l];
+            if pick.is_none_or(|(_, s, pm)| better(score, m, s, pm)) {
+                pick = Some((l, score, m));
+            }
+        }
+        pick.map(|(l, s, _)| (l, s))
+    }
+}

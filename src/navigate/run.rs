@@ -1,0 +1,569 @@
+//! One closed-loop trial (DESIGN §10): the perturbed world of (level,
+//! seed), settled at the task's start; the robot sees only its sensors
+//! (gripper pose, the gripper wrench with Gaussian noise, each move's stop
+//! status and distance, and optionally the situation observer), keeps a
+//! [`Belief`], lets the [`Policy`] choose a link by QMDP, runs it with
+//! [`run_motion`] exactly as the net builder did, and updates the belief.
+//!
+//! - Sensor noise is drawn from a ChaCha8 generator seeded with the trial's
+//!   seed on stream [`SENSOR_STREAM`]; the observer's errors on
+//!   [`OBSERVER_STREAM`]: a trial is a function of its seed alone.
+//! - The observer reports the true situation (the guiding part of the
+//!   manipulated end, as node keys write it), and with probability 0.1 another
+//!   situation of the net, uniformly.
+//! - Recovery, when the world has left the net (the belief's outside mass
+//!   above 0.5, a motion lost to a risk such as the force limit, or no link
+//!   with a positive value): retreat straight up 30 mm, then to the task's
+//!   start pose in free space (the simulator moves in its own increments of
+//!   at most 1 mm), settle, and start again from the start node; at most
+//!   [`RunOptions::max_recoveries`] times. Online expansion of the net is
+//!   not done.
+//! - The trial ends with success when, after a link, the belief puts more
+//!   than half its mass on goal nodes, the robot opens the gripper and the
+//!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
+//!   opened, the goal does not hold), `step_budget`,
+//!   `recoveries_exhausted`, `retreat_failed`, `simulation_failed`,
+//!   `start_failed`.
+//! - The true node (for reports only) is the world's node key
+//!   ([`key_of`]) looked up among the net's nodes; None is outside the net.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Translation3, Vector3};
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use serde::Serialize;
+use serde_json::json;
+
+use super::belief::{Belief, NetIndex, Observation, SensorModel};
+use super::policy::{default_horizon, Policy};
+use super::NavigateError;
+use crate::contact::StabilityParams;
+use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
+use crate::exec::{PerturbedWorld, SceneSource, ROBOT_SPEED};
+use crate::net::key::{key_of, NodeKey};
+use crate::net::Net;
+use crate::scene::Task;
+use crate::sim::{StepReport, StepStatus};
+use crate::skills::{GuardSettings, SimCounts};
+use crate::sweep::{TrialError, TrialResult};
+
+/// The ChaCha stream of the wrench sensor's noise.
+pub const SENSOR_STREAM: u64 = 0x7365_6e73; // "sens"
+/// The ChaCha stream of the situation observer's errors.
+pub const OBSERVER_STREAM: u64 = 0x6f62_7376; // "obsv"
+/// The retreat's first move: straight up, m.
+pub const RETREAT_UP: f64 = 0.03;
+
+/// How a trial runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunOptions {
+    /// Whether the situation observer is on.
+    pub observer: bool,
+    /// Links run at most (recoveries not counted).
+    pub max_steps: usize,
+    /// Recoveries at most.
+    pub max_recoveries: usize,
+    /// The value iteration's horizon (None: [`default_horizon`]).
+    pub horizon: Option<usize>,
+    /// The sensors.
+    pub sensors: SensorModel,
+    /// Nodes reported per belief.
+    pub top: usize,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            observer: false,
+            max_steps: 30,
+            max_recoveries: 3,
+            horizon: None,
+            sensors: SensorModel::default(),
+            top: 3,
+        }
+    }
+}
+
+/// A node of a reported belief.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BeliefEntry {
+    /// The node's index.
+    pub node: usize,
+    /// Its situation.
+    pub situation: String,
+    /// Its probability.
+    pub probability: f64,
+}
+
+/// One step of a trial: a link run, or a recovery.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Position in the trial.
+    pub index: usize,
+    /// `link` or `recovery`.
+    pub kind: &'static str,
+    /// The link run (None: a recovery).
+    pub link: Option<usize>,
+    /// The motion in words (command, direction, aim), or why it recovered.
+    pub motion: String,
+    /// The link's QMDP score.
+    pub score: f64,
+    /// Why the guarded move stopped, or the risk that lost it.
+    pub status: String,
+    /// Distance the guarded move travelled, m.
+    pub distance_m: f64,
+    /// Gripper travel of the step, m.
+    pub travel_m: f64,
+    /// The noisy wrench the robot read.
+    pub wrench: [f64; 6],
+    /// The observer's report (None: off).
+    pub observed_situation: Option<String>,
+    /// The true node (None: outside the net).
+    pub true_node: Option<usize>,
+    /// The true situation (guiding part, as node keys write it).
+    pub true_situation: String,
+    /// The most likely nodes after the step.
+    pub belief: Vec<BeliefEntry>,
+    /// The belief's outside mass.
+    pub outside: f64,
+    /// The belief's entropy, bits.
+    pub entropy_bits: f64,
+}
+
+/// A trial's report: the keys of DESIGN §12 for `run`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunReport {
+    /// The scene's name.
+    pub scene: String,
+    /// The task's name.
+    pub task: String,
+    /// The uncertainty level.
+    pub level: f64,
+    /// The seed.
+    pub seed: u64,
+    /// Whether the observer was on.
+    pub observer: bool,
+    /// Whether the goal holds at the end.
+    pub success: bool,
+    /// Why not (snake_case, see the module docs).
+    pub failure: Option<String>,
+    /// The contact situation at the end, ASCII notation.
+    pub final_situation: String,
+    /// The true node at the end (None: outside the net).
+    pub final_node: Option<usize>,
+    /// The steps.
+    pub steps: Vec<StepRecord>,
+    /// Recoveries made.
+    pub recoveries: usize,
+    /// Gripper path length, m.
+    pub motion_length_m: f64,
+    /// Modelled robot time, s (path length / [`ROBOT_SPEED`]).
+    pub robot_time_s: f64,
+    /// The simulator's work.
+    #[serde(flatten)]
+    pub counts: SimCounts,
+    /// Wall time, s.
+    pub wall_seconds: f64,
+}
+
+/// What a trial needs of a net, computed once per net: the policy, the
+/// twin index, the node keys.
+pub struct Navigator<'a> {
+    /// The net.
+    pub net: &'a Net,
+    /// Its index for the belief.
+    pub index: NetIndex,
+    /// Its policy.
+    pub policy: Policy,
+    keys: HashMap<NodeKey, usize>,
+    situations: Vec<String>,
+}
+
+impl<'a> Navigator<'a> {
+    /// Prepares `net` (value iteration over `horizon` steps, None: the default).
+    pub fn new(net: &'a Net, horizon: Option<usize>) -> Self {
+        let horizon = horizon.unwrap_or_else(|| default_horizon(net));
+        let keys = net
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| ((n.situation.clone(), n.region.clone(), n.pressed, n.goal), i))
+            .collect();
+        let mut situations: Vec<String> = net.nodes.iter().map(|n| n.situation.clone()).collect();
+        situations.sort();
+        situations.dedup();
+        Navigator { net, index: NetIndex::new(net), policy: Policy::new(net, horizon), keys, situations }
+    }
+
+    fn belief_entries(&self, b: &Belief, k: usize) -> Vec<BeliefEntry> {
+        b.top(k)
+            .into_iter()
+            .map(|(node, probability)| BeliefEntry {
+                node,
+                situation: self.net.nodes[node].situation.clone(),
+                probability,
+            })
+            .collect()
+    }
+}
+
+/// A standard normal by Box-Muller.
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1 = 1.0 - rng.random::<f64>();
+    let u2 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+fn wrench_of(r: &StepReport) -> [f64; 6] {
+    let w = r.wrench;
+    [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
+}
+
+fn risk_name(r: Risk) -> &'static str {
+    match r {
+        Risk::ForceLimit => "force_limit",
+        Risk::GripperCollision => "gripper_collision",
+        Risk::CableLost => "cable_lost",
+        Risk::SimulationFailed => "simulation_failed",
+    }
+}
+
+/// The motion of link `l` in words.
+fn words(net: &Net, l: usize) -> String {
+    let link = &net.links[l];
+    let cmd = serde_json::to_value(link.step.command).ok().and_then(|v| v.as_str().map(str::to_string));
+    let mut s = format!("{} {}", cmd.unwrap_or_default(), link.step.direction_words);
+    if let Some(a) = &link.aim {
+        s.push_str(&format!(" to {a}"));
+    }
+    if link.press.is_some() {
+        s.push_str(" + press");
+    }
+    s
+}
+
+/// One trial's running state.
+struct Trial<'n, 'a> {
+    nav: &'n Navigator<'a>,
+    task: Task,
+    guard: GuardSettings,
+    opts: RunOptions,
+    pw: PerturbedWorld,
+    noise: ChaCha8Rng,
+    errors: ChaCha8Rng,
+    counts: SimCounts,
+    motion: f64,
+    steps: Vec<StepRecord>,
+    trace: Option<Vec<String>>,
+}
+
+impl Trial<'_, '_> {
+    /// The true key's situation and node now, the world feeling `wrench`.
+    fn truth(&self, wrench: &[f64; 6]) -> (String, Option<usize>) {
+        let s = observe(&self.pw, &self.guard);
+        let key = key_of(&self.pw, &self.task, &s, wrench);
+        let node = self.nav.keys.get(&key).copied();
+        (key.0, node)
+    }
+
+    fn noisy(&mut self, w: &[f64; 6]) -> [f64; 6] {
+        let s = self.opts.sensors;
+        std::array::from_fn(|i| w[i] + normal(&mut self.noise) * if i < 3 { s.force_sd } else { s.torque_sd })
+    }
+
+    fn report(&mut self, truth: &str) -> Option<String> {
+        if !self.opts.observer {
+            return None;
+        }
+        let others: Vec<&String> = self.nav.situations.iter().filter(|s| *s != truth).collect();
+        let wrong = self.errors.random::<f64>() < self.opts.sensors.observer_error;
+        let pick = self.errors.random::<f64>();
+        if wrong && !others.is_empty() {
+            let i = ((pick * others.len() as f64) as usize).min(others.len() - 1);
+            return Some(others[i].clone());
+        }
+        Some(truth.to_string())
+    }
+
+    fn record(&mut self, step: StepRecord, belief: &Belief, true_wrench: &[f64; 6]) {
+        if let Some(trace) = self.trace.as_mut() {
+            let state = &self.pw.world.state;
+            let nodes: Vec<[f64; 3]> = state.nodes.iter().map(|v| [v.x, v.y, v.z]).collect();
+            let pose = crate::pbd::PoseRecord::from_isometry(&self.pw.gripper_pose());
+            let line = json!({
+                "step": step.index,
+                "kind": step.kind,
+                "link": step.link,
+                "motion": step.motion,
+                "status": step.status,
+                "cable_nodes": nodes,
+                "gripper": pose,
+                "wrench": step.wrench,
+                "true_wrench": true_wrench,
+                "belief": step.belief,
+                "outside": belief.outside,
+                "entropy_bits": step.entropy_bits,
+                "true_node": step.true_node,
+                "true_situation": step.true_situation,
+            });
+            trace.push(line.to_string());
+        }
+        self.steps.push(step);
+    }
+
+    /// Retreat to the start (see the module docs); Err(cause) when it fails.
+    fn retreat(&mut self) -> Result<(), &'static str> {
+        let from = self.pw.gripper_pose();
+        let up = Isometry3::from_parts(
+            Translation3::from(from.translation.vector + Vector3::new(0.0, 0.0, RETREAT_UP)),
+            from.rotation,
+        );
+        let start = self.task.start;
+        for target in [up, start] {
+            let before = self.pw.gripper_pose();
+            let r = self.pw.move_gripper(&target).map_err(|_| "simulation_failed")?;
+            self.counts.add_report(&r);
+            self.motion += (target.translation.vector - before.translation.vector).norm();
+            if r.status != StepStatus::Converged {
+                return Err("retreat_failed");
+            }
+        }
+        let r = self.pw.settle().map_err(|_| "simulation_failed")?;
+        self.counts.add_report(&r);
+        if r.status != StepStatus::Converged {
+            return Err("retreat_failed");
+        }
+        Ok(())
+    }
+}
+
+/// Runs one closed-loop trial of `nav`'s net in the world of (`level`,
+/// `seed`) built from `source`; with `trace`, one JSON line per step.
+pub fn run_trial(
+    source: &SceneSource,
+    nav: &Navigator<'_>,
+    level: f64,
+    seed: u64,
+    opts: &RunOptions,
+    trace: Option<&mut Vec<String>>,
+) -> Result<RunReport, NavigateError> {
+    let clock = Instant::now();
+    let net = nav.net;
+    let scene = source.nominal();
+    let task = scene.task(&net.header.task).ok_or_else(|| NavigateError::NoTask(net.header.task.clone()))?.clone();
+    let guard = GuardSettings {
+        stability: Some(StabilityParams::nominal(scene.cable(), task.grip.distance)),
+        ..GuardSettings::default()
+    };
+    let mut sensors = opts.sensors;
+    sensors.force_limit = guard.force_limit;
+    let opts = RunOptions { sensors, ..*opts };
+    let pw = source.perturbed_world(task.grip, &task.start, level, seed)?;
+    let mut noise = ChaCha8Rng::seed_from_u64(seed);
+    noise.set_stream(SENSOR_STREAM);
+    let mut errors = ChaCha8Rng::seed_from_u64(seed);
+    errors.set_stream(OBSERVER_STREAM);
+    let mut t = Trial {
+        nav,
+        task,
+        guard,
+        opts,
+        pw,
+        noise,
+        errors,
+        counts: SimCounts::default(),
+        motion: 0.0,
+        steps: Vec::new(),
+        trace: trace.as_ref().map(|_| Vec::new()),
+    };
+    let failure = drive(&mut t)?;
+    let task_name = t.task.name.clone();
+    let success = failure.is_none() && t.pw.goal_holds(&task_name).unwrap_or(false);
+    let failure = match (success, failure) {
+        (true, _) => None,
+        (false, Some(f)) => Some(f),
+        (false, None) => Some("goal_not_reached".to_string()),
+    };
+    let situation = observe(&t.pw, &t.guard);
+    let last_wrench = t.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
+    let final_node = {
+        let key = key_of(&t.pw, &t.task, &situation, &last_wrench);
+        nav.keys.get(&key).copied()
+    };
+    if let (Some(out), Some(lines)) = (trace, t.trace.take()) {
+        *out = lines;
+    }
+    Ok(RunReport {
+        scene: scene.name().to_string(),
+        task: task_name,
+        level,
+        seed,
+        observer: opts.observer,
+        success,
+        failure,
+        final_situation: situation.to_ascii(),
+        final_node,
+        recoveries: t.steps.iter().filter(|s| s.kind == "recovery").count(),
+        steps: t.steps,
+        motion_length_m: t.motion,
+        robot_time_s: t.motion / ROBOT_SPEED,
+        counts: t.counts,
+        wall_seconds: clock.elapsed().as_secs_f64(),
+    })
+}
+
+/// The loop: Ok(None) once the robot opened believing it is at the goal,
+/// Ok(Some(cause)) when it gave up.
+fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
+    let nav = t.nav;
+    let net = nav.net;
+    let r = t.pw.settle()?;
+    t.counts.add_report(&r);
+    if r.status != StepStatus::Converged {
+        return Ok(Some("start_failed".into()));
+    }
+    let mut belief = Belief::at(net.nodes.len(), net.start);
+    let mut links_run = 0;
+    let mut recoveries = 0;
+    let mut pending: Option<String> = None;
+    loop {
+        let choice = nav.policy.choose(&belief);
+        let cause = pending.take().or_else(|| {
+            if belief.outside > 0.5 {
+                Some("outside_mass".to_string())
+            } else if choice.is_none() {
+                Some("no_positive_value".to_string())
+            } else {
+                None
+            }
+        });
+        if let Some(cause) = cause {
+            if recoveries >= t.opts.max_recoveries {
+                return Ok(Some("recoveries_exhausted".into()));
+            }
+            recoveries += 1;
+            let before = t.motion;
+            if let Err(e) = t.retreat() {
+                return Ok(Some(e.into()));
+            }
+            belief = Belief::at(net.nodes.len(), net.start);
+            let w = t.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
+            let (true_situation, true_node) = t.truth(&w);
+            let wrench = t.noisy(&w);
+            let step = StepRecord {
+                index: t.steps.len(),
+                kind: "recovery",
+                link: None,
+                motion: format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3),
+                score: 0.0,
+                status: cause,
+                distance_m: 0.0,
+                travel_m: t.motion - before,
+                wrench,
+                observed_situation: None,
+                true_node,
+                true_situation,
+                belief: nav.belief_entries(&belief, t.opts.top),
+                outside: belief.outside,
+                entropy_bits: belief.entropy(),
+            };
+            t.record(step, &belief, &w);
+            continue;
+        }
+        if links_run >= t.opts.max_steps {
+            return Ok(Some("step_budget".into()));
+        }
+        let Some((l, score)) = choice else { continue };
+        links_run += 1;
+        let link = &net.links[l];
+        let mut travel = 0.0;
+        let mut counts = SimCounts::default();
+        let result = run_motion(&mut t.pw, &link.step, link.press.as_ref(), link.aim.as_deref(), &t.guard, &mut |o, _, _| {
+            travel += o.distance;
+            counts.increments += o.counts.increments;
+            counts.newton_iterations += o.counts.newton_iterations;
+            counts.snaps += o.counts.snaps;
+        })?;
+        t.motion += travel;
+        t.counts.increments += counts.increments;
+        t.counts.newton_iterations += counts.newton_iterations;
+        t.counts.snaps += counts.snaps;
+        let (status, distance, true_wrench, lost) = match &result {
+            MotionResult::Arrived(a) => {
+                (serde_json::to_value(a.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(), a.distance, a.wrench, None)
+            }
+            MotionResult::Lost(risk) => (risk_name(*risk).to_string(), travel, [0.0; 6], Some(*risk)),
+        };
+        let (true_situation, true_node) = t.truth(&true_wrench);
+        let wrench = t.noisy(&true_wrench);
+        let observed_situation = t.report(&true_situation);
+        if let Some(risk) = lost {
+            if risk == Risk::SimulationFailed {
+                // The state the simulator left is no equilibrium to go on from.
+                return Ok(Some("simulation_failed".into()));
+            }
+            pending = Some(risk_name(risk).to_string());
+        } else {
+            let obs = Observation { wrench, distance, situation: observed_situation.clone() };
+            belief = belief.update(net, &nav.index, l, &obs, &t.opts.sensors);
+        }
+        let step = StepRecord {
+            index: t.steps.len(),
+            kind: "link",
+            link: Some(l),
+            motion: words(net, l),
+            score,
+            status,
+            distance_m: distance,
+            travel_m: travel,
+            wrench,
+            observed_situation,
+            true_node,
+            true_situation,
+            belief: nav.belief_entries(&belief, t.opts.top),
+            outside: belief.outside,
+            entropy_bits: belief.entropy(),
+        };
+        t.record(step, &belief, &true_wrench);
+        if lost.is_none() && belief.goal_mass(net) > 0.5 {
+            // Open: the trial is judged by the goal.
+            return Ok(None);
+        }
+    }
+}
+
+/// The sweep's closed-loop entry ([`crate::sweep::ClosedLoopFn`]): one
+/// trial with the observer off.
+pub fn closed_loop(source: &SceneSource, net: &Net, level: f64, seed: u64) -> Result<TrialResult, TrialError> {
+    trial_result(source, net, level, seed, &RunOptions::default())
+}
+
+/// The same with the situation observer on.
+pub fn closed_loop_observed(
+    source: &SceneSource,
+    net: &Net,
+    level: f64,
+    seed: u64,
+) -> Result<TrialResult, TrialError> {
+    trial_result(source, net, level, seed, &RunOptions { observer: true, ..RunOptions::default() })
+}
+
+fn trial_result(
+    source: &SceneSource,
+    net: &Net,
+    level: f64,
+    seed: u64,
+    opts: &RunOptions,
+) -> Result<TrialResult, TrialError> {
+    let nav = Navigator::new(net, opts.horizon);
+    let r = run_trial(source, &nav, level, seed, opts, None)?;
+    Ok(TrialResult {
+        success: r.success,
+        failure: r.failure,
+        motion_m: r.motion_length_m,
+        robot_time_s: r.robot_time_s,
+        wall_s: r.wall_seconds,
+    })
+}
