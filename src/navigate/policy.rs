@@ -4,7 +4,18 @@
 //! within `H` steps: `V_0(n) = 1` on goal nodes, 0 elsewhere;
 //! `V_k(n) = 1` on goal nodes, else `max_l Σ_o p(o) V_{k-1}(o)` over the
 //! links `l` leaving `n`, with `p(o) = count_o / trials` (the particles a
-//! link lost to its risks reach nothing). `H` defaults to twice the length
+//! link lost to its risks reach nothing) and only outcomes that continue
+//! their target's own way in count: an outcome at a goal node, a stay at the
+//! source, or one reaching a node whose `via` is this link. A node's links
+//! were simulated from the particles of its way in (`net::build`); reached
+//! another way, the cable is in another state than they were simulated
+//! from, and what they do there is unknown (the pessimism of QMDP below,
+//! applied to the net's own semantics, as `net::path::best_path` does).
+//! Such an outcome keeps [`OFF_WAY`] of its target's value rather than
+//! none: with none, the policy has no second route once a trial's first
+//! one failed (on paper_block A at level 1, 40 trials: 0.45 with 0, 0.55
+//! with 0.1 to 0.6, 0.20 with 1, i.e. trusting every outcome alike).
+//! `H` defaults to twice the length
 //! of the net's most reliable path, or 20 without one. Ties (within
 //! [`TIE`]) go to the link of least expected motion: its outcomes'
 //! distance means plus the expected motion of the nodes they reach, under
@@ -28,6 +39,10 @@ use crate::net::path::best_path;
 use crate::net::Net;
 
 use super::belief::Belief;
+
+/// The fraction of a node's value an outcome keeps when it reaches the
+/// node another way than the node's own way in (see the module docs).
+pub const OFF_WAY: f64 = 0.5;
 
 /// Two values closer than this are a tie.
 pub const TIE: f64 = 1e-9;
@@ -63,13 +78,21 @@ fn better(q: f64, motion: f64, bq: f64, bmotion: f64) -> bool {
 impl Policy {
     /// Value iteration on `net` over `horizon` steps (see the module docs).
     pub fn new(net: &Net, horizon: usize) -> Self {
+        Self::without(net, horizon, &[])
+    }
+
+    /// The same with the links marked in `banned` left out (a trial's
+    /// links that led it out of the net: its world is deterministic, the
+    /// same motion from the same state would do the same again).
+    pub fn without(net: &Net, horizon: usize, banned: &[bool]) -> Self {
+        let off_way = OFF_WAY;
         let n = net.nodes.len();
         let goal: Vec<bool> = net.nodes.iter().map(|x| x.goal).collect();
         let mut value: Vec<f64> = goal.iter().map(|&g| if g { 1.0 } else { 0.0 }).collect();
         let mut motion = vec![0.0; n];
         let mut by_source: Vec<Vec<usize>> = vec![Vec::new(); n];
         for (i, l) in net.links.iter().enumerate() {
-            if l.source < n {
+            if l.source < n && !banned.get(i).copied().unwrap_or(false) {
                 by_source[l.source].push(i);
             }
         }
@@ -80,7 +103,11 @@ impl Policy {
                 let trials = l.trials.max(1) as f64;
                 for o in l.outcomes.iter().filter(|o| o.target < n) {
                     let p = o.count as f64 / trials;
-                    q[i] += p * value[o.target];
+                    // Only along a node's own way in do its links continue
+                    // the states they were simulated from.
+                    let along = goal[o.target] || net.nodes[o.target].via == Some(i) || o.target == l.source;
+                    let w = if along { 1.0 } else { off_way };
+                    q[i] += w * p * value[o.target];
                     m[i] += p * (o.distance_mean + motion[o.target]);
                 }
             }

@@ -16,8 +16,10 @@
 //!   with a positive value): retreat straight up 30 mm, then to the task's
 //!   start pose in free space (the simulator moves in its own increments of
 //!   at most 1 mm), settle, and start again from the start node; at most
-//!   [`RunOptions::max_recoveries`] times. Online expansion of the net is
-//!   not done.
+//!   [`RunOptions::max_recoveries`] times. The link that led out is left
+//!   out of the policy for the rest of the trial (values recomputed): the
+//!   world is deterministic, and the same motion from the same start would
+//!   lead out again. Online expansion of the net is not done.
 //! - The trial ends with success when, after a link, the belief puts more
 //!   than half its mass on goal nodes, the robot opens the gripper and the
 //!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
@@ -428,8 +430,15 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
     let mut links_run = 0;
     let mut recoveries = 0;
     let mut pending: Option<String> = None;
+    // Links that led out of the net, and the policy without them.
+    let mut banned = vec![false; net.links.len()];
+    // The links run since the last (re)start, each with the node the
+    // belief put most mass on after it.
+    let mut chain: Vec<(usize, Option<usize>)> = Vec::new();
+    let mut replanned: Option<Policy> = None;
     loop {
-        let choice = nav.policy.choose(&belief);
+        let policy = replanned.as_ref().unwrap_or(&nav.policy);
+        let choice = policy.choose(&belief);
         let cause = pending.take().or_else(|| {
             if belief.outside > 0.5 {
                 Some("outside_mass".to_string())
@@ -439,11 +448,28 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 None
             }
         });
+        if cause.is_some() && chain.is_empty() {
+            // Already at the start, and still nowhere to go.
+            return Ok(Some("no_route".into()));
+        }
         if let Some(cause) = cause {
             if recoveries >= t.opts.max_recoveries {
                 return Ok(Some("recoveries_exhausted".into()));
             }
             recoveries += 1;
+            // Blame the first link that left its target's own way in
+            // (after it the cable was in a state the net never simulated
+            // from), else the last one.
+            let blame = chain
+                .iter()
+                .find(|(l, n)| n.is_some_and(|n| !net.nodes[n].goal && net.nodes[n].via != Some(*l)))
+                .or(chain.last())
+                .map(|(l, _)| *l);
+            chain.clear();
+            if let Some(l) = blame {
+                banned[l] = true;
+                replanned = Some(Policy::without(net, nav.policy.horizon, &banned));
+            }
             let before = t.motion;
             if let Err(e) = t.retreat() {
                 return Ok(Some(e.into()));
@@ -526,6 +552,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             outside: belief.outside,
             entropy_bits: belief.entropy(),
         };
+        chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
         t.record(step, &belief, &true_wrench);
         if lost.is_none() && belief.goal_mass(net) > 0.5 {
             // Open: the trial is judged by the goal.
