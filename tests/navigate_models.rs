@@ -1,0 +1,219 @@
+//! The closed loop's models against hand-derived references (issue 13):
+//! the Bayes update of a belief on a hand-made 3-node net against
+//! posteriors computed here from one-dimensional normal densities (not the
+//! library's Cholesky path), value iteration on a hand-made MDP against
+//! values derived by hand, and the QMDP choice on hand-made beliefs.
+
+use dlonet::navigate::{Belief, NetIndex, Observation, Policy, SensorModel};
+use dlonet::net::{BuildParams, Link, Net, NetHeader, Node, Outcome, Region, Risks};
+use dlonet::pbd::{Command, ProgramStep};
+
+fn node(situation: &str, goal: bool, via: Option<usize>) -> Node {
+    Node {
+        situation: situation.into(),
+        region: Region::Open,
+        pressed: false,
+        goal,
+        depth: 0,
+        via,
+        particles: Vec::new(),
+    }
+}
+
+fn outcome(target: usize, count: usize, fz: f64, d: f64) -> Outcome {
+    Outcome {
+        target,
+        count,
+        wrench_mean: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
+        wrench_covariance: vec![0.0; 36],
+        distance_mean: d,
+        distance_sd: 0.0,
+    }
+}
+
+/// A move along `dir` (words) from `source` applied to `trials` particles.
+fn link(source: usize, dir: &str, trials: usize, outcomes: Vec<Outcome>) -> Link {
+    let mut step = ProgramStep::still(Command::Move, String::new(), None);
+    step.direction = [0.0, 0.0, -1.0];
+    step.direction_words = dir.into();
+    step.max_distance_m = 0.05;
+    Link {
+        source,
+        step,
+        press: None,
+        aim: None,
+        intended: None,
+        class: None,
+        trials,
+        outcomes,
+        risks: Risks::default(),
+        successes: 0,
+        success_interval: [0.0, 1.0],
+    }
+}
+
+fn net(nodes: Vec<Node>, links: Vec<Link>) -> Net {
+    Net {
+        header: NetHeader {
+            format: dlonet::net::NET_FORMAT.into(),
+            scene: "hand".into(),
+            task: "T".into(),
+            scene_hash: String::new(),
+            cable_hash: String::new(),
+            build: BuildParams { samples: 10, level: 1.0, seed: 0, max_nodes: 1, max_depth: 1 },
+        },
+        start: 0,
+        nodes,
+        links,
+    }
+}
+
+fn normal_pdf(x: f64, mean: f64, sd: f64) -> f64 {
+    (-(x - mean).powi(2) / (2.0 * sd * sd)).exp() / (sd * (2.0 * std::f64::consts::PI).sqrt())
+}
+
+/// Start node 0, link 0 from it: 6 of 10 particles to node 1 (1 N up,
+/// 10 mm), 2 to node 2 (2 N, 20 mm), 2 lost.
+fn three_nodes() -> Net {
+    net(
+        vec![node("A", false, None), node("B", false, Some(0)), node("C", true, Some(0))],
+        vec![link(0, "negative Z", 10, vec![outcome(1, 6, 1.0, 0.010), outcome(2, 2, 2.0, 0.020)])],
+    )
+}
+
+/// The posterior by hand: priors (6+1)/13, (2+1)/13, lost (2+1)/13; zero
+/// outcome covariances, so each wrench variance is the floor (2 sd)^2;
+/// distance sd 1 mm; outside uniform over ±5 N, ±0.25 N m, [0, 50 mm].
+fn hand_posterior(fz: f64, d: f64, report: Option<&str>) -> [f64; 4] {
+    let (fsd, tsd) = (0.1, 0.004);
+    let sig = |mean_fz: f64, mean_d: f64| {
+        normal_pdf(0.0, 0.0, fsd).powi(2)
+            * normal_pdf(fz, mean_fz, fsd)
+            * normal_pdf(0.0, 0.0, tsd).powi(3)
+            * normal_pdf(d, mean_d, 1e-3)
+    };
+    let outside_density = (1.0 / 10.0_f64).powi(3) * (1.0 / 0.5_f64).powi(3) / 0.05;
+    // Observer: 3 situations, 0.9 right, 0.05 each wrong, 1/3 outside.
+    let obs = |s: &str| match report {
+        None => 1.0,
+        Some(r) if r == s => 0.9,
+        Some(_) => 0.05,
+    };
+    let w1 = 7.0 / 13.0 * sig(1.0, 0.010) * obs("B");
+    let w2 = 3.0 / 13.0 * sig(2.0, 0.020) * obs("C");
+    let wo = 3.0 / 13.0 * outside_density * if report.is_some() { 1.0 / 3.0 } else { 1.0 };
+    let z = w1 + w2 + wo;
+    [0.0, w1 / z, w2 / z, wo / z]
+}
+
+fn check(b: &Belief, want: [f64; 4]) {
+    let got = [b.nodes[0], b.nodes[1], b.nodes[2], b.outside];
+    for (g, w) in got.iter().zip(want) {
+        assert!((g - w).abs() < 1e-9 * w.max(1e-300) + 1e-12, "got {got:?}, want {want:?}");
+    }
+}
+
+#[test]
+fn bayes_update_matches_hand_computed_posteriors() {
+    let net = three_nodes();
+    let index = NetIndex::new(&net);
+    let sensors = SensorModel::default();
+    let start = Belief::at(3, 0);
+    for (fz, d) in [(1.1, 0.012), (1.6, 0.015), (1.9, 0.020), (0.0, 0.049)] {
+        let obs = Observation { wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0], distance: d, situation: None };
+        let b = start.update(&net, &index, 0, &obs, &sensors);
+        check(&b, hand_posterior(fz, d, None));
+        assert!((b.nodes.iter().sum::<f64>() + b.outside - 1.0).abs() < 1e-12);
+    }
+    // The observer's report weighs in: a wrench between the outcomes, the
+    // observer says C.
+    let obs = Observation { wrench: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0], distance: 0.015, situation: Some("C".into()) };
+    let b = start.update(&net, &index, 0, &obs, &sensors);
+    check(&b, hand_posterior(1.5, 0.015, Some("C")));
+    // Far from both outcomes: outside the net.
+    let obs = Observation { wrench: [3.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
+    assert!(start.update(&net, &index, 0, &obs, &sensors).outside > 0.99);
+}
+
+#[test]
+fn mass_on_a_node_without_the_motion_goes_outside() {
+    let net = three_nodes();
+    let index = NetIndex::new(&net);
+    let b = Belief { nodes: vec![0.5, 0.5, 0.0], outside: 0.0 };
+    let obs = Observation { wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
+    let post = b.update(&net, &index, 0, &obs, &SensorModel::default());
+    // Prior: B 0.5 * 7/13, C 0.5 * 3/13, outside 0.5 + 0.5 * 3/13.
+    let h = hand_posterior(1.0, 0.01, None);
+    let (w1, wo) = (h[1] / (7.0 / 13.0), h[3] / (3.0 / 13.0));
+    let (p1, po) = (0.5 * 7.0 / 13.0 * w1, (0.5 + 0.5 * 3.0 / 13.0) * wo);
+    let w2 = h[2] / (3.0 / 13.0) * 0.5 * 3.0 / 13.0;
+    let z = p1 + po + w2;
+    assert!((post.nodes[1] - p1 / z).abs() < 1e-9 && (post.outside - po / z).abs() < 1e-9, "{post:?}");
+}
+
+/// Start 0, middle 1, goal 2, dead end 3:
+/// a: 0 -> 1 (8/10), 3 (2/10), 10 mm; b: 0 -> 2 (5/10, 5 lost), 40 mm;
+/// c: 1 -> 2 (9/10), 10 mm; d: 0 -> 1 (10/10) another way in to 1.
+fn small_mdp() -> Net {
+    net(
+        vec![node("S", false, None), node("M", false, Some(0)), node("G", true, Some(2)), node("D", false, Some(0))],
+        vec![
+            link(0, "a", 10, vec![outcome(1, 8, 0.0, 0.010), outcome(3, 2, 0.0, 0.010)]),
+            link(0, "b", 10, vec![outcome(2, 5, 0.0, 0.040)]),
+            link(1, "c", 10, vec![outcome(2, 9, 0.0, 0.010)]),
+            link(0, "d", 10, vec![outcome(1, 10, 0.0, 0.010)]),
+        ],
+    )
+}
+
+#[test]
+fn value_iteration_matches_hand_derived_values() {
+    let net = small_mdp();
+    // H = 1: only b reaches the goal in one step from S.
+    let p = Policy::new(&net, 1);
+    assert!((p.value[0] - 0.5).abs() < 1e-12 && p.best[0] == Some(1), "{p:?}");
+    assert!((p.value[1] - 0.9).abs() < 1e-12 && p.value[2] == 1.0 && p.value[3] == 0.0);
+    // H = 2: a then c, 0.8 * 0.9 = 0.72 beats b's 0.5 and d's off-way
+    // 0.5 (OFF_WAY) * 1.0 * 0.9 = 0.45.
+    let p = Policy::new(&net, 2);
+    assert!((p.value[0] - 0.72).abs() < 1e-12 && p.best[0] == Some(0), "{p:?}");
+    assert!((p.q[3] - dlonet::navigate::policy::OFF_WAY * 0.9).abs() < 1e-12);
+    assert!((p.q[1] - 0.5).abs() < 1e-12);
+    // Expected motion of a: 10 mm + 0.8 * (c's 0.9 * 10 mm).
+    assert!((p.link_motion[0] - (0.010 + 0.8 * 0.009)).abs() < 1e-12);
+    // Without a, the best from S is b.
+    let p = Policy::without(&net, 2, &[true, false, false, false]);
+    assert!((p.value[0] - 0.5).abs() < 1e-12 && p.best[0] == Some(1));
+}
+
+#[test]
+fn ties_go_to_the_shorter_motion() {
+    let net = net(
+        vec![node("S", false, None), node("G", true, Some(0))],
+        vec![
+            link(0, "long", 10, vec![outcome(1, 10, 0.0, 0.030)]),
+            link(0, "short", 10, vec![outcome(1, 10, 0.0, 0.020)]),
+        ],
+    );
+    let p = Policy::new(&net, 3);
+    assert_eq!(p.best[0], Some(1));
+    assert_eq!(p.choose(&Belief::at(2, 0)), Some((1, 1.0)));
+}
+
+#[test]
+fn qmdp_chooses_by_belief_times_q_of_the_links_own_source() {
+    let net = small_mdp();
+    let p = Policy::new(&net, 2);
+    // Q: a 0.72 from S, c 0.9 from M.
+    let b = Belief { nodes: vec![0.3, 0.7, 0.0, 0.0], outside: 0.0 };
+    let (l, s) = p.choose(&b).expect("a link");
+    assert_eq!(l, 2);
+    assert!((s - 0.7 * 0.9).abs() < 1e-12);
+    let b = Belief { nodes: vec![0.9, 0.1, 0.0, 0.0], outside: 0.0 };
+    let (l, s) = p.choose(&b).expect("a link");
+    assert_eq!(l, 0);
+    assert!((s - 0.9 * 0.72).abs() < 1e-12);
+    // All mass where no link has value: nothing to choose.
+    let b = Belief { nodes: vec![0.0, 0.0, 0.0, 1.0], outside: 0.0 };
+    assert_eq!(p.choose(&b), None);
+}
