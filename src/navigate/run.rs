@@ -478,6 +478,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             let w = t.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
             let (true_situation, true_node) = t.truth(&w);
             let wrench = t.noisy(&w);
+            let observed_situation = t.report(&true_situation);
             let step = StepRecord {
                 index: t.steps.len(),
                 kind: "recovery",
@@ -488,7 +489,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 distance_m: 0.0,
                 travel_m: t.motion - before,
                 wrench,
-                observed_situation: None,
+                observed_situation,
                 true_node,
                 true_situation,
                 belief: nav.belief_entries(&belief, t.opts.top),

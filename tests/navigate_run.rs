@@ -1,0 +1,150 @@
+//! `dlonet run` (issue 13) on paper_block task A with a small net (8
+//! particles, built once): it runs to an end with the keys of DESIGN §12,
+//! the same seed gives the same --json (wall time aside) on one and two
+//! threads, the trace has one JSON line per step, and bad input exits 2.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use serde_json::Value;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn dlonet(args: &[&str], threads: Option<&str>) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dlonet"));
+    c.args(args).current_dir(root());
+    if let Some(t) = threads {
+        c.env("RAYON_NUM_THREADS", t);
+    }
+    c.output().expect("dlonet runs")
+}
+
+fn temp(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dlonet-run-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A net of task A with 8 particles, built once.
+fn net_a() -> &'static Path {
+    static NET: OnceLock<PathBuf> = OnceLock::new();
+    NET.get_or_init(|| {
+        let p = temp("net").join("a.net.json");
+        let o = dlonet(
+            &["net", "build", "scenes/paper_block", "--task", "A", "--samples", "8", "-o", s(&p), "--json"],
+            None,
+        );
+        ok(&o);
+        p
+    })
+}
+
+fn run_json(seed: &str, observer: &str, threads: Option<&str>) -> Value {
+    let o = dlonet(
+        &["run", "scenes/paper_block", s(net_a()), "--seed", seed, "--level", "1", "--observer", observer, "--json"],
+        threads,
+    );
+    ok(&o);
+    let mut v: Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert!(v["wall_seconds"].as_f64().is_some_and(|w| w >= 0.0));
+    v.as_object_mut().expect("object").remove("wall_seconds");
+    v
+}
+
+#[test]
+fn runs_to_an_end_deterministically() {
+    for seed in ["3", "11"] {
+        for observer in ["off", "situation"] {
+            let a = run_json(seed, observer, Some("1"));
+            let b = run_json(seed, observer, Some("2"));
+            assert_eq!(a, b, "seed {seed}, observer {observer}: 1 vs 2 threads");
+            assert_eq!(a, run_json(seed, observer, None), "seed {seed}: the same seed twice");
+            let success = a["success"].as_bool().expect("success");
+            assert_eq!(success, a["failure"].is_null(), "{a}");
+            assert!(a["final_situation"].as_str().is_some_and(|s| !s.is_empty()));
+            assert!(a["motion_length_m"].as_f64().is_some_and(|m| m >= 0.0));
+            assert!(a["recoveries"].as_u64().is_some_and(|r| r <= 3));
+            assert!(a["increments"].as_u64().is_some() && a["newton_iterations"].as_u64().is_some());
+            let steps = a["steps"].as_array().expect("steps");
+            assert!(!steps.is_empty());
+            for st in steps {
+                let belief = st["belief"].as_array().expect("belief");
+                let total: f64 = belief.iter().map(|b| b["probability"].as_f64().unwrap()).sum::<f64>()
+                    + st["outside"].as_f64().unwrap();
+                assert!(total <= 1.0 + 1e-9, "{st}");
+                assert!(belief.iter().all(|b| b["situation"].is_string() && b["node"].is_u64()));
+                assert_eq!(st["observed_situation"].is_null(), observer == "off");
+            }
+            if let Some(f) = a["failure"].as_str() {
+                assert!(f.chars().all(|c| c.is_ascii_lowercase() || c == '_'), "{f}");
+            }
+        }
+    }
+}
+
+#[test]
+fn trace_has_a_line_per_step() {
+    let dir = temp("trace");
+    let trace = dir.join("t.jsonl");
+    let o = dlonet(
+        &["run", "scenes/paper_block", s(net_a()), "--seed", "5", "--trace", s(&trace), "--json"],
+        None,
+    );
+    ok(&o);
+    let v: Value = serde_json::from_slice(&o.stdout).expect("json");
+    let text = std::fs::read_to_string(&trace).expect("trace");
+    let lines: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
+    assert_eq!(lines.len(), v["steps"].as_array().unwrap().len());
+    for l in &lines {
+        assert!(l["cable_nodes"].as_array().is_some_and(|n| n.len() > 2));
+        assert!(l["gripper"]["position"].is_array() && l["wrench"].is_array() && l["belief"].is_array());
+        assert!(l.get("true_node").is_some() && l.get("link").is_some());
+    }
+    // Without --json: a table naming the belief and the truth.
+    let o = dlonet(&["run", "scenes/paper_block", s(net_a()), "--seed", "5"], None);
+    ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("belief:") && text.contains("true:") && text.contains("observed:"), "{text}");
+}
+
+fn exit2(args: &[&str], what: &str) {
+    let o = dlonet(args, None);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(what), "{args:?}: stderr {err:?} should name {what:?}");
+}
+
+#[test]
+fn bad_input_exits_2() {
+    let net = s(net_a());
+    exit2(&["run", "scenes/paper_block", net, "--level", "-1"], "--level");
+    exit2(&["run", "scenes/paper_block", net, "--level", "nan"], "--level");
+    exit2(&["run", "scenes/paper_block", net, "--level", "1000"], "--level");
+    exit2(&["run", "scenes/paper_block", net, "--observer", "camera"], "camera");
+    exit2(&["run", "scenes/paper_block", "no/such.net.json"], "no/such.net.json");
+    exit2(&["run", "no/such/scene", net], "no/such/scene");
+    // A stale net: its scene fingerprint changed.
+    let dir = temp("stale");
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(net_a()).unwrap()).unwrap();
+    v["header"]["scene_hash"] = Value::from("0000000000000000");
+    let stale = dir.join("stale.net.json");
+    std::fs::write(&stale, v.to_string()).unwrap();
+    exit2(&["run", "scenes/paper_block", s(&stale)], "scene");
+    // Not a net at all.
+    let junk = dir.join("junk.net.json");
+    std::fs::write(&junk, "{ not json").unwrap();
+    exit2(&["run", "scenes/paper_block", s(&junk)], "junk.net.json");
+    // A trace that cannot be written.
+    exit2(&["run", "scenes/paper_block", net, "--trace", "/no/such/dir/t.jsonl"], "/no/such/dir/t.jsonl");
+}
