@@ -127,7 +127,8 @@ fn bayes_update_matches_hand_computed_posteriors() {
     }
     // The observer's report weighs in: a wrench between the outcomes, the
     // observer says C.
-    let obs = Observation { wrench: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0], distance: 0.015, situation: Some("C".into()) };
+    let obs =
+        Observation { wrench: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0], distance: 0.015, situation: Some("C".into()) };
     let b = start.update(&net, &index, 0, &obs, &sensors);
     check(&b, hand_posterior(1.5, 0.015, Some("C")));
     // Far from both outcomes: outside the net.
@@ -156,7 +157,12 @@ fn mass_on_a_node_without_the_motion_goes_outside() {
 /// c: 1 -> 2 (9/10), 10 mm; d: 0 -> 1 (10/10) another way in to 1.
 fn small_mdp() -> Net {
     net(
-        vec![node("S", false, None), node("M", false, Some(0)), node("G", true, Some(2)), node("D", false, Some(0))],
+        vec![
+            node("S", false, None),
+            node("M", false, Some(0)),
+            node("G", true, Some(2)),
+            node("D", false, Some(0)),
+        ],
         vec![
             link(0, "a", 10, vec![outcome(1, 8, 0.0, 0.010), outcome(3, 2, 0.0, 0.010)]),
             link(0, "b", 10, vec![outcome(2, 5, 0.0, 0.040)]),

@@ -52,7 +52,18 @@ fn net_a() -> &'static Path {
 
 fn run_json(seed: &str, observer: &str, threads: Option<&str>) -> Value {
     let o = dlonet(
-        &["run", "scenes/paper_block", s(net_a()), "--seed", seed, "--level", "1", "--observer", observer, "--json"],
+        &[
+            "run",
+            "scenes/paper_block",
+            s(net_a()),
+            "--seed",
+            seed,
+            "--level",
+            "1",
+            "--observer",
+            observer,
+            "--json",
+        ],
         threads,
     );
     ok(&o);

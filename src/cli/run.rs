@@ -146,7 +146,8 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         ))
         .into());
     }
-    let net = crate::net::load(&args.net, Some(source.nominal())).map_err(|e| CliError::Net(e.to_string()))?;
+    let net =
+        crate::net::load(&args.net, Some(source.nominal())).map_err(|e| CliError::Net(e.to_string()))?;
     if source.nominal().task(&net.header.task).is_none() {
         return Err(CliError::Net(format!(
             "{}: header.task: the scene has no task {:?}",
@@ -162,8 +163,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     };
     let nav = Navigator::new(&net, opts.horizon);
     let mut lines = Vec::new();
-    let report = run_trial(&source, &nav, args.level, args.seed, &opts, args.trace.as_ref().map(|_| &mut lines))
-        .map_err(|e| CliError::Solver { what: e.to_string() })?;
+    let report =
+        run_trial(&source, &nav, args.level, args.seed, &opts, args.trace.as_ref().map(|_| &mut lines))
+            .map_err(|e| CliError::Solver { what: e.to_string() })?;
     if let Some(path) = &args.trace {
         let mut text = lines.join("\n");
         text.push('\n');

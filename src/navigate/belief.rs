@@ -71,7 +71,13 @@ pub struct SensorModel {
 
 impl Default for SensorModel {
     fn default() -> Self {
-        SensorModel { force_sd: 0.05, torque_sd: 0.002, floor_factor: 2.0, observer_error: 0.1, force_limit: 5.0 }
+        SensorModel {
+            force_sd: 0.05,
+            torque_sd: 0.002,
+            floor_factor: 2.0,
+            observer_error: 0.1,
+            force_limit: 5.0,
+        }
     }
 }
 
@@ -252,7 +258,14 @@ impl Belief {
     /// The belief after taking `link` and seeing `obs` (see the module
     /// docs): predict, then correct. A belief whose every hypothesis has
     /// zero likelihood becomes certain that the world is outside the net.
-    pub fn update(&self, net: &Net, index: &NetIndex, link: usize, obs: &Observation, sensors: &SensorModel) -> Belief {
+    pub fn update(
+        &self,
+        net: &Net,
+        index: &NetIndex,
+        link: usize,
+        obs: &Observation,
+        sensors: &SensorModel,
+    ) -> Belief {
         let hyp = self.predict(net, index, link);
         let max_distance = net.links.get(link).map_or(0.2, |l| l.step.max_distance_m);
         let m = index.situations;
@@ -294,7 +307,8 @@ impl Belief {
     /// The `k` most likely nodes with their probabilities, most likely
     /// first (ties: the lower index).
     pub fn top(&self, k: usize) -> Vec<(usize, f64)> {
-        let mut v: Vec<(usize, f64)> = self.nodes.iter().copied().enumerate().filter(|(_, p)| *p > 0.0).collect();
+        let mut v: Vec<(usize, f64)> =
+            self.nodes.iter().copied().enumerate().filter(|(_, p)| *p > 0.0).collect();
         let by = |a: &(usize, f64), b: &(usize, f64)| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0));
         if v.len() > k {
             v.select_nth_unstable_by(k, by);

@@ -354,7 +354,8 @@ pub fn run_trial(
     let clock = Instant::now();
     let net = nav.net;
     let scene = source.nominal();
-    let task = scene.task(&net.header.task).ok_or_else(|| NavigateError::NoTask(net.header.task.clone()))?.clone();
+    let task =
+        scene.task(&net.header.task).ok_or_else(|| NavigateError::NoTask(net.header.task.clone()))?.clone();
     let guard = GuardSettings {
         stability: Some(StabilityParams::nominal(scene.cable(), task.grip.distance)),
         ..GuardSettings::default()
@@ -507,20 +508,33 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         let link = &net.links[l];
         let mut travel = 0.0;
         let mut counts = SimCounts::default();
-        let result = run_motion(&mut t.pw, &link.step, link.press.as_ref(), link.aim.as_deref(), &t.guard, &mut |o, _, _| {
-            travel += o.distance;
-            counts.increments += o.counts.increments;
-            counts.newton_iterations += o.counts.newton_iterations;
-            counts.snaps += o.counts.snaps;
-        })?;
+        let result = run_motion(
+            &mut t.pw,
+            &link.step,
+            link.press.as_ref(),
+            link.aim.as_deref(),
+            &t.guard,
+            &mut |o, _, _| {
+                travel += o.distance;
+                counts.increments += o.counts.increments;
+                counts.newton_iterations += o.counts.newton_iterations;
+                counts.snaps += o.counts.snaps;
+            },
+        )?;
         t.motion += travel;
         t.counts.increments += counts.increments;
         t.counts.newton_iterations += counts.newton_iterations;
         t.counts.snaps += counts.snaps;
         let (status, distance, true_wrench, lost) = match &result {
-            MotionResult::Arrived(a) => {
-                (serde_json::to_value(a.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(), a.distance, a.wrench, None)
-            }
+            MotionResult::Arrived(a) => (
+                serde_json::to_value(a.status)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_string))
+                    .unwrap_or_default(),
+                a.distance,
+                a.wrench,
+                None,
+            ),
             MotionResult::Lost(risk) => (risk_name(*risk).to_string(), travel, [0.0; 6], Some(*risk)),
         };
         let (true_situation, true_node) = t.truth(&true_wrench);
@@ -564,7 +578,12 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
 
 /// The sweep's closed-loop entry ([`crate::sweep::ClosedLoopFn`]): one
 /// trial with the observer off.
-pub fn closed_loop(source: &SceneSource, net: &Net, level: f64, seed: u64) -> Result<TrialResult, TrialError> {
+pub fn closed_loop(
+    source: &SceneSource,
+    net: &Net,
+    level: f64,
+    seed: u64,
+) -> Result<TrialResult, TrialError> {
     trial_result(source, net, level, seed, &RunOptions::default())
 }
 
