@@ -161,3 +161,29 @@ impl Policy {
         pick.map(|(l, s, _)| (l, s))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn better_orders_by_value_then_motion() {
+        assert!(better(0.5, 1.0, 0.4, 0.0));
+        assert!(!better(0.4, 0.0, 0.5, 1.0));
+        assert!(better(0.5, 0.1, 0.5 + TIE / 2.0, 0.2));
+        assert!(!better(0.5, 0.3, 0.5, 0.2));
+    }
+
+    #[test]
+    fn an_empty_belief_chooses_nothing() {
+        let p = Policy {
+            horizon: 1,
+            value: vec![0.0],
+            motion: vec![0.0],
+            q: vec![],
+            link_motion: vec![],
+            best: vec![None],
+        };
+        assert_eq!(p.choose(&Belief { nodes: vec![1.0], outside: 0.0 }), None);
+    }
+}

@@ -614,3 +614,30 @@ fn trial_result(
         wall_s: r.wall_seconds,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sensor_noise_is_a_function_of_the_seed() {
+        let draw = |seed: u64| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(SENSOR_STREAM);
+            (0..1000).map(|_| normal(&mut r)).collect::<Vec<_>>()
+        };
+        let a = draw(7);
+        assert_eq!(a, draw(7));
+        assert_ne!(a, draw(8));
+        let mean = a.iter().sum::<f64>() / 1000.0;
+        let var = a.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 999.0;
+        assert!(mean.abs() < 0.1 && (var - 1.0).abs() < 0.15, "{mean} {var}");
+    }
+
+    #[test]
+    fn risks_have_snake_case_names() {
+        for r in [Risk::ForceLimit, Risk::GripperCollision, Risk::CableLost, Risk::SimulationFailed] {
+            assert!(risk_name(r).chars().all(|c| c.is_ascii_lowercase() || c == '_'));
+        }
+    }
+}
