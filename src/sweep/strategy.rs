@@ -11,8 +11,10 @@
 //!   ([`crate::net::path::best_path`], [`crate::net::path::to_program`]),
 //!   run the same way;
 //! - `net`: the closed loop on the net. Its engine plugs in as one
-//!   function of the [`ClosedLoopFn`] signature, set in [`CLOSED_LOOP`];
-//!   until then `--strategies net` is refused as not available (exit 2).
+//!   function of the [`ClosedLoopFn`] signature, set in [`CLOSED_LOOP`]:
+//!   [`crate::navigate::closed_loop`] (belief, QMDP on the net's values,
+//!   retreat recovery; the situation observer off). With [`CLOSED_LOOP`]
+//!   None, `--strategies net` is refused as not available (exit 2).
 
 use std::path::Path;
 use std::str::FromStr;
