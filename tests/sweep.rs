@@ -334,7 +334,8 @@ fn bad_input_exits_2_naming_the_field() {
         &["--strategies", "open-loop", "--levels", "1", "--program", "/nonexistent/p.json"],
         &["/nonexistent/p.json"],
     );
-    run(&["--strategies", "net", "--levels", "1"], &["--strategies", "net", "not available yet"]);
+    // The closed loop is plugged in (navigate::closed_loop): it needs a net.
+    run(&["--strategies", "net", "--levels", "1"], &["--net"]);
     run(&["--strategies", "net-path", "--levels", "1"], &["--net"]);
     run(&["--strategies", "closed", "--levels", "1"], &["--strategies", "open-loop, net-path, net"]);
     run(&["--strategies", "open-loop,open-loop", "--levels", "1"], &["--strategies", "twice"]);
