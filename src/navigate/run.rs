@@ -21,7 +21,7 @@
 //!   world is deterministic, and the same motion from the same start would
 //!   lead out again. Online expansion of the net is not done.
 //! - The trial ends with success when, after a link, the belief puts more
-//!   than half its mass on goal nodes, the robot opens the gripper and the
+//!   than half its mass on goal nodes ([`RunOptions::goal_confidence`]), the robot opens the gripper and the
 //!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
 //!   opened, the goal does not hold), `step_budget`,
 //!   `recoveries_exhausted`, `retreat_failed`, `simulation_failed`,
@@ -73,6 +73,10 @@ pub struct RunOptions {
     pub sensors: SensorModel,
     /// Nodes reported per belief.
     pub top: usize,
+    /// The robot opens once the belief's mass on goal nodes is above this
+    /// (0.9 instead of 0.5 on paper_block B, 100 trials: 0.43 instead of
+    /// 0.46; acting on from a likely goal moves the cable out of it).
+    pub goal_confidence: f64,
 }
 
 impl Default for RunOptions {
@@ -84,6 +88,7 @@ impl Default for RunOptions {
             horizon: None,
             sensors: SensorModel::default(),
             top: 3,
+            goal_confidence: 0.5,
         }
     }
 }
@@ -569,7 +574,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         };
         chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
         t.record(step, &belief, &true_wrench);
-        if lost.is_none() && belief.goal_mass(net) > 0.5 {
+        if lost.is_none() && belief.goal_mass(net) > t.opts.goal_confidence {
             // Open: the trial is judged by the goal.
             return Ok(None);
         }
