@@ -11,8 +11,10 @@
 //!   ([`crate::net::path::best_path`], [`crate::net::path::to_program`]),
 //!   run the same way;
 //! - `net`: the closed loop on the net. Its engine plugs in as one
-//!   function of the [`ClosedLoopFn`] signature, set in [`CLOSED_LOOP`];
-//!   until then `--strategies net` is refused as not available (exit 2).
+//!   function of the [`ClosedLoopFn`] signature, set in [`CLOSED_LOOP`]:
+//!   [`crate::navigate::closed_loop`] (belief, QMDP on the net's values,
+//!   retreat recovery; the situation observer off). With [`CLOSED_LOOP`]
+//!   None, `--strategies net` is refused as not available (exit 2).
 
 use std::path::Path;
 use std::str::FromStr;
@@ -123,7 +125,7 @@ pub type ClosedLoopFn = fn(&SceneSource, &Net, f64, u64) -> Result<TrialResult, 
 
 /// The closed loop, once it exists: set this to `Some(the function)` (one
 /// line) and `--strategies net` runs it.
-pub const CLOSED_LOOP: Option<ClosedLoopFn> = None;
+pub const CLOSED_LOOP: Option<ClosedLoopFn> = Some(crate::navigate::closed_loop);
 
 /// The error of `--strategies net` while [`CLOSED_LOOP`] is None.
 pub fn not_available() -> super::SweepError {
