@@ -65,6 +65,7 @@ fn synthetic() -> Net {
                 risks: Risks::default(),
                 successes: 0,
                 success_interval: [0.0, 1.0],
+                recognition: None,
             });
         }
     }

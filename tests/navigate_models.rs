@@ -49,6 +49,7 @@ fn link(source: usize, dir: &str, trials: usize, outcomes: Vec<Outcome>) -> Link
         risks: Risks::default(),
         successes: 0,
         success_interval: [0.0, 1.0],
+        recognition: None,
     }
 }
 
