@@ -4,50 +4,19 @@
 //! threads, the trace has one JSON line per step, and bad input exits 2.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+
+mod binary;
+use binary::{dlonet, ok, s};
 
 use serde_json::Value;
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn dlonet(args: &[&str], threads: Option<&str>) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dlonet"));
-    c.args(args).current_dir(root());
-    if let Some(t) = threads {
-        c.env("RAYON_NUM_THREADS", t);
-    }
-    c.output().expect("dlonet runs")
+/// A net of task A with 8 particles, built once.
+fn net_a() -> &'static Path {
+    binary::net_a("run", "8")
 }
 
 fn temp(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlonet-run-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
-/// A net of task A with 8 particles, built once.
-fn net_a() -> &'static Path {
-    static NET: OnceLock<PathBuf> = OnceLock::new();
-    NET.get_or_init(|| {
-        let p = temp("net").join("a.net.json");
-        let o = dlonet(
-            &["net", "build", "scenes/paper_block", "--task", "A", "--samples", "8", "-o", s(&p), "--json"],
-            None,
-        );
-        ok(&o);
-        p
-    })
+    binary::temp("run", test)
 }
 
 fn run_json(seed: &str, observer: &str, threads: Option<&str>) -> Value {
