@@ -126,22 +126,29 @@ pub fn report_text(r: &ExecReport) -> String {
     o
 }
 
-/// Runs `dlonet exec`.
-pub fn run(args: ExecArgs) -> Result<(), CliError> {
+/// The scene of `path`, checked to take uncertainty level `level`
+/// (finite, >= 0 and within the scene's model).
+pub(crate) fn scene_at_level(path: &std::path::Path, level: f64) -> Result<SceneSource, CliError> {
     let bad_level =
-        |expected: String| ExecError::Argument { name: "--level", value: args.level.to_string(), expected };
-    if !(args.level.is_finite() && args.level >= 0.0) {
+        |expected: String| ExecError::Argument { name: "--level", value: level.to_string(), expected };
+    if !(level.is_finite() && level >= 0.0) {
         return Err(bad_level("a finite uncertainty level >= 0".into()).into());
     }
-    let source = SceneSource::load(&args.scene).map_err(ExecError::from)?;
+    let source = SceneSource::load(path).map_err(ExecError::from)?;
     let (max, why) = source.max_level();
-    if args.level > max {
+    if level > max {
         return Err(bad_level(format!(
             "at most {max:.3} for scene {} (beyond, {why})",
             source.nominal().name()
         ))
         .into());
     }
+    Ok(source)
+}
+
+/// Runs `dlonet exec`.
+pub fn run(args: ExecArgs) -> Result<(), CliError> {
+    let source = scene_at_level(&args.scene, args.level)?;
     let file = args.program.display().to_string();
     let program = Program::load(&args.program).map_err(ExecError::from)?;
     crate::exec::check_program(source.nominal(), &program, &file, args.task.as_deref())

@@ -135,3 +135,22 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(args) => sweep::run(args),
     }
 }
+
+/// Writes an output file asked for on the command line, atomically: a
+/// path that cannot be written to (no such folder, a folder, no
+/// permission) is bad input; other failures are not.
+pub(crate) fn write_output(path: &std::path::Path, text: &str) -> Result<(), CliError> {
+    crate::io::write_atomic(path, text.as_bytes()).map_err(|source| {
+        use std::io::ErrorKind as K;
+        let path = path.display().to_string();
+        match source.kind() {
+            K::NotFound
+            | K::NotADirectory
+            | K::IsADirectory
+            | K::PermissionDenied
+            | K::InvalidInput
+            | K::ReadOnlyFilesystem => CliError::Output { path, source },
+            _ => CliError::Write { path, source },
+        }
+    })
+}

@@ -106,24 +106,6 @@ fn scene_of(net_path: &Path, name: &str, given: Option<&PathBuf>) -> PathBuf {
     beside.filter(|p| p.exists()).unwrap_or_else(|| PathBuf::from("scenes").join(name))
 }
 
-/// Writes a drawing asked for on the command line (see the module docs
-/// for which failures are bad input).
-fn write_drawing(path: &Path, text: &str) -> Result<(), CliError> {
-    crate::io::write_atomic(path, text.as_bytes()).map_err(|source| {
-        use std::io::ErrorKind as K;
-        let path = path.display().to_string();
-        match source.kind() {
-            K::NotFound
-            | K::NotADirectory
-            | K::IsADirectory
-            | K::PermissionDenied
-            | K::InvalidInput
-            | K::ReadOnlyFilesystem => CliError::Output { path, source },
-            _ => CliError::Write { path, source },
-        }
-    })
-}
-
 fn load_checked(path: &Path, scene: Option<&PathBuf>) -> Result<(Net, Scene), CliError> {
     let unchecked = load(path, None).map_err(net_error)?;
     let scene = Scene::load(&scene_of(path, &unchecked.header.scene, scene))?;
@@ -252,12 +234,12 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
             let (n, _) = load_checked(&net, scene.as_ref())?;
             let best = best_path(&n);
             if let Some(path) = &dot {
-                write_drawing(path, &to_dot(&n, best.as_ref()))?;
+                super::write_output(path, &to_dot(&n, best.as_ref()))?;
             }
             if let Some(path) = &svg {
                 let drawing = crate::render::net_svg(&n, best.as_ref())
                     .map_err(|e| CliError::Net(format!("{}: {e}", net.display())))?;
-                write_drawing(path, &drawing)?;
+                super::write_output(path, &drawing)?;
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary(&n, best.as_ref())).unwrap_or_default());

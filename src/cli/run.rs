@@ -12,7 +12,6 @@
 use std::path::PathBuf;
 
 use super::CliError;
-use crate::exec::{ExecError, SceneSource};
 use crate::navigate::{run_trial, Navigator, RunOptions, RunReport};
 
 /// Whether the situation observer is on.
@@ -112,40 +111,9 @@ pub fn report_text(r: &RunReport) -> String {
     o
 }
 
-/// Writes an output file asked for on the command line: a path that
-/// cannot be written to is bad input.
-fn write_output(path: &std::path::Path, text: &str) -> Result<(), CliError> {
-    crate::io::write_atomic(path, text.as_bytes()).map_err(|source| {
-        use std::io::ErrorKind as K;
-        let path = path.display().to_string();
-        match source.kind() {
-            K::NotFound
-            | K::NotADirectory
-            | K::IsADirectory
-            | K::PermissionDenied
-            | K::InvalidInput
-            | K::ReadOnlyFilesystem => CliError::Output { path, source },
-            _ => CliError::Write { path, source },
-        }
-    })
-}
-
 /// Runs `dlonet run`.
 pub fn run(args: RunArgs) -> Result<(), CliError> {
-    let bad_level =
-        |expected: String| ExecError::Argument { name: "--level", value: args.level.to_string(), expected };
-    if !(args.level.is_finite() && args.level >= 0.0) {
-        return Err(bad_level("a finite uncertainty level >= 0".into()).into());
-    }
-    let source = SceneSource::load(&args.scene).map_err(ExecError::from)?;
-    let (max, why) = source.max_level();
-    if args.level > max {
-        return Err(bad_level(format!(
-            "at most {max:.3} for scene {} (beyond, {why})",
-            source.nominal().name()
-        ))
-        .into());
-    }
+    let source = super::exec::scene_at_level(&args.scene, args.level)?;
     let net =
         crate::net::load(&args.net, Some(source.nominal())).map_err(|e| CliError::Net(e.to_string()))?;
     if source.nominal().task(&net.header.task).is_none() {
@@ -169,7 +137,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     if let Some(path) = &args.trace {
         let mut text = lines.join("\n");
         text.push('\n');
-        write_output(path, &text)?;
+        super::write_output(path, &text)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
