@@ -21,6 +21,7 @@ pub mod navigate;
 pub mod net;
 pub mod pbd;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod sim;
 pub mod skills;

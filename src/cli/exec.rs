@@ -1,8 +1,10 @@
 //! `dlonet exec SCENE PROGRAM [--task T] [--seed S] [--level X]
-//! [--strict-nops | --no-verify-nops] [--json]`: runs a task program open
+//! [--strict-nops | --no-verify-nops] [--trace FILE] [--json]`: runs a task program open
 //! loop (see [`crate::exec::open_loop`] for what each command does and when
 //! a step fails) in the scene perturbed by its uncertainty model scaled by
 //! X (0: the nominal world, at most [`crate::exec::max_level`]).
+//!
+//! `--trace` writes the run's trace ([`crate::exec::trace`]) atomically.
 //!
 //! The exit status is 0 when the program ran, whether or not the goal was
 //! reached (`success` says which); 2 for bad input.
@@ -13,6 +15,7 @@ use super::CliError;
 use crate::contact::ContactSituation;
 use crate::exec::{run_program, ExecError, ExecOptions, ExecReport, NopCheck, SceneSource};
 use crate::pbd::Program;
+use crate::report::traced_open_loop;
 
 /// Arguments of `dlonet exec`.
 #[derive(Debug, clap::Args)]
@@ -42,6 +45,10 @@ pub struct ExecArgs {
     /// the motion and the step is judged by its situation).
     #[arg(long)]
     pub abort_on_force_limit: bool,
+    /// Write the run's trace here: one JSON line per step (cable nodes,
+    /// gripper pose, wrench, situation), as `dlonet report` reads it.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
     /// Print JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -160,7 +167,16 @@ pub fn run(args: ExecArgs) -> Result<(), CliError> {
     };
     let opts =
         ExecOptions { nops, abort_on_force_limit: args.abort_on_force_limit, ..ExecOptions::default() };
-    let report = run_program(&source, &program, &file, args.level, args.seed, &opts)?;
+    let report = match &args.trace {
+        None => run_program(&source, &program, &file, args.level, args.seed, &opts)?,
+        Some(path) => {
+            let scene_file = args.scene.display().to_string();
+            let (report, text) =
+                traced_open_loop(&source, &scene_file, &program, &file, args.level, args.seed, &opts)?;
+            super::write_output(path, &text)?;
+            report
+        }
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
     } else {

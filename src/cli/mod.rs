@@ -4,8 +4,10 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod demo;
 pub mod exec;
 pub mod net;
+pub mod report;
 pub mod rod;
 pub mod run;
 pub mod scene;
@@ -36,6 +38,10 @@ pub enum Command {
     Net(net::NetArgs),
     /// One closed-loop trial on a net: belief, policy, recovery.
     Run(run::RunArgs),
+    /// One offline HTML file showing traced runs in 3-D, step by step.
+    Report(report::ReportArgs),
+    /// Open loop against closed loop on paper_block: a table and a report.
+    Demo(demo::DemoArgs),
     /// Success rates over seeded trials per strategy and uncertainty level;
     /// `sweep merge` joins a sweep's shards.
     Sweep(sweep::SweepArgs),
@@ -86,6 +92,12 @@ pub enum CliError {
     /// A sweep that cannot run, or results that cannot be merged.
     #[error(transparent)]
     Sweep(#[from] crate::sweep::SweepError),
+    /// The demo cannot run (its files: bad input) or a run failed.
+    #[error(transparent)]
+    Showcase(#[from] crate::report::demo::DemoError),
+    /// Traces that cannot be reported (bad input).
+    #[error(transparent)]
+    Report(#[from] crate::report::ReportError),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
@@ -104,8 +116,16 @@ impl CliError {
             | CliError::Rod { .. }
             | CliError::Exec(_)
             | CliError::Demo(_)
+            | CliError::Report(_)
             | CliError::Net(_) => 2,
             CliError::Sweep(e) => {
+                if e.is_bad_input() {
+                    2
+                } else {
+                    1
+                }
+            }
+            CliError::Showcase(e) => {
                 if e.is_bad_input() {
                     2
                 } else {
@@ -133,6 +153,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Net(args) => net::run(args),
         Command::Run(args) => run::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Report(args) => report::run(args),
+        Command::Demo(args) => demo::run(args),
     }
 }
 

@@ -7,12 +7,14 @@
 //! input (exit 2). The exit status is 0 when the trial ran, whether or not
 //! the goal was reached (`success` says which). `--trace` writes one JSON
 //! line per step (cable nodes, gripper pose, wrench, belief, chosen link,
-//! true node), atomically.
+//! true node) between a header line (the scene's identity, the world)
+//! and an end line ([`crate::exec::trace`]), atomically.
 
 use std::path::PathBuf;
 
 use super::CliError;
 use crate::navigate::{run_trial, Navigator, RunOptions, RunReport};
+use crate::report::traced_closed_loop;
 
 /// Whether the situation observer is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -130,15 +132,18 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         ..RunOptions::default()
     };
     let nav = Navigator::new(&net, opts.horizon);
-    let mut lines = Vec::new();
-    let report =
-        run_trial(&source, &nav, args.level, args.seed, &opts, args.trace.as_ref().map(|_| &mut lines))
-            .map_err(|e| CliError::Solver { what: e.to_string() })?;
-    if let Some(path) = &args.trace {
-        let mut text = lines.join("\n");
-        text.push('\n');
-        super::write_output(path, &text)?;
-    }
+    let solver = |e: crate::navigate::NavigateError| CliError::Solver { what: e.to_string() };
+    let report = match &args.trace {
+        None => run_trial(&source, &nav, args.level, args.seed, &opts, None).map_err(solver)?,
+        Some(path) => {
+            let (scene_file, net_file) = (args.scene.display().to_string(), args.net.display().to_string());
+            let (report, text) =
+                traced_closed_loop(&source, &scene_file, &nav, &net_file, args.level, args.seed, &opts)
+                    .map_err(solver)?;
+            super::write_output(path, &text)?;
+            report
+        }
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
     } else {

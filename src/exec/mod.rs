@@ -6,11 +6,13 @@ pub mod motion;
 pub mod open_loop;
 pub mod perturb;
 pub mod stats;
+pub mod trace;
 
 pub(crate) use open_loop::compare_parts;
 pub use open_loop::{
-    check_program, execute, relied_on, run_program, run_step, start_program, ExecOptions, ExecReport,
-    Failure, FailureCause, NopCheck, StepRecord, PRESS_ANGLE_DEG, ROBOT_SPEED, ROBOT_TURN_RATE_DEG,
+    check_program, execute, execute_recorded, relied_on, run_program, run_program_recorded, run_step,
+    start_program, ExecOptions, ExecReport, Failure, FailureCause, NopCheck, StepRecord, PRESS_ANGLE_DEG,
+    ROBOT_SPEED, ROBOT_TURN_RATE_DEG,
 };
 pub use perturb::{max_level, PerturbError, Perturbation, PerturbedWorld, SceneSource, PERTURBATION_STREAM};
 pub use stats::wilson_interval;

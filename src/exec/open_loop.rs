@@ -717,12 +717,25 @@ pub fn execute(
     file: &str,
     opts: &ExecOptions,
 ) -> Result<(Vec<StepRecord>, Option<Failure>), ExecError> {
+    execute_recorded(pw, program, file, opts, &mut |_, _| {})
+}
+
+/// [`execute`], calling `on_step` with the world and the record after
+/// every step run (a trace's recording hook).
+pub fn execute_recorded(
+    pw: &mut PerturbedWorld,
+    program: &Program,
+    file: &str,
+    opts: &ExecOptions,
+    on_step: &mut dyn FnMut(&PerturbedWorld, &StepRecord),
+) -> Result<(Vec<StepRecord>, Option<Failure>), ExecError> {
     if let Err(failure) = start_program(pw, program)? {
         return Ok((Vec::new(), Some(failure)));
     }
     let mut records = Vec::with_capacity(program.steps.len());
     for index in 0..program.steps.len() {
         let (record, failure) = run_step(pw, program, index, file, opts)?;
+        on_step(pw, &record);
         records.push(record);
         if failure.is_some() {
             return Ok((records, failure));
@@ -745,6 +758,19 @@ pub fn run_program(
     seed: u64,
     opts: &ExecOptions,
 ) -> Result<ExecReport, ExecError> {
+    run_program_recorded(source, program, file, level, seed, opts, &mut |_, _| {})
+}
+
+/// [`run_program`], calling `on_step` after every step ([`execute_recorded`]).
+pub fn run_program_recorded(
+    source: &SceneSource,
+    program: &Program,
+    file: &str,
+    level: f64,
+    seed: u64,
+    opts: &ExecOptions,
+    on_step: &mut dyn FnMut(&PerturbedWorld, &StepRecord),
+) -> Result<ExecReport, ExecError> {
     let clock = Instant::now();
     check_program(source.nominal(), program, file, None)?;
     let start = program.start.to_isometry();
@@ -755,7 +781,7 @@ pub fn run_program(
         .stability
         .get_or_insert(StabilityParams::nominal(source.nominal().cable(), program.grip.distance));
     let opts = &opts;
-    let (steps, stopped_by) = execute(&mut pw, program, file, opts)?;
+    let (steps, stopped_by) = execute_recorded(&mut pw, program, file, opts, on_step)?;
     let situation = observe(&pw, &opts.guard);
     // check_program made sure the task exists.
     let success = pw.goal_holds(&program.task).unwrap_or(false);
