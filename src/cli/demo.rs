@@ -101,7 +101,7 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
             traces.len()
         );
         println!("traces: {}/ (dlonet report TRACE... makes a report of any of them)", traces_dir.display());
-        println!("{seconds:.1} s");
+        println!("finished in {seconds:.1} s");
     }
     Ok(())
 }

@@ -184,15 +184,16 @@ pub fn page(
         "<span id=\"stepno\">step 0</span>",
         "<label><input id=\"show-edges\" type=\"checkbox\" checked> edge names</label>",
         "<label><input id=\"show-vertices\" type=\"checkbox\"> vertex names</label>",
+        "<label><input id=\"follow\" type=\"checkbox\"> follow the gripper</label>",
         "<span class=\"hint\">drag to turn, wheel to zoom; the cable orange, V_S green, V_E blue, the gripper grey; holes red</span></div>\n",
         "<div id=\"panes\"></div>\n",
-        "<template id=\"pane-template\"><div class=\"pane\"><div><select></select> <span class=\"runinfo\"></span></div>",
-        "<div class=\"body\"><div class=\"view\"><canvas class=\"gl\" width=\"560\" height=\"420\"></canvas>",
-        "<canvas class=\"labels\" width=\"560\" height=\"420\"></canvas></div>",
+        "<template id=\"pane-template\"><div class=\"pane\"><div class=\"head\"><select></select> <span class=\"runinfo\"></span></div>",
+        "<div class=\"body\"><div class=\"view\"><canvas class=\"gl\" width=\"520\" height=\"400\"></canvas>",
+        "<canvas class=\"labels\" width=\"520\" height=\"400\"></canvas></div>",
         "<div class=\"side\"><div class=\"stepno\"></div><div class=\"label\">situation (gripper to end)</div><div class=\"situation\"></div>",
         "<div class=\"label\">transition</div><div class=\"transition\"></div><div class=\"label\">motion and stop</div><div class=\"motion\"></div>",
         "<div class=\"expected\"></div><div class=\"label\">belief</div><div class=\"belief\"></div>",
-        "<div class=\"label\">gripper force over the steps</div><canvas class=\"wrench\" width=\"300\" height=\"110\"></canvas></div></div></div></template>\n",
+        "<div class=\"label\">gripper force over the steps</div><canvas class=\"wrench\" width=\"280\" height=\"110\"></canvas></div></div></div></template>\n",
     ));
     let _ = write!(o, "<script type=\"application/json\" id=\"data\">{data}</script>\n<script>\n{SCRIPT}</script>\n</body></html>\n");
     o

@@ -58,11 +58,15 @@ pub fn parse_trace(text: &str, file: &str) -> Result<Trace, ReportError> {
                     "a header line {\"header\": {...}} (written by exec or run --trace)".into(),
                 ));
             };
+            // The format first: another file with a header (a net) is told as such.
+            if h["format"].as_str() != Some(TRACE_FORMAT) {
+                return Err(bad(
+                    1,
+                    format!("header.format {TRACE_FORMAT:?} (a trace), found {}", h["format"]),
+                ));
+            }
             let h: TraceHeader =
                 serde_json::from_value(h.clone()).map_err(|e| bad(1, format!("a trace header: {e}")))?;
-            if h.format != TRACE_FORMAT {
-                return Err(bad(1, format!("header.format {TRACE_FORMAT:?}, found {:?}", h.format)));
-            }
             header = Some(h);
             continue;
         }

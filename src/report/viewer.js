@@ -154,9 +154,10 @@
     this.holeMesh = this.buffer(holes, holes.map(() => 0));
     this.sphere = this.buffer(SPHERE.pos, SPHERE.nrm);
     const [lo, hi] = scene.bounds;
-    this.target = scale(add(lo, hi), 0.5);
+    this.home = scale(add(lo, hi), 0.5);
+    this.target = this.home;
     this.radius = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
-    this.az = -1.95; this.el = 0.62; this.dist = 1.25 * this.radius;
+    this.az = -1.8; this.el = 0.5; this.dist = 0.9 * this.radius;
     this.drag(index);
     const triangles = [];
     for (let i = 0; i < scene.positions.length; i += 9) triangles.push(scene.positions.slice(i, i + 9));
@@ -193,6 +194,16 @@
     gl.bindBuffer(gl.ARRAY_BUFFER, m.b); gl.vertexAttribPointer(this.aP, 3, gl.FLOAT, false, 0, 0);
     gl.bindBuffer(gl.ARRAY_BUFFER, m.nb); gl.vertexAttribPointer(this.aN, 3, gl.FLOAT, false, 0, 0);
     gl.drawArrays(mode, 0, m.count);
+  };
+  // The point looked at: the scene's middle, or the gripper when following it.
+  Pane.prototype.aim = function () {
+    const st = this.step();
+    if (follow.checked && st) {
+      this.target = st.gripper;
+      this.dist = Math.min(this.dist, 0.5 * this.radius);
+    } else if (!follow.checked) {
+      this.target = this.home;
+    }
   };
   Pane.prototype.eye = function () {
     const c = Math.cos(this.el);
@@ -232,6 +243,7 @@
     gl.enable(gl.DEPTH_TEST);
     gl.useProgram(this.prog);
     gl.enableVertexAttribArray(this.aP); gl.enableVertexAttribArray(this.aN);
+    this.aim();
     const eye = this.eye();
     const proj = perspective(0.6, w / h, this.radius * 0.02, this.radius * 10);
     const view = lookAt(eye, this.target, [0, 0, 1]);
@@ -256,7 +268,7 @@
       this.mesh(this.sphere, gl.TRIANGLES, [0.1, 0.6, 0.2], 1, 1, I, pts[0], scene.cable_radius * 1.6);
       this.mesh(this.sphere, gl.TRIANGLES, [0.15, 0.3, 0.9], 1, 1, I, pts[pts.length - 1], scene.cable_radius * 1.6);
       gl.enable(gl.BLEND); gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA); gl.depthMask(false);
-      this.mesh(this.sphere, gl.TRIANGLES, [0.35, 0.35, 0.4], 0.35, 1, I, st.gripper, scene.gripper_radius);
+      this.mesh(this.sphere, gl.TRIANGLES, [0.35, 0.35, 0.4], 0.22, 1, I, st.gripper, scene.gripper_radius);
       gl.depthMask(true); gl.disable(gl.BLEND);
     }
     this.labels(eye, st);
@@ -353,6 +365,7 @@
   // ---- the page ----
   const showEdges = document.getElementById("show-edges");
   const showVertices = document.getElementById("show-vertices");
+  const follow = document.getElementById("follow");
   const slider = document.getElementById("slider");
   const playBtn = document.getElementById("play");
   let current = 0, timer = null;
@@ -388,6 +401,11 @@
   slider.addEventListener("input", () => { current = Number(slider.value); refresh(); });
   showEdges.addEventListener("change", refresh);
   showVertices.addEventListener("change", refresh);
+  follow.addEventListener("change", () => {
+    if (!follow.checked) for (const p of panes) p.dist = 0.9 * p.radius;
+    refresh();
+  });
+  if (params.get("follow") === "1") follow.checked = true;
   playBtn.addEventListener("click", () => {
     if (timer) { clearInterval(timer); timer = null; playBtn.textContent = "play"; return; }
     playBtn.textContent = "pause";
