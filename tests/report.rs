@@ -256,3 +256,56 @@ fn demo_quick_prints_the_table_and_where_the_report_is() {
     let t = dir.join("traces").join("B-closed_loop-seed0.jsonl");
     ok(&dlonet(&["report", s(&t), "-o", s(&again)], None));
 }
+
+#[test]
+fn sweep_report_holds_the_plot_the_table_and_a_run_of_each_failure_cause() {
+    let dir = temp("report", "sweep");
+    let page = dir.join("sweep.html");
+    let out = dir.join("out");
+    let o = dlonet(
+        &[
+            "sweep",
+            "scenes/paper_block",
+            "--task",
+            "B",
+            "--strategies",
+            "open-loop",
+            "--levels",
+            "1,2",
+            "--trials",
+            "4",
+            "-o",
+            s(&out),
+            "--report",
+            s(&page),
+        ],
+        None,
+    );
+    ok(&o);
+    let sweep: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    // The (level, cause) pairs of the failed trials, each with its first trial's seed.
+    let mut first: std::collections::BTreeMap<(String, String), (u64, u64)> = Default::default();
+    for r in sweep["records"].as_array().unwrap() {
+        if let Some(cause) = r["failure"].as_str() {
+            let key = (r["level"].to_string(), cause.to_string());
+            let e = first.entry(key).or_insert((r["trial"].as_u64().unwrap(), r["seed"].as_u64().unwrap()));
+            if r["trial"].as_u64().unwrap() < e.0 {
+                *e = (r["trial"].as_u64().unwrap(), r["seed"].as_u64().unwrap());
+            }
+        }
+    }
+    assert!(!first.is_empty(), "no failures to show: {sweep}");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<svg") && html.contains("| open-loop |"), "plot and table");
+    let runs = page_data(&html)["runs"].as_array().unwrap().clone();
+    assert_eq!(runs.len(), first.len());
+    for (run, ((_, cause), (_, seed))) in runs.iter().zip(&first) {
+        assert!(run["title"].as_str().unwrap().ends_with(&format!("seed {seed}")), "{}", run["title"]);
+        assert_eq!(run["success"], false);
+        // The rerun fails as the sweep's trial did (the cause in words).
+        let words = cause.replace('_', " ");
+        assert!(run["failure"].as_str().unwrap().starts_with(&words), "{} / {cause}", run["failure"]);
+        assert_eq!(html.matches("<button data-run=").count(), first.len());
+    }
+}

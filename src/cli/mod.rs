@@ -116,9 +116,15 @@ impl CliError {
             | CliError::Rod { .. }
             | CliError::Exec(_)
             | CliError::Demo(_)
-            | CliError::Report(_)
             | CliError::Net(_) => 2,
             CliError::Sweep(e) => {
+                if e.is_bad_input() {
+                    2
+                } else {
+                    1
+                }
+            }
+            CliError::Report(e) => {
                 if e.is_bad_input() {
                     2
                 } else {

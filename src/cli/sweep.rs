@@ -1,6 +1,6 @@
 //! `dlonet sweep SCENE --task T --strategies LIST --levels LIST --trials N
 //! [--net NET] [--program FILE] [--seed S] [--shard I/N] [-o DIR]
-//! [--plot FILE] [--json]` and `dlonet sweep merge DIR... -o DIR
+//! [--plot FILE] [--report FILE] [--json]` and `dlonet sweep merge DIR... -o DIR
 //! [--plot FILE] [--json]` (DESIGN §11, §12; [`crate::sweep`]).
 //!
 //! The results go to DIR (default `sweeps/<scene>-<task>`, a shard's
@@ -61,6 +61,10 @@ pub struct SweepArgs {
     /// Also write the SVG plot of success rate against level here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Also write the report page here: the plot, the table and a traced
+    /// rerun of the first trial of each failure cause ([`crate::report::sweep`]).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
     /// Print sweep.json on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -196,5 +200,13 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     );
     let (report, timing) = sweep.run(&|| bar.inc(1)).map_err(sweep_error)?;
     bar.finish_and_clear();
-    finish(&report, &timing, &dir, args.plot.as_ref(), args.json)
+    finish(&report, &timing, &dir, args.plot.as_ref(), args.json)?;
+    if let Some(path) = &args.report {
+        let html = crate::report::sweep::sweep_report_html(&cfg, &report)?;
+        super::write_output(path, &html)?;
+        if !args.json {
+            println!("report: {} ({} kB)", path.display(), html.len().div_ceil(1024));
+        }
+    }
+    Ok(())
 }

@@ -27,6 +27,7 @@ pub mod html;
 pub mod load;
 pub mod runs;
 pub mod scene;
+pub mod sweep;
 
 use std::path::{Path, PathBuf};
 
@@ -94,9 +95,22 @@ pub enum ReportError {
         /// The cause.
         source: crate::scene::SceneError,
     },
+    /// A sweep's trial could not be rerun for its trace (not bad input).
+    #[error("rerunning a sweep's trial: {what}")]
+    Rerun {
+        /// What failed.
+        what: String,
+    },
     /// No trace given.
     #[error("no trace to report")]
     NoTrace,
+}
+
+impl ReportError {
+    /// Whether the error is the input's (exit status 2).
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, ReportError::Rerun { .. })
+    }
 }
 
 /// Reads the traces at `paths` and checks them against one scene: the one
