@@ -166,7 +166,7 @@ fn exec_trace_has_a_header_every_step_and_an_end() {
     assert_eq!(steps.len(), report["steps"].as_array().unwrap().len());
     for (i, st) in steps.iter().enumerate() {
         assert_eq!(st["step"], i);
-        assert_eq!(st["true_situation"].as_str().unwrap().contains('∧'), true, "{st}");
+        assert!(st["true_situation"].as_str().unwrap().contains('∧'), "{st}");
         assert!(st["cable_nodes"].as_array().unwrap().len() > 10);
     }
     assert_eq!(lines.last().unwrap()["end"]["success"], report["success"]);

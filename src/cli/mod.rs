@@ -44,7 +44,7 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// Success rates over seeded trials per strategy and uncertainty level;
     /// `sweep merge` joins a sweep's shards.
-    Sweep(sweep::SweepArgs),
+    Sweep(Box<sweep::SweepArgs>),
 }
 
 /// Everything a command can fail with; each carries its exit status.
@@ -94,16 +94,28 @@ pub enum CliError {
     Sweep(#[from] crate::sweep::SweepError),
     /// The demo cannot run (its files: bad input) or a run failed.
     #[error(transparent)]
-    Showcase(#[from] crate::report::demo::DemoError),
+    Showcase(Box<crate::report::demo::DemoError>),
     /// Traces that cannot be reported (bad input).
     #[error(transparent)]
-    Report(#[from] crate::report::ReportError),
+    Report(Box<crate::report::ReportError>),
     /// The solver did not reach an answer.
     #[error("solver failed: {what}")]
     Solver {
         /// What did not converge.
         what: String,
     },
+}
+
+impl From<crate::report::ReportError> for CliError {
+    fn from(e: crate::report::ReportError) -> Self {
+        CliError::Report(Box::new(e))
+    }
+}
+
+impl From<crate::report::demo::DemoError> for CliError {
+    fn from(e: crate::report::demo::DemoError) -> Self {
+        CliError::Showcase(Box::new(e))
+    }
 }
 
 impl CliError {
@@ -158,7 +170,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Teach(args) => teach::run(args),
         Command::Net(args) => net::run(args),
         Command::Run(args) => run::run(args),
-        Command::Sweep(args) => sweep::run(args),
+        Command::Sweep(args) => sweep::run(*args),
         Command::Report(args) => report::run(args),
         Command::Demo(args) => demo::run(args),
     }

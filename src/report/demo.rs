@@ -24,7 +24,7 @@ pub enum DemoError {
     Run(String),
     /// A trace the demo wrote does not read back (a bug).
     #[error(transparent)]
-    Trace(#[from] ReportError),
+    Trace(#[from] Box<ReportError>),
 }
 
 impl DemoError {
@@ -117,8 +117,8 @@ pub fn run_demo(
             rows.push(DemoRow {
                 task: t.task.clone(),
                 seed,
-                open_loop: parse_trace(&ol, &a)?,
-                closed_loop: parse_trace(&cl, &b)?,
+                open_loop: parse_trace(&ol, &a).map_err(Box::new)?,
+                closed_loop: parse_trace(&cl, &b).map_err(Box::new)?,
                 texts: [ol, cl],
             });
         }
@@ -155,20 +155,15 @@ pub fn demo_table(rows: &[DemoRow], level: f64) -> String {
             "task {task}, level {level}: the same perturbed worlds, open loop ({}) against closed loop ({})",
             first.open_loop.header.driver, first.closed_loop.header.driver
         );
-        let _ = writeln!(o, "  {:>5}  {:<44} {}", "seed", "open loop", "closed loop");
+        let _ = writeln!(o, "  {:>5}  {:<44} closed loop", "seed", "open loop");
         for r in &of_task {
             let _ = writeln!(o, "  {:>5}  {:<44} {}", r.seed, outcome(&r.open_loop), outcome(&r.closed_loop));
         }
         let wins = |f: &dyn Fn(&DemoRow) -> bool| of_task.iter().filter(|r| f(r)).count();
         let (ol, cl) = (wins(&|r| r.open_loop.end.success), wins(&|r| r.closed_loop.end.success));
         let n = of_task.len();
-        let _ = writeln!(
-            o,
-            "  {:>5}  {:<44} {}\n",
-            "total",
-            format!("{ol}/{n} succeed"),
-            format!("{cl}/{n} succeed")
-        );
+        let open = format!("{ol}/{n} succeed");
+        let _ = writeln!(o, "  {:>5}  {open:<44} {cl}/{n} succeed\n", "total");
     }
     o
 }

@@ -93,7 +93,7 @@ pub enum ReportError {
         /// The trace naming the scene.
         file: String,
         /// The cause.
-        source: crate::scene::SceneError,
+        source: Box<crate::scene::SceneError>,
     },
     /// A sweep's trial could not be rerun for its trace (not bad input).
     #[error("rerunning a sweep's trial: {what}")]
@@ -124,7 +124,7 @@ pub fn read_traces(
     let first = traces.first().ok_or(ReportError::NoTrace)?;
     let scene_path = scene.map_or_else(|| PathBuf::from(&first.header.scene_file), Path::to_path_buf);
     let source = SceneSource::load(&scene_path)
-        .map_err(|source| ReportError::Scene { file: first.file.clone(), source })?;
+        .map_err(|e| ReportError::Scene { file: first.file.clone(), source: Box::new(e) })?;
     let shown = scene_path.display().to_string();
     for t in &traces {
         check_scene(t, source.nominal(), &shown)?;
