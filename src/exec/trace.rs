@@ -134,11 +134,11 @@ pub struct TraceStep {
     /// notation.
     pub true_situation: String,
     /// The program's target situation (open loop only).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub expected_situation: Option<String>,
     /// The class of the transition observed (open loop only; the report
     /// derives it for the closed loop).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transition: Option<String>,
 }
 

@@ -36,13 +36,13 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
-use serde_json::json;
 
 use super::belief::{Belief, NetIndex, Observation, SensorModel};
 use super::policy::{default_horizon, Policy};
 use super::NavigateError;
 use crate::contact::StabilityParams;
 use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
+use crate::exec::trace::{TraceBelief, TraceStep};
 use crate::exec::{PerturbedWorld, SceneSource, ROBOT_SPEED};
 use crate::net::key::{key_of, NodeKey};
 use crate::net::Net;
@@ -299,23 +299,30 @@ impl Trial<'_, '_> {
             let state = &self.pw.world.state;
             let nodes: Vec<[f64; 3]> = state.nodes.iter().map(|v| [v.x, v.y, v.z]).collect();
             let pose = crate::pbd::PoseRecord::from_isometry(&self.pw.gripper_pose());
-            let line = json!({
-                "step": step.index,
-                "kind": step.kind,
-                "link": step.link,
-                "motion": step.motion,
-                "status": step.status,
-                "cable_nodes": nodes,
-                "gripper": pose,
-                "wrench": step.wrench,
-                "true_wrench": true_wrench,
-                "belief": step.belief,
-                "outside": belief.outside,
-                "entropy_bits": step.entropy_bits,
-                "true_node": step.true_node,
-                "true_situation": step.true_situation,
+            let belief_nodes = step.belief.iter().map(|b| TraceBelief {
+                node: b.node,
+                situation: b.situation.clone(),
+                probability: b.probability,
             });
-            trace.push(line.to_string());
+            let line = TraceStep {
+                step: step.index,
+                kind: step.kind.to_string(),
+                link: step.link,
+                motion: step.motion.clone(),
+                status: step.status.clone(),
+                cable_nodes: nodes,
+                gripper: pose,
+                wrench: step.wrench,
+                true_wrench: Some(*true_wrench),
+                belief: belief_nodes.collect(),
+                outside: Some(belief.outside),
+                entropy_bits: Some(step.entropy_bits),
+                true_node: step.true_node,
+                true_situation: step.true_situation.clone(),
+                expected_situation: None,
+                transition: None,
+            };
+            trace.push(serde_json::to_string(&line).unwrap_or_default());
         }
         self.steps.push(step);
     }
