@@ -1,7 +1,8 @@
 //! `dlonet run` (issue 13) on paper_block task A with a small net (8
 //! particles, built once): it runs to an end with the keys of DESIGN §12,
 //! the same seed gives the same --json (wall time aside) on one and two
-//! threads, the trace has one JSON line per step, and bad input exits 2.
+//! threads, the trace has one JSON line per step between its header and
+//! end lines, and bad input exits 2.
 
 use std::path::{Path, PathBuf};
 
@@ -85,8 +86,11 @@ fn trace_has_a_line_per_step() {
     let v: Value = serde_json::from_slice(&o.stdout).expect("json");
     let text = std::fs::read_to_string(&trace).expect("trace");
     let lines: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
-    assert_eq!(lines.len(), v["steps"].as_array().unwrap().len());
-    for l in &lines {
+    // The header (the scene's identity, the world), a line per step, the end.
+    assert_eq!(lines.len(), v["steps"].as_array().unwrap().len() + 2);
+    assert_eq!(lines[0]["header"]["strategy"], "closed_loop");
+    assert_eq!(lines[lines.len() - 1]["end"]["success"], v["success"]);
+    for l in &lines[1..lines.len() - 1] {
         assert!(l["cable_nodes"].as_array().is_some_and(|n| n.len() > 2));
         assert!(l["gripper"]["position"].is_array() && l["wrench"].is_array() && l["belief"].is_array());
         assert!(l.get("true_node").is_some() && l.get("link").is_some());
