@@ -130,7 +130,11 @@ pub fn run_demo(
 pub fn outcome(t: &Trace) -> String {
     let n = t.steps.len();
     let recoveries = t.steps.iter().filter(|s| s.kind == "recovery").count();
-    let extra = if recoveries > 0 { format!(", {recoveries} recoveries") } else { String::new() };
+    let extra = match recoveries {
+        0 => String::new(),
+        1 => ", 1 recovery".to_string(),
+        n => format!(", {n} recoveries"),
+    };
     match (&t.end.failure, t.end.success) {
         (_, true) => format!("success ({n} steps{extra})"),
         (Some(f), false) => {
