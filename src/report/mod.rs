@@ -3,7 +3,7 @@
 //! step, beside their contact situations, transitions, beliefs and wrenches.
 //!
 //! The renderer is a small WebGL 1 program of our own (`src/report/viewer.js`,
-//! about 450 lines), not a vendored 3-D library: the scene is a few hundred
+//! about 430 lines), not a vendored 3-D library: the scene is a few hundred
 //! flat-shaded triangles, the cable a tube rebuilt per step and the gripper
 //! a sphere, which needs only a camera, one shader and line drawing. A
 //! library such as three.js would add about 600 kB minified to every
@@ -15,7 +15,8 @@
 //! The page's data (the scene's triangles, edges, feature names and holes,
 //! and per run the cable nodes, gripper position, wrench, situation,
 //! transition and belief of every step) is embedded as JSON; nothing is
-//! fetched. A report of two runs of paper_block is about 150 kB.
+//! fetched. A report of two runs of paper_block is about 120 kB, the
+//! quick demo's 16 runs about 550 kB.
 //!
 //! The page's script sets the element `#status` and the document's title
 //! to `OK` once every pane has drawn, or to `ERROR: ...` on a script
