@@ -224,3 +224,61 @@ fn qmdp_chooses_by_belief_times_q_of_the_links_own_source() {
     let b = Belief { nodes: vec![0.0, 0.0, 0.0, 1.0], outside: 0.0 };
     assert_eq!(p.choose(&b), None);
 }
+
+/// The spread of a link's outcomes shrinks each outcome's covariance
+/// toward the pooled one (issue 13, `belief::Spread`): by hand in the one
+/// axis that varies. Outcome 1: 6 particles, fz variance 0.04; outcome 2:
+/// 2 particles, none. Pooled over 5 + 1 degrees of freedom: 0.2 / 6. The
+/// predictive variance ((n - 1) S + 7 P) / (n - 1 + 7) (1 + 1/n), plus the
+/// sensor's 0.05^2.
+#[test]
+fn few_particles_borrow_the_pooled_spread() {
+    let mut net = three_nodes();
+    net.links[0].outcomes[0].wrench_covariance[14] = 0.04;
+    let index = NetIndex::new(&net);
+    let sensors = SensorModel::default();
+    let pooled = 0.2 / 6.0;
+    let var = |n: f64, s: f64| ((n - 1.0) * s + 7.0 * pooled) / (n - 1.0 + 7.0) * (1.0 + 1.0 / n) + 0.0025;
+    let (v1, v2) = (var(6.0, 0.04), var(2.0, 0.0));
+    let (fsd, tsd) = (0.1, 0.004);
+    for (fz, d) in [(1.3, 0.012), (1.6, 0.016), (2.4, 0.020)] {
+        let sig = |mean_fz: f64, v: f64, mean_d: f64| {
+            normal_pdf(0.0, 0.0, fsd).powi(2)
+                * normal_pdf(fz, mean_fz, v.sqrt())
+                * normal_pdf(0.0, 0.0, tsd).powi(3)
+                * normal_pdf(d, mean_d, 1e-3)
+        };
+        let w1 = 7.0 / 13.0 * sig(1.0, v1, 0.010);
+        let w2 = 3.0 / 13.0 * sig(2.0, v2, 0.020);
+        let wo = 3.0 / 13.0 * (1.0 / 10.0_f64).powi(3) * (1.0 / 0.5_f64).powi(3) / 0.05;
+        let z = w1 + w2 + wo;
+        let obs = Observation { wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0], distance: d, situation: None };
+        let b = Belief::at(3, 0).update(&net, &index, 0, &obs, &sensors);
+        check(&b, [0.0, w1 / z, w2 / z, wo / z]);
+        // A detour moving as link 0 does, from where the robot is, predicts
+        // the same, with the whole net's pooled spread (here the same).
+        let after = Belief::after_detour(&net, &index, &net.links[0], &obs, &sensors);
+        check(&after, [0.0, w1 / z, w2 / z, wo / z]);
+    }
+}
+
+/// Links from one node that move alike up to their press are one
+/// approach; another aim, another source or another direction is not.
+#[test]
+fn press_variants_share_an_approach() {
+    let mut pressed = link(0, "negative Z", 10, vec![]);
+    pressed.press = Some(ProgramStep::still(Command::Move, String::new(), None));
+    let mut aimed = link(0, "negative Z", 10, vec![]);
+    aimed.aim = Some("F1".into());
+    let mut sideways = link(0, "positive X", 10, vec![]);
+    sideways.step.direction = [1.0, 0.0, 0.0];
+    let links =
+        vec![link(0, "negative Z", 10, vec![]), pressed, aimed, sideways, link(1, "negative Z", 10, vec![])];
+    let net = net(vec![node("A", false, None), node("B", false, Some(0))], links);
+    let index = NetIndex::new(&net);
+    assert_eq!(index.same_approach(0), &[0, 1]);
+    assert_eq!(index.same_approach(1), &[0, 1]);
+    for l in 2..5 {
+        assert_eq!(index.same_approach(l), &[l]);
+    }
+}

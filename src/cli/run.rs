@@ -1,5 +1,5 @@
 //! `dlonet run SCENE NET [--seed S] [--level X] [--observer off|situation]
-//! [--trace FILE] [--json]`: one closed-loop trial on a net
+//! [--recovery retreat|expand] [--trace FILE] [--json]`: one closed-loop trial on a net
 //! ([`crate::navigate`]) in the scene perturbed at level X.
 //!
 //! The net is checked against the scene (a net of another scene or cable
@@ -21,6 +21,15 @@ pub enum Observer {
     Off,
     /// Also a situation observer, wrong 10 % of the time.
     Situation,
+}
+
+/// How the robot recovers once the world has left the net.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Recovery {
+    /// Retreat to the start and relocalise there.
+    Retreat,
+    /// Retreat, and as the last recovery expand the net online first.
+    Expand,
 }
 
 /// Arguments of `dlonet run`.
@@ -48,6 +57,9 @@ pub struct RunArgs {
     /// Recoveries at most.
     #[arg(long, default_value_t = RunOptions::default().max_recoveries)]
     pub max_recoveries: usize,
+    /// How to recover.
+    #[arg(long, value_enum, default_value_t = Recovery::Retreat)]
+    pub recovery: Recovery,
     /// Print JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -127,6 +139,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         observer: args.observer == Observer::Situation,
         max_steps: args.max_steps,
         max_recoveries: args.max_recoveries,
+        expand: args.recovery == Recovery::Expand,
         ..RunOptions::default()
     };
     let nav = Navigator::new(&net, opts.horizon);

@@ -20,14 +20,22 @@
 //! **Correct**: every predicted hypothesis (a node reached by a link's
 //! outcome, with that outcome's signature) is weighed by the likelihood of
 //! the observation:
-//! - wrench: Gaussian with the outcome's mean and covariance plus the
+//! - wrench: Gaussian with the outcome's mean and a covariance that
+//!   shrinks its particles' own toward the spread pooled over the link's
+//!   outcomes ([`Spread`]; over the whole net's when the link has fewer
+//!   than [`PRIOR_DOF`] degrees of freedom), the posterior predictive of
+//!   a normal under a prior worth [`PRIOR_DOF`] particles:
+//!   `((n - 1) S + 7 P) / (n - 1 + 7) x (1 + 1/n)` for `n` particles of
+//!   sample covariance `S` and pooled `P`. An outcome seen by a handful of
+//!   the net's 32 particles would otherwise claim a precision its worlds
+//!   do not have: on paper_block B, 40 trials, the true node was the
+//!   belief's most likely one after 74 % of the links without it. Then the
 //!   sensor noise's (diagonal, [`SensorModel::force_sd`],
-//!   [`SensorModel::torque_sd`]); each diagonal entry is floored at
-//!   `(floor_factor x sensor sd)^2`, so that an outcome seen by one or two
-//!   particles (a zero or degenerate covariance) does not claim more
-//!   precision than its particles can give;
-//! - distance: Gaussian with the outcome's mean and `sqrt(sd^2 + r^2)`,
-//!   `r` = 1 mm, the resolution of a guarded move's increments;
+//!   [`SensorModel::torque_sd`]) is added and each diagonal entry floored
+//!   at `(floor_factor x sensor sd)^2`;
+//! - distance: Gaussian with the outcome's mean and `sqrt(var + r^2)`,
+//!   `var` shrunk as the wrench's, `r` = 1 mm, the resolution of a guarded
+//!   move's increments;
 //! - the situation observer, when on: `1 - e` when it reports the
 //!   hypothesis's situation, `e / (M - 1)` otherwise (`M` the net's
 //!   distinct situations, `e` its error rate, 0.1);
@@ -103,7 +111,7 @@ pub struct Belief {
 
 /// One predicted hypothesis: the node, its prior mass, and the outcome
 /// signature it would be seen with (None: outside the net).
-type Hypothesis<'a> = (Option<usize>, f64, Option<&'a Outcome>);
+type Hypothesis<'a> = (Option<usize>, f64, Option<(&'a Outcome, &'a Spread)>);
 
 /// What a belief needs of the net beyond the net itself: twins of each
 /// link and the observer's situation count, computed once per net.
@@ -115,6 +123,55 @@ pub struct NetIndex {
     groups: Vec<HashMap<usize, usize>>,
     /// Distinct situations of the net (M).
     pub situations: usize,
+    /// Each link's prior spread of its outcomes' signatures.
+    spreads: Vec<Spread>,
+    /// The whole net's: the prior of a link with too few particles, and of
+    /// motions that are no link of the net.
+    pub pooled: Spread,
+    /// For each link, the links from the same node that move alike up to
+    /// their press (the same step and aim).
+    approach_of: Vec<usize>,
+    approaches: Vec<Vec<usize>>,
+}
+
+/// The weight of the pooled spread against an outcome's own particles,
+/// in particles: d + 1 = 7 for the wrench's d = 6 components, the least
+/// that keeps a scaled-inverse-Wishart prior proper.
+pub const PRIOR_DOF: f64 = 7.0;
+
+/// The spread of signatures within outcomes, pooled over outcomes: the
+/// prior an outcome's few particles are shrunk toward (see the module
+/// docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spread {
+    /// Pooled wrench covariance, N^2 ... N^2 m^2.
+    pub wrench: Matrix6<f64>,
+    /// Pooled distance variance, m^2.
+    pub distance_var: f64,
+    /// Its degrees of freedom: the sum of (count - 1) over the outcomes.
+    pub dof: f64,
+}
+
+impl Spread {
+    /// The pooled within-outcome spread of `outcomes`.
+    pub fn pooled<'a>(outcomes: impl Iterator<Item = &'a Outcome>) -> Spread {
+        let mut wrench = Matrix6::zeros();
+        let (mut distance_var, mut dof) = (0.0, 0.0);
+        for o in outcomes.filter(|o| o.count >= 2 && o.wrench_covariance.len() == 36) {
+            let k = (o.count - 1) as f64;
+            if o.wrench_covariance.iter().chain([&o.distance_sd]).any(|v| !v.is_finite()) {
+                continue;
+            }
+            wrench += Matrix6::from_row_slice(&o.wrench_covariance) * k;
+            distance_var += o.distance_sd.powi(2) * k;
+            dof += k;
+        }
+        if dof > 0.0 {
+            wrench /= dof;
+            distance_var /= dof;
+        }
+        Spread { wrench, distance_var, dof }
+    }
 }
 
 impl NetIndex {
@@ -135,7 +192,42 @@ impl NetIndex {
         let mut sits: Vec<&str> = net.nodes.iter().map(|n| n.situation.as_str()).collect();
         sits.sort_unstable();
         sits.dedup();
-        NetIndex { group_of, groups, situations: sits.len().max(1) }
+        let pooled = Spread::pooled(net.links.iter().flat_map(|l| l.outcomes.iter()));
+        let spreads = net
+            .links
+            .iter()
+            .map(|l| {
+                let own = Spread::pooled(l.outcomes.iter());
+                if own.dof >= PRIOR_DOF {
+                    own
+                } else {
+                    pooled.clone()
+                }
+            })
+            .collect();
+        let mut by_approach: HashMap<(usize, String), usize> = HashMap::new();
+        let mut approaches: Vec<Vec<usize>> = Vec::new();
+        let mut approach_of = Vec::with_capacity(net.links.len());
+        for (i, l) in net.links.iter().enumerate() {
+            let mut step = l.step.clone();
+            step.situation.clear();
+            step.transition = None;
+            let sig = serde_json::to_string(&(step, &l.aim)).unwrap_or_default();
+            let a = *by_approach.entry((l.source, sig)).or_insert_with(|| {
+                approaches.push(Vec::new());
+                approaches.len() - 1
+            });
+            approaches[a].push(i);
+            approach_of.push(a);
+        }
+        NetIndex { group_of, groups, situations: sits.len().max(1), spreads, pooled, approach_of, approaches }
+    }
+
+    /// The links from `link`'s source that move as it does up to their
+    /// press (itself included): lost before its press, any of them would
+    /// have been lost alike.
+    pub fn same_approach(&self, link: usize) -> &[usize] {
+        self.approach_of.get(link).map_or(&[], |&a| &self.approaches[a])
     }
 
     /// The link from `node` with the same motion as `link` (None: none).
@@ -163,8 +255,15 @@ pub fn outcome_probabilities(link: &Link) -> (Vec<f64>, f64) {
     (p, (lost as f64 + 1.0) / total)
 }
 
-/// The log-density of the observed wrench and distance under `o`.
-pub fn log_likelihood_outcome(o: &Outcome, obs: &Observation, sensors: &SensorModel) -> f64 {
+/// The log-density of the observed wrench and distance under `o`, its
+/// particles' spread shrunk toward `prior` when given (see the module
+/// docs).
+pub fn log_likelihood_outcome(
+    o: &Outcome,
+    prior: Option<&Spread>,
+    obs: &Observation,
+    sensors: &SensorModel,
+) -> f64 {
     let mut cov = Matrix6::<f64>::zeros();
     if o.wrench_covariance.len() == 36 {
         for i in 0..6 {
@@ -173,6 +272,17 @@ pub fn log_likelihood_outcome(o: &Outcome, obs: &Observation, sensors: &SensorMo
                 cov[(i, j)] = if v.is_finite() { v } else { 0.0 };
             }
         }
+    }
+    let mut distance_var = o.distance_sd.powi(2);
+    if let Some(p) = prior.filter(|p| p.dof > 0.0) {
+        // The posterior predictive of a normal with a scaled-inverse-
+        // Wishart prior of PRIOR_DOF particles: the spread shrunk toward
+        // the pooled one, widened by the mean's own uncertainty.
+        let k = o.count.saturating_sub(1) as f64;
+        let n = o.count.max(1) as f64;
+        let widen = (1.0 + 1.0 / n) / (k + PRIOR_DOF);
+        cov = (cov * k + p.wrench * PRIOR_DOF) * widen;
+        distance_var = (distance_var * k + p.distance_var * PRIOR_DOF) * widen;
     }
     for i in 0..6 {
         let sd = if i < 3 { sensors.force_sd } else { sensors.torque_sd };
@@ -194,7 +304,7 @@ pub fn log_likelihood_outcome(o: &Outcome, obs: &Observation, sensors: &SensorMo
             })
             .sum(),
     };
-    let sd = (o.distance_sd.powi(2) + DISTANCE_RESOLUTION.powi(2)).sqrt();
+    let sd = (distance_var + DISTANCE_RESOLUTION.powi(2)).sqrt();
     let d = (obs.distance - o.distance_mean) / sd;
     wrench - 0.5 * (d * d + (std::f64::consts::TAU * sd * sd).ln())
 }
@@ -217,6 +327,52 @@ fn observer_log(report: Option<&str>, situation: Option<&str>, m: usize, e: f64)
     }
 }
 
+/// Weighs predicted hypotheses by the likelihood of `obs` and normalises
+/// (see the module docs); all zero: certainly outside the net.
+fn correct(
+    net: &Net,
+    index: &NetIndex,
+    hyp: &[Hypothesis<'_>],
+    max_distance: f64,
+    obs: &Observation,
+    sensors: &SensorModel,
+) -> Belief {
+    let m = index.situations;
+    let report = obs.situation.as_deref();
+    let logs: Vec<f64> = hyp
+        .iter()
+        .map(|&(node, prior, o)| {
+            if prior <= 0.0 {
+                return f64::NEG_INFINITY;
+            }
+            let sig = match o {
+                Some((o, prior)) => log_likelihood_outcome(o, Some(prior), obs, sensors),
+                None => log_likelihood_outside(sensors, max_distance),
+            };
+            let sit = node.map(|n| net.nodes[n].situation.as_str());
+            prior.ln() + sig + observer_log(report, sit, m, sensors.observer_error)
+        })
+        .collect();
+    let top = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut out = Belief { nodes: vec![0.0; net.nodes.len()], outside: 0.0 };
+    if !top.is_finite() {
+        out.outside = 1.0;
+        return out;
+    }
+    let mut total = 0.0;
+    for (&(node, _, _), &lg) in hyp.iter().zip(&logs) {
+        let w = (lg - top).exp();
+        total += w;
+        match node {
+            Some(n) => out.nodes[n] += w,
+            None => out.outside += w,
+        }
+    }
+    out.nodes.iter_mut().for_each(|p| *p /= total);
+    out.outside /= total;
+    out
+}
+
 impl Belief {
     /// Certainty at node `node` of a net of `n` nodes.
     pub fn at(n: usize, node: usize) -> Self {
@@ -228,7 +384,7 @@ impl Belief {
     }
 
     /// The predicted hypotheses of taking `link` (see the module docs).
-    fn predict<'a>(&self, net: &'a Net, index: &NetIndex, link: usize) -> Vec<Hypothesis<'a>> {
+    fn predict<'a>(&self, net: &'a Net, index: &'a NetIndex, link: usize) -> Vec<Hypothesis<'a>> {
         let mut hyp: Vec<Hypothesis<'a>> = Vec::new();
         let mut outside = self.outside;
         for (n, &b) in self.nodes.iter().enumerate() {
@@ -244,10 +400,11 @@ impl Belief {
                 outside += b;
                 continue;
             };
+            let spread = &index.spreads[l];
             let l = &net.links[l];
             let (p, lost) = outcome_probabilities(l);
             for (o, p) in l.outcomes.iter().zip(p) {
-                hyp.push((Some(o.target), b * p, Some(o)));
+                hyp.push((Some(o.target), b * p, Some((o, spread))));
             }
             outside += b * lost;
         }
@@ -268,40 +425,30 @@ impl Belief {
     ) -> Belief {
         let hyp = self.predict(net, index, link);
         let max_distance = net.links.get(link).map_or(0.2, |l| l.step.max_distance_m);
-        let m = index.situations;
-        let report = obs.situation.as_deref();
-        let logs: Vec<f64> = hyp
+        correct(net, index, &hyp, max_distance, obs, sensors)
+    }
+
+    /// The belief after a motion that is no link of the net but was
+    /// simulated from the state the robot is in (an online expansion's
+    /// `detour`, whose outcomes are nodes of `net`), seeing `obs`: all the
+    /// mass moves along the detour's outcomes, smoothed as a link's, then
+    /// the same correction.
+    pub fn after_detour(
+        net: &Net,
+        index: &NetIndex,
+        detour: &Link,
+        obs: &Observation,
+        sensors: &SensorModel,
+    ) -> Belief {
+        let (p, lost) = outcome_probabilities(detour);
+        let mut hyp: Vec<Hypothesis<'_>> = detour
+            .outcomes
             .iter()
-            .map(|&(node, prior, o)| {
-                if prior <= 0.0 {
-                    return f64::NEG_INFINITY;
-                }
-                let sig = match o {
-                    Some(o) => log_likelihood_outcome(o, obs, sensors),
-                    None => log_likelihood_outside(sensors, max_distance),
-                };
-                let sit = node.map(|n| net.nodes[n].situation.as_str());
-                prior.ln() + sig + observer_log(report, sit, m, sensors.observer_error)
-            })
+            .zip(p)
+            .map(|(o, p)| (Some(o.target), p, Some((o, &index.pooled))))
             .collect();
-        let top = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let mut out = Belief { nodes: vec![0.0; net.nodes.len()], outside: 0.0 };
-        if !top.is_finite() {
-            out.outside = 1.0;
-            return out;
-        }
-        let mut total = 0.0;
-        for (&(node, _, _), &lg) in hyp.iter().zip(&logs) {
-            let w = (lg - top).exp();
-            total += w;
-            match node {
-                Some(n) => out.nodes[n] += w,
-                None => out.outside += w,
-            }
-        }
-        out.nodes.iter_mut().for_each(|p| *p /= total);
-        out.outside /= total;
-        out
+        hyp.push((None, lost, None));
+        correct(net, index, &hyp, detour.step.max_distance_m, obs, sensors)
     }
 
     /// The `k` most likely nodes with their probabilities, most likely
@@ -369,11 +516,57 @@ mod tests {
     fn likelihood_prefers_the_nearer_outcome_and_beats_outside_near_it() {
         let s = SensorModel::default();
         let obs = Observation { wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
-        let near = log_likelihood_outcome(&outcome(1, 1, 1.02, 0.01), &obs, &s);
-        let far = log_likelihood_outcome(&outcome(2, 1, 2.0, 0.01), &obs, &s);
+        let near = log_likelihood_outcome(&outcome(1, 1, 1.02, 0.01), None, &obs, &s);
+        let far = log_likelihood_outcome(&outcome(2, 1, 2.0, 0.01), None, &obs, &s);
         assert!(near > far);
         assert!(near > log_likelihood_outside(&s, 0.05));
         assert!(far < log_likelihood_outside(&s, 0.05));
+    }
+
+    fn with_cov(count: usize, var: f64, dsd: f64) -> Outcome {
+        let mut o = outcome(0, count, 0.0, 0.0);
+        for i in 0..6 {
+            o.wrench_covariance[7 * i] = var;
+        }
+        o.distance_sd = dsd;
+        o
+    }
+
+    #[test]
+    fn pooled_spread_weighs_outcomes_by_their_degrees_of_freedom() {
+        // (3 - 1) x 1 and (5 - 1) x 4 over 2 + 4 = 6 degrees of freedom: 3;
+        // the single particle adds none.
+        let os = [with_cov(3, 1.0, 0.001), with_cov(5, 4.0, 0.002), with_cov(1, 100.0, 0.1)];
+        let p = Spread::pooled(os.iter());
+        assert_eq!(p.dof, 6.0);
+        assert!((p.wrench[(0, 0)] - 3.0).abs() < 1e-12 && p.wrench[(0, 1)] == 0.0);
+        assert!((p.distance_var - (2.0 * 1e-6 + 4.0 * 4e-6) / 6.0).abs() < 1e-18);
+    }
+
+    #[test]
+    fn a_single_particle_is_read_with_the_pooled_spread() {
+        // One particle (no spread of its own) under a pooled variance v:
+        // the predictive variance is v (1 + 1/1) = 2 v per axis, on top of
+        // the sensor noise; hand-written 6-D diagonal Gaussian beside it.
+        let s = SensorModel::default();
+        let v = 0.04;
+        let prior = Spread { wrench: Matrix6::identity() * v, distance_var: 1e-6, dof: 20.0 };
+        let o = outcome(0, 1, 0.0, 0.01);
+        let obs = Observation { wrench: [0.1, 0.0, 0.3, 0.0, 0.0, 0.0], distance: 0.0105, situation: None };
+        let got = log_likelihood_outcome(&o, Some(&prior), &obs, &s);
+        let gauss = |r: f64, var: f64| -0.5 * (r * r / var + (std::f64::consts::TAU * var).ln());
+        let (fv, tv) = (2.0 * v + s.force_sd.powi(2), 2.0 * v + s.torque_sd.powi(2));
+        let dv = 2.0 * 1e-6 + DISTANCE_RESOLUTION.powi(2);
+        let want =
+            gauss(0.1, fv) + gauss(0.0, fv) + gauss(0.3, fv) + 3.0 * gauss(0.0, tv) + gauss(0.0005, dv);
+        assert!((got - want).abs() < 1e-9, "{got} against {want}");
+        // Without the prior the same particle claims the sensor's
+        // precision: the same residual costs it more.
+        let exact = Observation { wrench: [0.0; 6], distance: 0.01, ..obs.clone() };
+        let drop = |p: Option<&Spread>| {
+            log_likelihood_outcome(&o, p, &exact, &s) - log_likelihood_outcome(&o, p, &obs, &s)
+        };
+        assert!(drop(None) > 5.0 * drop(Some(&prior)), "{} {}", drop(None), drop(Some(&prior)));
     }
 
     #[test]

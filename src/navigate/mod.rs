@@ -14,6 +14,7 @@
 //!   closed-loop entry point.
 
 pub mod belief;
+pub mod expand;
 pub mod policy;
 pub mod run;
 

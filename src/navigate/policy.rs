@@ -71,7 +71,7 @@ pub fn default_horizon(net: &Net) -> usize {
 }
 
 /// Whether (q, motion) beats (bq, bmotion).
-fn better(q: f64, motion: f64, bq: f64, bmotion: f64) -> bool {
+pub(super) fn better(q: f64, motion: f64, bq: f64, bmotion: f64) -> bool {
     q > bq + TIE || ((q - bq).abs() <= TIE && motion < bmotion)
 }
 

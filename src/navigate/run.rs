@@ -19,7 +19,13 @@
 //!   [`RunOptions::max_recoveries`] times. The link that led out is left
 //!   out of the policy for the rest of the trial (values recomputed): the
 //!   world is deterministic, and the same motion from the same start would
-//!   lead out again. Online expansion of the net is not done.
+//!   lead out again. A link lost to a risk takes its press variants (the
+//!   same step and aim from the same node) with it: they were lost before
+//!   their press would have begun.
+//! - With [`RunOptions::expand`], the last recovery first expands the net
+//!   online where the robot is ([`super::expand`]): simulates candidates
+//!   from the particles that explain the surprise and runs the one that
+//!   leads back into the net with the most value; a retreat if none does.
 //! - The trial ends with success when, after a link, the belief puts more
 //!   than half its mass on goal nodes ([`RunOptions::goal_confidence`]), the robot opens the gripper and the
 //!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
@@ -39,6 +45,7 @@ use serde::Serialize;
 use serde_json::json;
 
 use super::belief::{Belief, NetIndex, Observation, SensorModel};
+use super::expand::{self, Surprise};
 use super::policy::{default_horizon, Policy};
 use super::NavigateError;
 use crate::contact::StabilityParams;
@@ -77,6 +84,12 @@ pub struct RunOptions {
     /// (0.9 instead of 0.5 on paper_block B, 100 trials: 0.43 instead of
     /// 0.46; acting on from a likely goal moves the cable out of it).
     pub goal_confidence: f64,
+    /// Whether the last recovery first expands the net online
+    /// ([`expand`]) before it retreats to the start. Off by default: on
+    /// paper_block at level 1 (40 trials, the sweep's seeds) it changed A
+    /// from 23 to 22 and B from 22 to 20 successes, at 2-6 times the
+    /// wall time; as every recovery, it was the only one, 24 and 10.
+    pub expand: bool,
 }
 
 impl Default for RunOptions {
@@ -89,6 +102,7 @@ impl Default for RunOptions {
             sensors: SensorModel::default(),
             top: 3,
             goal_confidence: 0.5,
+            expand: false,
         }
     }
 }
@@ -184,7 +198,7 @@ pub struct Navigator<'a> {
     pub index: NetIndex,
     /// Its policy.
     pub policy: Policy,
-    keys: HashMap<NodeKey, usize>,
+    pub(super) keys: HashMap<NodeKey, usize>,
     situations: Vec<String>,
 }
 
@@ -239,7 +253,11 @@ fn risk_name(r: Risk) -> &'static str {
 
 /// The motion of link `l` in words.
 fn words(net: &Net, l: usize) -> String {
-    let link = &net.links[l];
+    detour_words(&net.links[l])
+}
+
+/// A link's motion in words (command, direction, aim, press).
+fn detour_words(link: &crate::net::Link) -> String {
     let cmd = serde_json::to_value(link.step.command).ok().and_then(|v| v.as_str().map(str::to_string));
     let mut s = format!("{} {}", cmd.unwrap_or_default(), link.step.direction_words);
     if let Some(a) = &link.aim {
@@ -253,6 +271,7 @@ fn words(net: &Net, l: usize) -> String {
 
 /// One trial's running state.
 struct Trial<'n, 'a> {
+    source: &'n SceneSource,
     nav: &'n Navigator<'a>,
     task: Task,
     guard: GuardSettings,
@@ -374,6 +393,7 @@ pub fn run_trial(
     let mut errors = ChaCha8Rng::seed_from_u64(seed);
     errors.set_stream(OBSERVER_STREAM);
     let mut t = Trial {
+        source,
         nav,
         task,
         guard,
@@ -422,6 +442,16 @@ pub fn run_trial(
     })
 }
 
+/// What the last link showed, for an expansion ([`expand::Surprise`]): the
+/// link, the belief it was taken on, and whether it was lost (risk, travel)
+/// or what the sensors read.
+struct LastLink {
+    link: usize,
+    before: Belief,
+    lost: Option<(Risk, f64)>,
+    obs: Option<Observation>,
+}
+
 /// The loop: Ok(None) once the robot opened believing it is at the goal,
 /// Ok(Some(cause)) when it gave up.
 fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
@@ -442,6 +472,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
     // belief put most mass on after it.
     let mut chain: Vec<(usize, Option<usize>)> = Vec::new();
     let mut replanned: Option<Policy> = None;
+    let mut last: Option<LastLink> = None;
     loop {
         let policy = replanned.as_ref().unwrap_or(&nav.policy);
         let choice = policy.choose(&belief);
@@ -454,7 +485,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 None
             }
         });
-        if cause.is_some() && chain.is_empty() {
+        if cause.is_some() && chain.is_empty() && last.is_none() {
             // Already at the start, and still nowhere to go.
             return Ok(Some("no_route".into()));
         }
@@ -463,6 +494,16 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 return Ok(Some("recoveries_exhausted".into()));
             }
             recoveries += 1;
+            let lost_last = last.as_ref().filter(|x| x.lost.is_some()).map(|x| x.link);
+            // The last recovery expands the net where the robot is (a
+            // retreat would leave it one more attempt from the start).
+            let last_resort = recoveries == t.opts.max_recoveries;
+            if t.opts.expand
+                && last_resort
+                && t.detour(&mut belief, last.take(), policy, &cause, &mut pending)?
+            {
+                continue;
+            }
             // Blame the first link that left its target's own way in
             // (after it the cable was in a state the net never simulated
             // from), else the last one.
@@ -474,6 +515,10 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             chain.clear();
             if let Some(l) = blame {
                 banned[l] = true;
+                if lost_last == Some(l) {
+                    // Lost before its press: its press variants would be too.
+                    nav.index.same_approach(l).iter().for_each(|&a| banned[a] = true);
+                }
                 replanned = Some(Policy::without(net, nav.policy.horizon, &banned));
             }
             let before = t.motion;
@@ -481,6 +526,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 return Ok(Some(e.into()));
             }
             belief = Belief::at(net.nodes.len(), net.start);
+            last = None;
             let w = t.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
             let (true_situation, true_node) = t.truth(&w);
             let wrench = t.noisy(&w);
@@ -511,25 +557,65 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         let Some((l, score)) = choice else { continue };
         links_run += 1;
         let link = &net.links[l];
+        let seen = t.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
+        if seen.lost == Some(Risk::SimulationFailed) {
+            // The state the simulator left is no equilibrium to go on from.
+            return Ok(Some("simulation_failed".into()));
+        }
+        let before = belief.clone();
+        if let Some(risk) = seen.lost {
+            pending = Some(risk_name(risk).to_string());
+        } else {
+            belief = belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors);
+        }
+        last = Some(LastLink {
+            link: l,
+            before,
+            lost: seen.lost.map(|r| (r, seen.travel)),
+            obs: seen.lost.is_none().then(|| seen.obs.clone()),
+        });
+        let step = t.step_record("link", Some(l), words(net, l), score, &seen, &belief);
+        chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
+        t.record(step, &belief, &seen.true_wrench);
+        if seen.lost.is_none() && belief.goal_mass(net) > t.opts.goal_confidence {
+            // Open: the trial is judged by the goal.
+            return Ok(None);
+        }
+    }
+}
+
+/// What the robot saw of one motion, and the truth beside it.
+struct Seen {
+    status: String,
+    distance: f64,
+    travel: f64,
+    lost: Option<Risk>,
+    true_wrench: [f64; 6],
+    true_situation: String,
+    true_node: Option<usize>,
+    obs: Observation,
+}
+
+impl Trial<'_, '_> {
+    /// Runs a motion in the world and reads the sensors.
+    fn motion_of(
+        &mut self,
+        step: &crate::pbd::ProgramStep,
+        press: Option<&crate::pbd::ProgramStep>,
+        aim: Option<&str>,
+    ) -> Result<Seen, NavigateError> {
         let mut travel = 0.0;
         let mut counts = SimCounts::default();
-        let result = run_motion(
-            &mut t.pw,
-            &link.step,
-            link.press.as_ref(),
-            link.aim.as_deref(),
-            &t.guard,
-            &mut |o, _, _| {
-                travel += o.distance;
-                counts.increments += o.counts.increments;
-                counts.newton_iterations += o.counts.newton_iterations;
-                counts.snaps += o.counts.snaps;
-            },
-        )?;
-        t.motion += travel;
-        t.counts.increments += counts.increments;
-        t.counts.newton_iterations += counts.newton_iterations;
-        t.counts.snaps += counts.snaps;
+        let result = run_motion(&mut self.pw, step, press, aim, &self.guard, &mut |o, _, _| {
+            travel += o.distance;
+            counts.increments += o.counts.increments;
+            counts.newton_iterations += o.counts.newton_iterations;
+            counts.snaps += o.counts.snaps;
+        })?;
+        self.motion += travel;
+        self.counts.increments += counts.increments;
+        self.counts.newton_iterations += counts.newton_iterations;
+        self.counts.snaps += counts.snaps;
         let (status, distance, true_wrench, lost) = match &result {
             MotionResult::Arrived(a) => (
                 serde_json::to_value(a.status)
@@ -542,42 +628,100 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             ),
             MotionResult::Lost(risk) => (risk_name(*risk).to_string(), travel, [0.0; 6], Some(*risk)),
         };
-        let (true_situation, true_node) = t.truth(&true_wrench);
-        let wrench = t.noisy(&true_wrench);
-        let observed_situation = t.report(&true_situation);
-        if let Some(risk) = lost {
-            if risk == Risk::SimulationFailed {
-                // The state the simulator left is no equilibrium to go on from.
-                return Ok(Some("simulation_failed".into()));
-            }
-            pending = Some(risk_name(risk).to_string());
-        } else {
-            let obs = Observation { wrench, distance, situation: observed_situation.clone() };
-            belief = belief.update(net, &nav.index, l, &obs, &t.opts.sensors);
-        }
-        let step = StepRecord {
-            index: t.steps.len(),
-            kind: "link",
-            link: Some(l),
-            motion: words(net, l),
-            score,
+        let (true_situation, true_node) = self.truth(&true_wrench);
+        let wrench = self.noisy(&true_wrench);
+        let situation = self.report(&true_situation);
+        Ok(Seen {
             status,
-            distance_m: distance,
-            travel_m: travel,
-            wrench,
-            observed_situation,
-            true_node,
+            distance,
+            travel,
+            lost,
+            true_wrench,
             true_situation,
-            belief: nav.belief_entries(&belief, t.opts.top),
+            true_node,
+            obs: Observation { wrench, distance, situation },
+        })
+    }
+
+    fn step_record(
+        &self,
+        kind: &'static str,
+        link: Option<usize>,
+        motion: String,
+        score: f64,
+        seen: &Seen,
+        belief: &Belief,
+    ) -> StepRecord {
+        StepRecord {
+            index: self.steps.len(),
+            kind,
+            link,
+            motion,
+            score,
+            status: seen.status.clone(),
+            distance_m: seen.distance,
+            travel_m: seen.travel,
+            wrench: seen.obs.wrench,
+            observed_situation: seen.obs.situation.clone(),
+            true_node: seen.true_node,
+            true_situation: seen.true_situation.clone(),
+            belief: self.nav.belief_entries(belief, self.opts.top),
             outside: belief.outside,
             entropy_bits: belief.entropy(),
-        };
-        chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
-        t.record(step, &belief, &true_wrench);
-        if lost.is_none() && belief.goal_mass(net) > t.opts.goal_confidence {
-            // Open: the trial is judged by the goal.
-            return Ok(None);
         }
+    }
+
+    /// Recovery by online expansion ([`expand`]): finds a detour from the
+    /// particles that explain the surprise of `last` (or, stuck with no
+    /// valued link, from the belief's own particles), runs it and updates
+    /// `belief`. False when no detour was found (the caller retreats).
+    fn detour(
+        &mut self,
+        belief: &mut Belief,
+        last: Option<LastLink>,
+        policy: &Policy,
+        cause: &str,
+        pending: &mut Option<String>,
+    ) -> Result<bool, NavigateError> {
+        let nav = self.nav;
+        let (before, surprise) = match &last {
+            Some(LastLink { link, before, lost: Some((risk, travel)), .. }) => {
+                (before, Surprise::Lost { link: *link, risk: *risk, travel: *travel })
+            }
+            Some(LastLink { link, before, obs: Some(obs), .. }) if belief.outside > 0.5 => {
+                (before, Surprise::Unexplained { link: *link, obs })
+            }
+            _ if belief.outside <= 0.5 => (&*belief, Surprise::Stuck),
+            _ => return Ok(false),
+        };
+        let cx = expand::Context {
+            source: self.source,
+            net: nav.net,
+            keys: &nav.keys,
+            policy,
+            task: &self.task,
+            guard: &self.guard,
+            sensors: &self.opts.sensors,
+            pooled: &nav.index.pooled,
+        };
+        let Some(d) = expand::expand(&cx, before, &surprise)? else { return Ok(false) };
+        let seen = self.motion_of(&d.link.step, d.link.press.as_ref(), d.link.aim.as_deref())?;
+        if seen.lost == Some(Risk::SimulationFailed) {
+            *pending = Some("simulation_failed".into());
+            *belief = Belief { nodes: vec![0.0; nav.net.nodes.len()], outside: 1.0 };
+        } else if let Some(risk) = seen.lost {
+            *pending = Some(risk_name(risk).to_string());
+        } else {
+            *belief = Belief::after_detour(nav.net, &nav.index, &d.link, &seen.obs, &self.opts.sensors);
+        }
+        let mut words = detour_words(&d.link);
+        words.push_str(&format!(
+            " (expansion after {cause}: {} particles, {} motions, value {:.2})",
+            d.particles, d.motions, d.value
+        ));
+        let step = self.step_record("expansion", None, words, d.value, &seen, belief);
+        self.record(step, belief, &seen.true_wrench);
+        Ok(true)
     }
 }
 
@@ -613,10 +757,21 @@ fn trial_result(
     let r = run_trial(source, &nav, level, seed, opts, None)?;
     Ok(TrialResult {
         success: r.success,
+        localisation: localisation(&r),
         failure: r.failure,
         motion_m: r.motion_length_m,
         robot_time_s: r.robot_time_s,
         wall_s: r.wall_seconds,
+    })
+}
+
+/// After how many of a trial's links the belief's most likely node was the
+/// true one.
+pub fn localisation(r: &RunReport) -> crate::sweep::Localisation {
+    let links = r.steps.iter().filter(|s| s.kind == "link");
+    links.fold(crate::sweep::Localisation::default(), |acc, s| crate::sweep::Localisation {
+        located: acc.located + usize::from(s.belief.first().map(|b| b.node) == s.true_node),
+        links: acc.links + 1,
     })
 }
 

@@ -225,8 +225,9 @@ fn apply(
     Ok(r)
 }
 
-/// The mean and covariance (row-major 6 x 6) of wrenches.
-fn moments(ws: &[[f64; 6]]) -> ([f64; 6], Vec<f64>) {
+/// The mean and covariance (row-major 6 x 6) of wrenches (also the
+/// closed loop's online expansion's outcomes).
+pub(crate) fn moments(ws: &[[f64; 6]]) -> ([f64; 6], Vec<f64>) {
     let n = ws.len().max(1) as f64;
     let mut mean = [0.0; 6];
     for w in ws {
@@ -247,7 +248,7 @@ fn moments(ws: &[[f64; 6]]) -> ([f64; 6], Vec<f64>) {
     (mean, cov)
 }
 
-fn mean_sd(xs: &[f64]) -> (f64, f64) {
+pub(crate) fn mean_sd(xs: &[f64]) -> (f64, f64) {
     let n = xs.len().max(1) as f64;
     let m = xs.iter().sum::<f64>() / n;
     let v = if xs.len() > 1 { xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };

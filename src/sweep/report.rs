@@ -25,7 +25,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::run::Shard;
-use super::strategy::{Strategy, TrialResult};
+use super::strategy::{Localisation, Strategy, TrialResult};
 use super::SweepError;
 use crate::exec::wilson_interval;
 
@@ -94,6 +94,9 @@ pub struct TrialRecord {
     pub motion_m: f64,
     /// Modelled robot time, s.
     pub robot_time_s: f64,
+    /// Closed loop: how often it knew where it was ([`TrialResult::localisation`]).
+    #[serde(default)]
+    pub localisation: Localisation,
 }
 
 impl TrialRecord {
@@ -116,6 +119,7 @@ impl TrialRecord {
             failure: result.failure.clone(),
             motion_m: result.motion_m,
             robot_time_s: result.robot_time_s,
+            localisation: result.localisation,
         }
     }
 }
@@ -141,6 +145,10 @@ pub struct Cell {
     pub mean_motion_m: f64,
     /// Mean robot time over all trials, s.
     pub mean_robot_time_s: f64,
+    /// Closed loop: the fraction of its links after which the belief's most
+    /// likely node was the true one, over all trials (None: no links).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub localisation: Option<f64>,
     /// Failed trials by cause.
     pub failures: BTreeMap<String, usize>,
 }
@@ -191,6 +199,7 @@ pub fn cells(settings: &Settings, records: &[TrialRecord]) -> Vec<Cell> {
                 }
             };
             let (ci_low, ci_high) = wilson_interval(successes, n, Z95);
+            let located = of.iter().fold(Localisation::default(), |a, r| a + r.localisation);
             out.push(Cell {
                 strategy,
                 level,
@@ -201,6 +210,7 @@ pub fn cells(settings: &Settings, records: &[TrialRecord]) -> Vec<Cell> {
                 ci_high,
                 mean_motion_m: mean(|r| r.motion_m),
                 mean_robot_time_s: mean(|r| r.robot_time_s),
+                localisation: (located.links > 0).then(|| located.located as f64 / located.links as f64),
                 failures,
             });
         }
@@ -224,12 +234,12 @@ impl SweepReport {
     /// `sweep.csv`'s text: the cells.
     pub fn cells_csv(&self) -> String {
         let mut o = String::from(
-            "strategy,level,trials,successes,success_rate,ci_low,ci_high,mean_motion_m,mean_robot_time_s,failures\n",
+            "strategy,level,trials,successes,success_rate,ci_low,ci_high,mean_motion_m,mean_robot_time_s,localisation,failures\n",
         );
         for c in &self.results {
             let _ = writeln!(
                 o,
-                "{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{}",
                 c.strategy,
                 c.level,
                 c.trials,
@@ -239,6 +249,7 @@ impl SweepReport {
                 c.ci_high,
                 c.mean_motion_m,
                 c.mean_robot_time_s,
+                c.localisation.map_or(String::new(), |x| x.to_string()),
                 failures_text(&c.failures, ";", "=")
             );
         }
@@ -247,12 +258,13 @@ impl SweepReport {
 
     /// `trials.csv`'s text: the records.
     pub fn records_csv(&self) -> String {
-        let mut o =
-            String::from("strategy,level_index,level,trial,seed,success,failure,motion_m,robot_time_s\n");
+        let mut o = String::from(
+            "strategy,level_index,level,trial,seed,success,failure,motion_m,robot_time_s,located,links\n",
+        );
         for r in &self.records {
             let _ = writeln!(
                 o,
-                "{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{}",
                 r.strategy,
                 r.level_index,
                 r.level,
@@ -261,7 +273,9 @@ impl SweepReport {
                 r.success,
                 r.failure.as_deref().unwrap_or(""),
                 r.motion_m,
-                r.robot_time_s
+                r.robot_time_s,
+                r.localisation.located,
+                r.localisation.links
             );
         }
         o
@@ -288,13 +302,13 @@ impl SweepReport {
                 self.records.len()
             );
         }
-        o.push_str("\n\n| strategy | level | trials | successes | rate | Wilson 95 % | mean motion m | mean robot s | failures by cause |\n");
-        o.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        o.push_str("\n\n| strategy | level | trials | successes | rate | Wilson 95 % | mean motion m | mean robot s | localised | failures by cause |\n");
+        o.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
         for c in &self.results {
             let causes = failures_text(&c.failures, ", ", ": ");
             let _ = writeln!(
                 o,
-                "| {} | {} | {} | {} | {:.2} | [{:.2}, {:.2}] | {:.3} | {:.1} | {} |",
+                "| {} | {} | {} | {} | {:.2} | [{:.2}, {:.2}] | {:.3} | {:.1} | {} | {} |",
                 c.strategy,
                 c.level,
                 c.trials,
@@ -304,6 +318,7 @@ impl SweepReport {
                 c.ci_high,
                 c.mean_motion_m,
                 c.mean_robot_time_s,
+                c.localisation.map_or("-".into(), |x| format!("{x:.2}")),
                 if causes.is_empty() { "-".into() } else { causes }
             );
         }
@@ -530,6 +545,7 @@ mod tests {
             failure: (!success).then(|| "goal_not_reached".to_string()),
             motion_m: motion,
             robot_time_s: motion * 50.0,
+            localisation: Localisation { located: trial, links: 2 * trial },
         }
     }
 
@@ -544,6 +560,11 @@ mod tests {
         assert_eq!(c.len(), 4);
         assert_eq!((c[0].strategy, c[0].level, c[0].trials, c[0].successes), (Strategy::OpenLoop, 0.5, 2, 1));
         assert!((c[0].mean_motion_m - 0.15).abs() < 1e-15);
+        // Trials 0 and 1: 0 + 1 of 0 + 2 links; trial 1 alone of net-path
+        // at level 1: 1 of 2; no links, no figure.
+        assert_eq!((c[0].localisation, c[3].localisation), (Some(0.5), Some(0.5)));
+        let none = record(Strategy::OpenLoop, 0, 0, true, 0.1);
+        assert_eq!(cells(&settings(), &[none])[0].localisation, None);
         assert_eq!(c[0].failures["goal_not_reached"], 1);
         assert_eq!((c[1].trials, c[1].success_rate, c[1].ci_low, c[1].ci_high), (0, 0.0, 0.0, 1.0));
         assert_eq!((c[3].strategy, c[3].level, c[3].trials, c[3].successes), (Strategy::NetPath, 1.0, 1, 0));

@@ -95,7 +95,7 @@ fn load_net(path: &Path, source: &SceneSource, task: &str) -> Result<Net, SweepE
 fn check_arguments(cfg: &SweepConfig) -> Result<(), SweepError> {
     let names = || cfg.strategies.iter().map(|s| s.name()).collect::<Vec<_>>().join(",");
     if cfg.strategies.is_empty() {
-        return Err(argument("--strategies", "", "at least one of open-loop, net-path, net"));
+        return Err(argument("--strategies", "", "at least one of open-loop, net-path, net, net-observed"));
     }
     for (i, s) in cfg.strategies.iter().enumerate() {
         if cfg.strategies[..i].contains(s) {

@@ -14,7 +14,9 @@
 //!   function of the [`ClosedLoopFn`] signature, set in [`CLOSED_LOOP`]:
 //!   [`crate::navigate::closed_loop`] (belief, QMDP on the net's values,
 //!   retreat recovery; the situation observer off). With [`CLOSED_LOOP`]
-//!   None, `--strategies net` is refused as not available (exit 2).
+//!   None, `--strategies net` is refused as not available (exit 2);
+//! - `net-observed`: the same with the situation observer on
+//!   ([`crate::navigate::closed_loop_observed`], [`CLOSED_LOOP_OBSERVED`]).
 
 use std::path::Path;
 use std::str::FromStr;
@@ -36,10 +38,13 @@ pub enum Strategy {
     NetPath,
     /// The closed loop on the net.
     Net,
+    /// The closed loop on the net with the situation observer on.
+    NetObserved,
 }
 
 /// Every strategy, in the order errors list them.
-pub const STRATEGIES: [Strategy; 3] = [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net];
+pub const STRATEGIES: [Strategy; 4] =
+    [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net, Strategy::NetObserved];
 
 impl Strategy {
     /// The name on the command line and in results.
@@ -48,12 +53,13 @@ impl Strategy {
             Strategy::OpenLoop => "open-loop",
             Strategy::NetPath => "net-path",
             Strategy::Net => "net",
+            Strategy::NetObserved => "net-observed",
         }
     }
 
     /// Whether it needs `--net`.
     pub fn needs_net(self) -> bool {
-        matches!(self, Strategy::NetPath | Strategy::Net)
+        matches!(self, Strategy::NetPath | Strategy::Net | Strategy::NetObserved)
     }
 }
 
@@ -91,6 +97,27 @@ pub struct TrialResult {
     /// results are compared byte for byte (only to `timing.json`).
     #[serde(skip)]
     pub wall_s: f64,
+    /// Closed loop: the links after which the belief's most likely node
+    /// was the true one, and the links run (0 and 0 open loop).
+    #[serde(default)]
+    pub localisation: Localisation,
+}
+
+/// How often a closed loop knew where it was: after how many of its
+/// links the belief's most likely node was the true node.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Localisation {
+    /// Links after which the most likely node was the true one.
+    pub located: usize,
+    /// Links run.
+    pub links: usize,
+}
+
+impl std::ops::Add for Localisation {
+    type Output = Localisation;
+    fn add(self, o: Localisation) -> Localisation {
+        Localisation { located: self.located + o.located, links: self.links + o.links }
+    }
 }
 
 /// The stable name of an open-loop failure cause (its serde name).
@@ -110,6 +137,7 @@ impl TrialResult {
             motion_m: r.motion_length_m,
             robot_time_s: r.robot_time_s,
             wall_s: r.wall_seconds,
+            localisation: Localisation::default(),
         }
     }
 }
@@ -126,6 +154,9 @@ pub type ClosedLoopFn = fn(&SceneSource, &Net, f64, u64) -> Result<TrialResult, 
 /// The closed loop, once it exists: set this to `Some(the function)` (one
 /// line) and `--strategies net` runs it.
 pub const CLOSED_LOOP: Option<ClosedLoopFn> = Some(crate::navigate::closed_loop);
+
+/// The same with the situation observer on (`net-observed`).
+pub const CLOSED_LOOP_OBSERVED: Option<ClosedLoopFn> = Some(crate::navigate::closed_loop_observed);
 
 /// The error of `--strategies net` while [`CLOSED_LOOP`] is None.
 pub fn not_available() -> super::SweepError {
@@ -210,8 +241,12 @@ pub fn prepare(
             crate::exec::check_program(source.nominal(), &program, &file, Some(&net.header.task))?;
             Ok(Box::new(ProgramTrial { program, file, opts }))
         }
-        Strategy::Net => {
-            let run = CLOSED_LOOP.ok_or_else(not_available)?;
+        Strategy::Net | Strategy::NetObserved => {
+            let run = match strategy {
+                Strategy::Net => CLOSED_LOOP,
+                _ => CLOSED_LOOP_OBSERVED,
+            };
+            let run = run.ok_or_else(not_available)?;
             let (net, _) = inputs.net.ok_or_else(missing_net)?;
             Ok(Box::new(ClosedLoopTrial { net: Arc::clone(net), run }))
         }
@@ -229,7 +264,7 @@ mod tests {
             assert_eq!(serde_json::to_value(s).unwrap(), serde_json::json!(s.name()));
         }
         let e = "closed".parse::<Strategy>().unwrap_err();
-        assert!(e.contains("open-loop, net-path, net") && e.contains("\"closed\""), "{e}");
+        assert!(e.contains("open-loop, net-path, net, net-observed") && e.contains("\"closed\""), "{e}");
     }
 
     #[test]
