@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 
-use super::candidates::{candidates, Candidate};
+use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
@@ -398,8 +398,16 @@ pub fn build_with(
         let end = rep_world.world.model.grip.end;
         let s = observe(rep_world, &guard);
         let Some(end_state) = s.end_state(end).cloned() else { continue };
-        let (p, _) = rep_world.end_point(end);
-        let cands: Vec<Candidate> = candidates(scene, &end_state, &p, task.grip.distance)
+        // Where every particle's end is, the representative's first.
+        let points: Vec<_> = lives
+            .iter()
+            .map(|l| {
+                let pw = &mut worlds[l.world];
+                pw.world.state = l.state.clone();
+                pw.end_point(end).0
+            })
+            .collect();
+        let cands: Vec<Candidate> = candidates_for(scene, &end_state, &points, task.grip.distance)
             .into_iter()
             .filter(|c| c.step.command != Command::Open || nodes[src].node.goal)
             .collect();

@@ -7,7 +7,11 @@
 //! - end free: an approach along the normal of each face the end is in
 //!   front of (its projection onto the face's plane inside the face);
 //! - end on a face: a slide toward each edge of that face, and a retreat
-//!   along the face's normal;
+//!   along the face's normal; over a convex edge that bends the surface by
+//!   [`MIN_BEND_DEG`] to [`MAX_BEND_DEG`] (a ramp's top or foot), also a
+//!   slide along the next face's plane, aimed at that face (slope-adapted:
+//!   the end is pressed onto its face on the way and lands on the next one
+//!   instead of leaving the surface past the edge);
 //! - end on an edge: a slide along the edge both ways, a press into it
 //!   along the bisector of its faces' normals (the body swings onto a
 //!   face), a press against each face (the body turns to lie along the
@@ -24,7 +28,8 @@
 //!
 //! Every guarded move's maximal distance is the distance to its target
 //! feature plus [`REACH_MARGIN`] (beyond it the motion has missed and the
-//! cable is at risk); its minimal distance is zero (a net does not know
+//! cable is at risk), from the farthest of the node's particles (its
+//! direction is the representative particle's); its minimal distance is zero (a net does not know
 //! yet where a transition will come). The gripper keeps its orientation:
 //! re-orientations are the next step of this generator.
 
@@ -106,9 +111,23 @@ fn whole_mm(d: f64) -> f64 {
 }
 
 fn guarded(d: Vector3<f64>, distance: f64, class: TransitionClass, target: &str) -> Option<Candidate> {
+    guarded_reaching(d, distance, distance, class, target)
+}
+
+/// [`guarded`] for a node whose particles are `distance` from the target
+/// at the representative one and up to `reach` at the farthest: the move
+/// may go on as far as the farthest world needs (capped at [`MAX_REACH`]).
+fn guarded_reaching(
+    d: Vector3<f64>,
+    distance: f64,
+    reach: f64,
+    class: TransitionClass,
+    target: &str,
+) -> Option<Candidate> {
     let n = d.norm();
+    let reach = reach.max(distance).min(MAX_REACH);
     (n > 1e-9 && distance <= MAX_REACH).then(|| Candidate {
-        step: step(Command::Move, Some(class), d / n, whole_mm(distance + REACH_MARGIN), None),
+        step: step(Command::Move, Some(class), d / n, whole_mm(reach + REACH_MARGIN), None),
         target: Some(target.to_string()),
         press: None,
     })
@@ -174,9 +193,43 @@ fn in_front_of(scene: &Scene, f: usize, p: &Point3<f64>) -> Option<f64> {
     (winding.abs() > std::f64::consts::PI).then_some(d)
 }
 
+/// The smallest bend over a convex edge for which a slide on into the
+/// next face's plane is a motion of its own, degrees: below it the two
+/// directions differ by less than the gripper's sampled tilt at level 1
+/// (about 3 degrees) plus the environment's rotation (about 1 degree).
+pub const MIN_BEND_DEG: f64 = 5.0;
+
+/// The largest such bend, degrees: a slide on a face along a direction
+/// tilted by the bend into it still slides when the tilt is inside the
+/// complement of the friction cone, tan(bend) < 1 / mu; at the largest
+/// friction coefficient the worlds sample (mu <= 0.5 at level 1, 0.6 at
+/// level 2) that is 59 degrees, and half of the way to a pure press
+/// (45 degrees) keeps a margin.
+pub const MAX_BEND_DEG: f64 = 45.0;
+
 /// The candidates from a node whose manipulated end is in state `end`
 /// at `p` (m, world), held `free_length` (m) from the gripper.
 pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>, free_length: f64) -> Vec<Candidate> {
+    candidates_for(scene, end, std::slice::from_ref(p), free_length)
+}
+
+/// The candidates from a node whose particles' manipulated ends are all in
+/// state `end`, at `points` (m, world; the first is the representative,
+/// whose position sets each motion's direction). Each guarded move reaches
+/// as far as the farthest of the points needs: a node's worlds differ by
+/// the perturbation, and a move sized for one of them stops short in the
+/// others.
+pub fn candidates_for(
+    scene: &Scene,
+    end: &ContactState,
+    points: &[Point3<f64>],
+    free_length: f64,
+) -> Vec<Candidate> {
+    let Some(p) = points.first() else { return Vec::new() };
+    // The farthest of the points by `f` (None where `f` has no distance).
+    let farthest = |f: &dyn Fn(&Point3<f64>) -> Option<f64>| {
+        points.iter().filter_map(f).fold(0.0_f64, f64::max)
+    };
     // A press from an edge toward a face turns the free stretch onto it
     // within about its length; farther, the gripper meets the face.
     let press_reach = free_length.min(MAX_REACH);
@@ -188,20 +241,49 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>, free_lengt
         EnvPrimitive::Nothing => {
             for (i, f) in scene.faces().iter().enumerate() {
                 if let Some(d) = in_front_of(scene, i, p) {
-                    out.extend(guarded(-f.normal, d, TransitionClass::Establishing, &f.name));
+                    let reach = farthest(&|q| in_front_of(scene, i, q));
+                    out.extend(guarded_reaching(-f.normal, d, reach, TransitionClass::Establishing, &f.name));
                 }
             }
         }
         EnvPrimitive::Face(name) => {
             if let Some(i) = face(name) {
                 let f = &scene.faces()[i];
+                // The in-plane vector from a point to edge `e`'s nearest point.
+                let to_edge = |e: usize, p: &Point3<f64>| {
+                    let edge = &scene.edges()[e];
+                    let w = nearest_on_segment(p, &edge.ends[0], &edge.ends[1]) - p;
+                    w - f.normal * w.dot(&f.normal)
+                };
                 for &e in &f.edges {
                     let edge = &scene.edges()[e];
-                    let q = nearest_on_segment(p, &edge.ends[0], &edge.ends[1]);
-                    // In the face's plane: the end slides on the face.
-                    let w = q - p;
-                    let w = w - f.normal * w.dot(&f.normal);
-                    out.extend(guarded(w, w.norm(), edge_class(scene, e), &edge.name));
+                    let w = to_edge(e, p);
+                    let reach = farthest(&|q| Some(to_edge(e, q).norm()));
+                    out.extend(guarded_reaching(w, w.norm(), reach, edge_class(scene, e), &edge.name));
+                    // Over a convex edge that bends the surface by a few
+                    // degrees (a ramp's top), a slide in this face's plane
+                    // goes on past the edge into free space; one along the
+                    // next face's plane presses the end onto this face on
+                    // the way and lands it on the next face.
+                    let bend = edge.free_angle_deg - 180.0;
+                    if edge.convex && (MIN_BEND_DEG..=MAX_BEND_DEG).contains(&bend) && w.norm() > 1e-9 {
+                        let g = if edge.faces[0] == i { edge.faces[1] } else { edge.faces[0] };
+                        let next = &scene.faces()[g];
+                        let along = (edge.ends[1] - edge.ends[0]).normalize();
+                        let mut t = along.cross(&next.normal);
+                        if t.dot(&w) < 0.0 {
+                            t = -t;
+                        }
+                        // The end nears the edge at cos(bend) of the speed.
+                        let cos = t.dot(&w.normalize()).max(0.5);
+                        out.extend(guarded_reaching(
+                            t,
+                            w.norm() / cos,
+                            reach / cos,
+                            TransitionClass::Transient,
+                            &next.name,
+                        ));
+                    }
                 }
                 out.push(fixed(f.normal, RETREAT_DISTANCE));
             }
@@ -212,10 +294,11 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>, free_lengt
                 // Along the edge's own direction (not toward its end from
                 // where the end is: the edge guides, the end sits on it).
                 for (k, end_point) in e.ends.iter().enumerate() {
-                    let along = end_point - e.ends[1 - k];
-                    let w = along.normalize() * (end_point - p).dot(&along.normalize());
+                    let along = (end_point - e.ends[1 - k]).normalize();
+                    let w = along * (end_point - p).dot(&along);
+                    let reach = farthest(&|q| Some((end_point - q).dot(&along)));
                     let target = e.vertices[k].map_or(e.name.clone(), |v| scene.vertices()[v].name.clone());
-                    out.extend(guarded(w, w.norm(), TransitionClass::Transient, &target));
+                    out.extend(guarded_reaching(w, w.norm(), reach, TransitionClass::Transient, &target));
                 }
                 let [a, b] = e.faces;
                 // Pressed against one of its faces the end stays on the edge
@@ -245,7 +328,8 @@ pub fn candidates(scene: &Scene, end: &ContactState, p: &Point3<f64>, free_lengt
                         edge.ends[0]
                     };
                     let w = far - p;
-                    out.extend(guarded(w, w.norm(), TransitionClass::Transient, &edge.name));
+                    let reach = farthest(&|q| Some((far - q).norm()));
+                    out.extend(guarded_reaching(w, w.norm(), reach, TransitionClass::Transient, &edge.name));
                 }
             }
         }
