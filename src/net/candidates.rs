@@ -227,9 +227,8 @@ pub fn candidates_for(
 ) -> Vec<Candidate> {
     let Some(p) = points.first() else { return Vec::new() };
     // The farthest of the points by `f` (None where `f` has no distance).
-    let farthest = |f: &dyn Fn(&Point3<f64>) -> Option<f64>| {
-        points.iter().filter_map(f).fold(0.0_f64, f64::max)
-    };
+    let farthest =
+        |f: &dyn Fn(&Point3<f64>) -> Option<f64>| points.iter().filter_map(f).fold(0.0_f64, f64::max);
     // A press from an edge toward a face turns the free stretch onto it
     // within about its length; farther, the gripper meets the face.
     let press_reach = free_length.min(MAX_REACH);
