@@ -25,13 +25,14 @@ use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
 use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
+use crate::contact::EnvPrimitive;
 use crate::contact::{ContactSituation, StabilityParams, TransitionClass};
-use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
+use crate::exec::motion::{observe, run_motion, MotionResult, Risk, LOST_DISTANCE};
 use crate::exec::{wilson_interval, PerturbError, PerturbedWorld, SceneSource};
-use crate::pbd::{Command, PoseRecord};
+use crate::pbd::{Command, PoseRecord, ProgramStep};
 use crate::scene::Task;
 use crate::sim::{RodState, SimError, StepStatus};
-use crate::skills::{GuardSettings, SkillError};
+use crate::skills::{GuardSettings, MoveStatus, SkillError};
 
 /// What a build may spend and aim for.
 #[derive(Clone, Debug, PartialEq)]
@@ -178,8 +179,18 @@ impl Growing {
 }
 
 /// What one particle did under one candidate.
+#[derive(Clone)]
 enum JobOutcome {
-    Reached { key: NodeKey, state: Box<RodState>, wrench: [f64; 6], distance: f64, aimed: bool },
+    Reached {
+        key: NodeKey,
+        state: Box<RodState>,
+        wrench: [f64; 6],
+        distance: f64,
+        aimed: bool,
+        /// Whether a press would follow the motion (`run_motion`: it
+        /// reached its aim and the guard did not stop it).
+        pressable: bool,
+    },
     Lost(Risk),
 }
 
@@ -211,6 +222,7 @@ fn apply(
                 wrench: last_wrench,
                 distance: 0.0,
                 aimed: true,
+                pressable: false,
             }
         }
         MotionResult::Lost(risk) => JobOutcome::Lost(risk),
@@ -220,9 +232,52 @@ fn apply(
             wrench: a.wrench,
             distance: a.distance,
             aimed: a.reached_aim,
+            pressable: a.reached_aim && a.status != MoveStatus::WrenchLimit,
         },
     };
     Ok(r)
+}
+
+/// The press `press` after a motion that left the particle in `moved`
+/// (the motion's own outcome, `pressable`): what `run_motion` does after
+/// the motion, from the state the motion left, so that a candidate and
+/// its pressed variants share one simulation of the motion.
+fn press_after(
+    pw: &mut PerturbedWorld,
+    task: &Task,
+    moved: &JobOutcome,
+    press: &ProgramStep,
+    guard: &GuardSettings,
+) -> Result<JobOutcome, BuildError> {
+    let JobOutcome::Reached { state, distance, pressable: true, .. } = moved else {
+        return Ok(moved.clone());
+    };
+    let Some(primitive) = press.primitive() else { return Ok(moved.clone()) };
+    pw.world.state = (**state).clone();
+    let o = pw.guarded_move(&primitive, guard)?;
+    if o.status == MoveStatus::SimulationFailed {
+        return Ok(JobOutcome::Lost(if o.sim_status == StepStatus::GripperCollision {
+            Risk::GripperCollision
+        } else {
+            Risk::SimulationFailed
+        }));
+    }
+    let end = pw.world.model.grip.end;
+    let (p, _) = pw.end_point(end);
+    let touches_any = o.situation.end_state(end).is_some_and(|s| *s.env() != EnvPrimitive::Nothing);
+    if !touches_any && pw.world.env.distance(&p) > LOST_DISTANCE {
+        return Ok(JobOutcome::Lost(Risk::CableLost));
+    }
+    let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
+    let wrench = [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z];
+    Ok(JobOutcome::Reached {
+        key: key_of(pw, task, &o.situation, &wrench),
+        state: Box::new(pw.world.state.clone()),
+        wrench,
+        distance: *distance,
+        aimed: true,
+        pressable: false,
+    })
 }
 
 /// The mean and covariance (row-major 6 x 6) of wrenches.
@@ -424,21 +479,57 @@ pub fn build_with(
                 spare[l.world].push(copy);
             }
         }
+        // A pressed variant repeats its motion: the motion runs once (in
+        // the first pass, with the candidates without a press) and the
+        // press runs after it from the state it left (second pass).
+        let base: Vec<Option<usize>> = cands
+            .iter()
+            .map(|c| {
+                c.press.as_ref().and_then(|_| {
+                    cands.iter().position(|b| b.press.is_none() && b.step == c.step && b.target == c.target)
+                })
+            })
+            .collect();
         let mut all_results: Vec<Result<JobOutcome, BuildError>> = {
             let mut slots: Vec<Vec<Option<&mut PerturbedWorld>>> = worlds
                 .iter_mut()
                 .zip(spare.iter_mut())
                 .map(|(w, extra)| std::iter::once(w).chain(extra.iter_mut()).map(Some).collect())
                 .collect();
-            let mut jobs: Vec<(&Candidate, &Live, &mut PerturbedWorld)> = Vec::new();
+            let mut jobs: Vec<(usize, &Candidate, &Live, &mut PerturbedWorld)> = Vec::new();
+            let mut later: Vec<(usize, usize, &Candidate, &mut PerturbedWorld)> = Vec::new();
             for (i, c) in cands.iter().enumerate() {
-                for l in &lives {
+                for (k, l) in lives.iter().enumerate() {
                     if let Some(pw) = slots[l.world][i].take() {
-                        jobs.push((c, l, pw));
+                        match base[i] {
+                            None => jobs.push((i * lives.len() + k, c, l, pw)),
+                            Some(b) => later.push((i * lives.len() + k, b * lives.len() + k, c, pw)),
+                        }
                     }
                 }
             }
-            jobs.into_par_iter().map(|(c, l, pw)| apply(pw, &task, l, c, &guard)).collect()
+            let first: Vec<(usize, Result<JobOutcome, BuildError>)> =
+                jobs.into_par_iter().map(|(at, c, l, pw)| (at, apply(pw, &task, l, c, &guard))).collect();
+            let mut results: Vec<Option<Result<JobOutcome, BuildError>>> =
+                (0..cands.len() * lives.len()).map(|_| None).collect();
+            for (at, r) in first {
+                results[at] = Some(r);
+            }
+            let second: Vec<(usize, Result<JobOutcome, BuildError>)> = later
+                .into_par_iter()
+                .map(|(at, from, c, pw)| {
+                    let r = match (&results[from], &c.press) {
+                        (Some(Ok(moved)), Some(press)) => press_after(pw, &task, moved, press, &guard),
+                        (Some(Err(_)), _) => Ok(JobOutcome::Lost(Risk::SimulationFailed)),
+                        _ => unreachable!("a pressed variant runs after its motion"),
+                    };
+                    (at, r)
+                })
+                .collect();
+            for (at, r) in second {
+                results[at] = Some(r);
+            }
+            results.into_iter().map(|r| r.expect("every (candidate, particle) ran")).collect()
         };
         for c in &cands {
             let results: Vec<_> = all_results.drain(..lives.len()).collect();
@@ -451,7 +542,7 @@ pub fn build_with(
             for (l, r) in lives.iter().zip(results) {
                 match r? {
                     JobOutcome::Lost(risk) => risks.count(risk),
-                    JobOutcome::Reached { key, state, wrench, distance, aimed } => {
+                    JobOutcome::Reached { key, state, wrench, distance, aimed, .. } => {
                         let t = node_of(&mut nodes, &mut keys, key);
                         let e = by_target.entry(t).or_insert((0, Vec::new(), Vec::new()));
                         e.0 += 1;
