@@ -80,3 +80,54 @@ fn the_taught_programs_guarded_moves_are_candidates_from_the_features() {
         }
     }
 }
+
+/// The end on a face, at `p`: its contact state as the observer gives it.
+fn on_face(face: &str) -> dlonet::contact::ContactState {
+    let s: dlonet::contact::ContactSituation =
+        format!("E/G ∧ E/N ∧ V_E/{face}").parse().expect("a situation");
+    s.end_state(dlonet::dlo::CableEnd::End).expect("an end state").clone()
+}
+
+#[test]
+fn over_a_ramps_convex_top_edge_a_slide_follows_the_next_face() {
+    let source = SceneSource::load(&root().join("scenes/paper_block/scene.toml")).expect("scene");
+    let scene = source.nominal();
+    // On the ramp F2 (15 degrees up in +x), 1 cm short of its top edge E23.
+    let p = nalgebra::Point3::new(0.09, -0.02, 0.04 * 15f64.to_radians().tan());
+    let all = candidates(scene, &on_face("F2"), &p, 0.12);
+    let over: Vec<_> = all.iter().filter(|c| c.target.as_deref() == Some("F3")).collect();
+    assert_eq!(over.len(), 1, "one slide over E23 onto F3: {over:?}");
+    // Along F3's plane, level, toward the plateau.
+    let d = Vector3::from(over[0].step.direction);
+    assert!((d - Vector3::x()).norm() < 1e-6, "direction {d:?}");
+    // On the plateau F3 every other edge is a box's square edge (90 degrees
+    // of bend, a press rather than a slide) or a concave corner: only E23,
+    // down the ramp, gets one.
+    let q = nalgebra::Point3::new(0.15, -0.02, 0.0134);
+    let on_f3 = candidates(scene, &on_face("F3"), &q, 0.12);
+    let over: Vec<_> = on_f3.iter().filter(|c| c.target.as_deref() == Some("F2")).collect();
+    assert_eq!(over.len(), 1, "{over:?}");
+    let d = Vector3::from(over[0].step.direction);
+    assert!(d.x < 0.0 && d.z < 0.0 && (d.z / d.x - 15f64.to_radians().tan()).abs() < 1e-3, "{d:?}");
+    assert!(on_f3.iter().filter(|c| c.target.as_deref().is_some_and(|t| t.starts_with('F'))).count() == 1);
+}
+
+#[test]
+fn a_move_reaches_as_far_as_the_farthest_particle_needs() {
+    use dlonet::net::candidates::candidates_for;
+    let source = SceneSource::load(&root().join("scenes/paper_block/scene.toml")).expect("scene");
+    let scene = source.nominal();
+    let near = nalgebra::Point3::new(0.15, 0.02, 0.0134);
+    let far = nalgebra::Point3::new(0.15, -0.02, 0.0134);
+    let reach = |points: &[nalgebra::Point3<f64>]| {
+        candidates_for(scene, &on_face("F3"), points, 0.12)
+            .into_iter()
+            .find(|c| c.target.as_deref() == Some("E34") && c.press.is_none())
+            .expect("a slide toward the wall's foot")
+            .step
+    };
+    let (alone, both) = (reach(&[near]), reach(&[near, far]));
+    // The direction is the first point's; the reach covers the second.
+    assert_eq!(alone.direction, both.direction);
+    assert!((both.max_distance_m - alone.max_distance_m - 0.04).abs() < 1.5e-3, "{alone:?} {both:?}");
+}
