@@ -66,11 +66,14 @@ pub fn sweep_report_html(cfg: &SweepConfig, report: &SweepReport) -> Result<Stri
                     .map_err(|e| rerun(format!("{name}: {e}")))?
                     .1
             }
-            Strategy::Net => {
+            Strategy::Net | Strategy::NetObserved => {
                 let (n, p) = net.as_ref().ok_or_else(|| rerun("strategy net without a net".into()))?;
                 let nav = Navigator::new(n, None);
                 let file = p.display().to_string();
-                traced_closed_loop(&source, &scene_file, &nav, &file, r.level, r.seed, &RunOptions::default())
+                // As the sweep ran them ([`crate::navigate::closed_loop`], `closed_loop_observed`).
+                let opts =
+                    RunOptions { observer: r.strategy == Strategy::NetObserved, ..RunOptions::default() };
+                traced_closed_loop(&source, &scene_file, &nav, &file, r.level, r.seed, &opts)
                     .map_err(|e| rerun(format!("{name}: {e}")))?
                     .1
             }
