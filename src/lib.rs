@@ -16,6 +16,7 @@ pub mod cli;
 pub mod contact;
 pub mod dlo;
 pub mod exec;
+pub mod explore;
 pub mod io;
 pub mod navigate;
 pub mod net;

@@ -33,7 +33,7 @@ pub struct SweepArgs {
     /// The task.
     #[arg(long, required = true)]
     pub task: Option<String>,
-    /// Strategies, comma-separated: open-loop, net-path, net.
+    /// Strategies, comma-separated: open-loop, net-path, net, spiral, explore.
     #[arg(long, value_delimiter = ',', required = true)]
     pub strategies: Vec<String>,
     /// Uncertainty levels X, comma-separated (0: the nominal world).

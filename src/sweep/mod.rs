@@ -33,7 +33,7 @@ pub use run::{run_units, units, Shard, Unit};
 pub use seeds::{net_seeds, trial_seed, trial_seeds, DEFAULT_SWEEP_SEED};
 pub use setup::{default_program, Sweep, SweepConfig};
 pub use strategy::{
-    prepare, ClosedLoopFn, Strategy, Trial, TrialError, TrialResult, CLOSED_LOOP, STRATEGIES,
+    prepare, ClosedLoopFn, FitErrorRecord, Strategy, Trial, TrialError, TrialResult, CLOSED_LOOP, STRATEGIES,
 };
 
 /// Why a sweep cannot run or its results cannot be read, merged or

@@ -94,6 +94,12 @@ pub struct TrialRecord {
     pub motion_m: f64,
     /// Modelled robot time, s.
     pub robot_time_s: f64,
+    /// The pose fit's error, when the trial fitted one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<super::strategy::FitErrorRecord>,
+    /// Whether the closed loop explored (strategies with the hook only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explored: Option<bool>,
 }
 
 impl TrialRecord {
@@ -116,6 +122,8 @@ impl TrialRecord {
             failure: result.failure.clone(),
             motion_m: result.motion_m,
             robot_time_s: result.robot_time_s,
+            fit: result.fit,
+            explored: result.explored,
         }
     }
 }
@@ -530,6 +538,8 @@ mod tests {
             failure: (!success).then(|| "goal_not_reached".to_string()),
             motion_m: motion,
             robot_time_s: motion * 50.0,
+            fit: None,
+            explored: None,
         }
     }
 

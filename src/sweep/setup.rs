@@ -95,7 +95,11 @@ fn load_net(path: &Path, source: &SceneSource, task: &str) -> Result<Net, SweepE
 fn check_arguments(cfg: &SweepConfig) -> Result<(), SweepError> {
     let names = || cfg.strategies.iter().map(|s| s.name()).collect::<Vec<_>>().join(",");
     if cfg.strategies.is_empty() {
-        return Err(argument("--strategies", "", "at least one of open-loop, net-path, net"));
+        return Err(argument(
+            "--strategies",
+            "",
+            "at least one of open-loop, net-path, net, spiral, explore",
+        ));
     }
     for (i, s) in cfg.strategies.iter().enumerate() {
         if cfg.strategies[..i].contains(s) {
@@ -167,6 +171,7 @@ impl Sweep {
             None
         };
         let inputs = Inputs {
+            task: &cfg.task,
             program: program.as_ref().map(|p| (p, program_name.as_str())),
             net: net.as_ref().map(|(n, p)| (n, p.as_path())),
         };

@@ -14,7 +14,14 @@
 //!   function of the [`ClosedLoopFn`] signature, set in [`CLOSED_LOOP`]:
 //!   [`crate::navigate::closed_loop`] (belief, QMDP on the net's values,
 //!   retreat recovery; the situation observer off). With [`CLOSED_LOOP`]
-//!   None, `--strategies net` is refused as not available (exit 2).
+//!   None, `--strategies net` is refused as not available (exit 2);
+//! - `spiral`: blind Archimedean spiral search about the nominal hole, the
+//!   end pressed on its face ([`crate::explore::spiral_trial`]; no net);
+//! - `explore`: the closed loop with its exploration hook on
+//!   ([`crate::navigate::closed_loop_explore`]): where the policy's value
+//!   at the start is below [`crate::explore::EXPLORE_BELOW`], the robot
+//!   probes the face, fits the environment's pose and inserts
+//!   ([`crate::explore`]). Its records carry the fit's error.
 
 use std::path::Path;
 use std::str::FromStr;
@@ -36,10 +43,16 @@ pub enum Strategy {
     NetPath,
     /// The closed loop on the net.
     Net,
+    /// Blind Archimedean spiral search about the nominal hole (no net).
+    Spiral,
+    /// The closed loop on the net, exploring where the net has no usable
+    /// route ([`crate::explore::EXPLORE_BELOW`]).
+    Explore,
 }
 
 /// Every strategy, in the order errors list them.
-pub const STRATEGIES: [Strategy; 3] = [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net];
+pub const STRATEGIES: [Strategy; 5] =
+    [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net, Strategy::Spiral, Strategy::Explore];
 
 impl Strategy {
     /// The name on the command line and in results.
@@ -48,12 +61,14 @@ impl Strategy {
             Strategy::OpenLoop => "open-loop",
             Strategy::NetPath => "net-path",
             Strategy::Net => "net",
+            Strategy::Spiral => "spiral",
+            Strategy::Explore => "explore",
         }
     }
 
     /// Whether it needs `--net`.
     pub fn needs_net(self) -> bool {
-        matches!(self, Strategy::NetPath | Strategy::Net)
+        matches!(self, Strategy::NetPath | Strategy::Net | Strategy::Explore)
     }
 }
 
@@ -91,6 +106,26 @@ pub struct TrialResult {
     /// results are compared byte for byte (only to `timing.json`).
     #[serde(skip)]
     pub wall_s: f64,
+    /// The pose fit's error against the world's sampled pose, when the
+    /// trial fitted one (exploration, [`crate::explore`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<FitErrorRecord>,
+    /// Whether the closed loop handed over to exploration (None: a
+    /// strategy without the hook).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explored: Option<bool>,
+}
+
+/// A pose fit's error against the true sampled pose (see
+/// [`crate::explore::FitError`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitErrorRecord {
+    /// Translation error in the probed face's plane, mm.
+    pub translation_mm: f64,
+    /// Yaw error, degrees.
+    pub yaw_deg: f64,
+    /// Translation error of the hole relative to where the end hangs, mm.
+    pub end_relative_mm: f64,
 }
 
 /// The stable name of an open-loop failure cause (its serde name).
@@ -110,6 +145,8 @@ impl TrialResult {
             motion_m: r.motion_length_m,
             robot_time_s: r.robot_time_s,
             wall_s: r.wall_seconds,
+            fit: None,
+            explored: None,
         }
     }
 }
@@ -155,7 +192,18 @@ impl Trial for ProgramTrial {
     }
 }
 
-/// The closed loop on a net (`net`).
+/// The spiral baseline (`spiral`) of a task.
+struct SpiralTrial {
+    task: String,
+}
+
+impl Trial for SpiralTrial {
+    fn run(&self, source: &SceneSource, level: f64, seed: u64) -> Result<TrialResult, TrialError> {
+        crate::explore::spiral_trial(source, &self.task, level, seed)
+    }
+}
+
+/// The closed loop on a net (`net`, `explore`).
 struct ClosedLoopTrial {
     net: Arc<Net>,
     run: ClosedLoopFn,
@@ -168,8 +216,11 @@ impl Trial for ClosedLoopTrial {
 }
 
 /// What the strategies of a sweep may need: the open-loop program (read
-/// from `file`) and the net (read from `file`, checked against the scene).
+/// from `file`) and the net (read from `file`, checked against the scene),
+/// and the task.
 pub struct Inputs<'a> {
+    /// The sweep's task, for `spiral`.
+    pub task: &'a str,
     /// The taught program and its file, for `open-loop`.
     pub program: Option<(&'a Program, &'a str)>,
     /// The net and its file, for `net-path` and `net`.
@@ -215,6 +266,11 @@ pub fn prepare(
             let (net, _) = inputs.net.ok_or_else(missing_net)?;
             Ok(Box::new(ClosedLoopTrial { net: Arc::clone(net), run }))
         }
+        Strategy::Spiral => Ok(Box::new(SpiralTrial { task: inputs.task.to_string() })),
+        Strategy::Explore => {
+            let (net, _) = inputs.net.ok_or_else(missing_net)?;
+            Ok(Box::new(ClosedLoopTrial { net: Arc::clone(net), run: crate::navigate::closed_loop_explore }))
+        }
     }
 }
 
@@ -229,7 +285,7 @@ mod tests {
             assert_eq!(serde_json::to_value(s).unwrap(), serde_json::json!(s.name()));
         }
         let e = "closed".parse::<Strategy>().unwrap_err();
-        assert!(e.contains("open-loop, net-path, net") && e.contains("\"closed\""), "{e}");
+        assert!(e.contains("open-loop, net-path, net, spiral, explore") && e.contains("\"closed\""), "{e}");
     }
 
     #[test]

@@ -1,0 +1,749 @@
+//! Probing, the pose fit, the model update and the insertion (DESIGN
+//! §10.4), and the spiral baseline (§10.5).
+//!
+//! **Exploration** ([`explore`]), for a task whose goal is a cable end in
+//! a hole, with the gripper held as at the task's start:
+//! 1. the end is lowered along the hole face's inward normal until it
+//!    meets something, backed off and pressed on to [`PRESS_FORCE`]; the
+//!    first contact's height against the nominal model's gives the face's
+//!    offset along its normal ("z from the first contact");
+//! 2. four guarded slides of the pressed end toward border edges of the
+//!    face ([`plan`]: two on the nearest edge, two on its neighbour), each
+//!    from a start point inside the face predicted by the pose fitted so
+//!    far, until the situation changes (the end falls off the edge); the
+//!    gripper pose at the stop is the probe;
+//! 3. the least-squares planar pose of the probes ([`fit_pose`], residual
+//!    tolerance [`FIT_TOLERANCE`]); a fit that does not explain every probe
+//!    is a failure (`probes_inconsistent`);
+//! 4. the model moved rigidly by the fitted pose (as the perturbation moves
+//!    the world: rotation about the face normal through the scene origin,
+//!    then the translation), the hole taken from the moved model, the end
+//!    brought over its centre and pushed in along its axis;
+//! 5. if the end lands on the face instead, a small spiral about the
+//!    fitted centre ([`LOCAL_SEARCH_RADIUS`]) as the last resort
+//!    (`local_search_failed`).
+//!
+//! **Where the end is.** The robot knows its gripper pose; the end hangs
+//! about the grip distance below it, bent by its unknown rest curvature
+//! and grip angle, and while it slides pressed it drags behind the gripper
+//! (friction). Each probe point is the gripper position at the stop plus
+//! the nominal end offset (the straight cable along the gripper's +x, as
+//! the model has it) plus a calibration `kappa` along the slide: the same
+//! first probe run in the nominal model, where the edge is known
+//! ([`Explorer::new`]). The cable's own deviation from the nominal is the
+//! same in every probe and in the insertion (the gripper keeps its
+//! orientation throughout), so it shifts the fitted pose and the insertion
+//! target alike and cancels where the end meets the hole; it does not
+//! cancel in the fit's error against the true pose, which is reported both
+//! ways ([`FitError`]).
+//!
+//! **The spiral baseline** ([`spiral_search`]): the end brought over the
+//! nominal hole centre, lowered and pressed on the face, then an
+//! Archimedean spiral ([`super::spiral`], pitch half the clearance) out to
+//! three standard deviations of the end's position uncertainty, each
+//! chord a guarded move; a change of situation is tested by pushing the
+//! end in; a push that does not go in resumes the spiral.
+//!
+//! Everything is a function of the world's seed: no random draws.
+
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::face::{plan, FaceModel, Plane};
+use super::fit::{fit_pose, least_squares_prior, EdgeProbe, FitStatus, PlanarPose, PoseFit};
+use super::robot::{Robot, LIFT, PRESS_FORCE};
+use super::spiral::{pitch_for, spiral_points};
+use super::ExploreError;
+use crate::contact::StabilityParams;
+use crate::exec::{Perturbation, PerturbedWorld, SceneSource, ROBOT_SPEED};
+use crate::scene::{Goal, Task};
+use crate::skills::{GuardSettings, MotionPrimitive, MoveStatus, SimCounts};
+use crate::sweep::{FitErrorRecord, TrialError, TrialResult};
+
+/// The closed loop explores when the policy's probability of reaching the
+/// goal from the belief, at the start (or after a retreat to it), is below
+/// this. The shipped nets' routes that work have values of 0.6 and more
+/// at their start; a value below a quarter is a route that fails three
+/// times in four, worse than any retreat-and-retry budget recovers, and
+/// unguided_hole's net has none at all (value 0).
+pub const EXPLORE_BELOW: f64 = 0.25;
+/// A probe is explained when its distance from its fitted edge line is
+/// at most this, m: the guarded move's 1 mm increment (the stop comes
+/// within one increment of the drop) plus the drag's spread with the
+/// friction.
+pub const FIT_TOLERANCE: f64 = 0.0015;
+/// How far inside a predicted edge a slide starts once the edge's position
+/// is known from the fit so far, m.
+pub const SLIDE_IN: f64 = 0.006;
+/// The local search's radius about the fitted hole centre, m.
+pub const LOCAL_SEARCH_RADIUS: f64 = 0.006;
+/// A start point found off the face is moved this far inward and tried
+/// again, m; at most [`RETRIES`] times.
+pub const STEP_IN: f64 = 0.008;
+/// Retries of a slide's start point.
+pub const RETRIES: usize = 3;
+/// Arc length between the spiral's way points, m.
+pub const SPIRAL_STEP: f64 = 0.001;
+
+/// Why an exploration or a spiral search failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExploreFailure {
+    /// The task's goal is not a cable end in a hole.
+    NoHoleGoal,
+    /// The hole's face does not face up: the hanging end cannot be pressed on it.
+    FaceNotUpward,
+    /// The first descent met nothing, or something far from the face.
+    FaceNotFound,
+    /// No pair of non-parallel border edges to probe.
+    NoProbePlan,
+    /// A slide's start point stayed off the face.
+    StartOffFace,
+    /// A slide reached its maximal distance without the situation changing.
+    EdgeNotFound,
+    /// The fit explains not every probe.
+    ProbesInconsistent,
+    /// The probes do not determine the pose.
+    Underdetermined,
+    /// The end missed the fitted hole and the local search did not find it.
+    LocalSearchFailed,
+    /// The spiral reached its radius without the end going in.
+    SpiralExhausted,
+    /// The simulator found no equilibrium.
+    SimulationFailed,
+}
+
+impl ExploreFailure {
+    /// The snake_case name (the sweep's failure cause).
+    pub fn name(self) -> String {
+        serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+    }
+}
+
+/// One probe as the robot recorded it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ProbeRecord {
+    /// The border edge's index in the face's outer loop.
+    pub border: usize,
+    /// The gripper position at the stop, m.
+    pub gripper: [f64; 3],
+    /// The gripper wrench read at the stop `[fx, fy, fz, tx, ty, tz]`, N
+    /// and N m (gripper frame; recorded, not used by the fit).
+    pub wrench: [f64; 6],
+    /// Slide distance to the stop, m.
+    pub distance: f64,
+    /// The probe point in the face's plane coordinates, m.
+    pub point: [f64; 2],
+}
+
+/// An exploration's or a spiral search's account.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Exploration {
+    /// Why it gave up (None: the end was pushed in; the goal decides).
+    pub failure: Option<ExploreFailure>,
+    /// The probes.
+    pub probes: Vec<ProbeRecord>,
+    /// The fit (None: none was made).
+    pub fit: Option<PoseFit>,
+    /// The face's offset along its normal from the first contact, m.
+    pub normal_offset: Option<f64>,
+    /// Whether the local search ran.
+    pub local_search: bool,
+    /// Gripper path length, m.
+    pub motion_m: f64,
+    /// The simulator's work.
+    #[serde(flatten)]
+    pub counts: SimCounts,
+}
+
+/// The fitted pose's error against the world's sampled pose.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FitError {
+    /// Translation error in the face's plane, mm.
+    pub translation_mm: f64,
+    /// Yaw error, degrees.
+    pub yaw_deg: f64,
+    /// Translation error of the hole relative to where the end hangs (the
+    /// true pose shifted by the end's true deviation from its nominal
+    /// offset): what the insertion depends on, mm.
+    pub end_relative_mm: f64,
+}
+
+/// What an exploration of a scene's task needs, prepared once: the probed
+/// face, the nominal end offset and the calibration run in the nominal model.
+#[derive(Clone, Debug)]
+pub struct Explorer {
+    task: Task,
+    face: FaceModel,
+    min_depth: f64,
+    hole_centre: Point3<f64>,
+    clearance_pitch: f64,
+    end_offset: Vector3<f64>,
+    radius: f64,
+    /// Gripper travel to the first contact in the nominal model, m.
+    pub contact_distance: f64,
+    /// Probe point minus (stop gripper position + nominal end offset)
+    /// along the slide in the nominal model, m.
+    pub kappa: f64,
+    /// One standard deviation of the end's position in the face's plane
+    /// per axis at level 1 (the environment's and the cable's), m.
+    pub sigma: f64,
+    /// One standard deviation of the environment's yaw at level 1, rad.
+    pub yaw_sd: f64,
+    failure: Option<ExploreFailure>,
+}
+
+/// The force guard of a probe's slide, N: a slide ends at a drop, not at a
+/// wall, and the straight end's preload may overshoot the default 5 N by
+/// an increment of the press (the nominal cable's axial stiffness is
+/// about 100 N per mm).
+pub const SLIDE_FORCE_LIMIT: f64 = 25.0;
+
+fn slide_guard(g: &GuardSettings) -> GuardSettings {
+    GuardSettings { force_limit: SLIDE_FORCE_LIMIT, ..*g }
+}
+
+fn guard_for(source: &SceneSource, task: &Task) -> GuardSettings {
+    GuardSettings {
+        stability: Some(StabilityParams::nominal(source.nominal().cable(), task.grip.distance)),
+        ..GuardSettings::default()
+    }
+}
+
+impl Explorer {
+    /// Prepares task `task` of `source` (the calibration simulates the
+    /// first probe in the nominal model).
+    pub fn new(source: &SceneSource, task: &str) -> Result<Self, ExploreError> {
+        let scene = source.nominal();
+        let task = scene.task(task).ok_or_else(|| ExploreError::NoTask(task.to_string()))?.clone();
+        let end_offset = task.start.rotation * Vector3::x() * task.grip.distance;
+        let radius = scene.cable().radius;
+        let u = scene.uncertainty();
+        let env = u.environment.translation_sd[0].max(u.environment.translation_sd[1]);
+        let bend = task.grip.distance
+            * (u.grip_angle_sd_deg.to_radians() + u.rest_curvature_sd * task.grip.distance / 2.0);
+        let sigma = (env * env + bend * bend).sqrt();
+        let yaw_sd = u.environment.rotation_sd_deg[2].to_radians();
+        let Goal::InHole { hole, min_depth, .. } = task.goal else {
+            return Ok(Explorer::unusable(
+                task,
+                ExploreFailure::NoHoleGoal,
+                end_offset,
+                radius,
+                [sigma, yaw_sd],
+            ));
+        };
+        let h = &scene.holes()[hole];
+        let face = FaceModel::of_hole(scene, h);
+        if face.plane.normal.z < 0.9 {
+            return Ok(Explorer::unusable(
+                task,
+                ExploreFailure::FaceNotUpward,
+                end_offset,
+                radius,
+                [sigma, yaw_sd],
+            ));
+        }
+        let clearance_pitch = pitch_for(h.size, radius).unwrap_or(radius);
+        let mut ex = Explorer {
+            task: task.clone(),
+            face,
+            min_depth,
+            hole_centre: h.center,
+            clearance_pitch,
+            end_offset,
+            radius,
+            contact_distance: 0.0,
+            kappa: 0.0,
+            sigma,
+            yaw_sd,
+            failure: None,
+        };
+        // The calibration: the first probe in the nominal world.
+        let nominal = Perturbation::nominal(scene.cable().friction, 0);
+        let mut pw = source.world_with(task.grip, &task.start, nominal)?;
+        pw.settle()?;
+        let mut robot = Robot::new(&mut pw, guard_for(source, &task));
+        let c0 = ex.start_contact_point();
+        let Some(contact) = robot.press_on(-ex.face.plane.normal, ex.start_height() + 0.02)? else {
+            ex.failure = Some(ExploreFailure::FaceNotFound);
+            return Ok(ex);
+        };
+        ex.contact_distance = contact.distance;
+        let Some(steps) = plan(&ex.face, c0, radius + 0.003) else {
+            ex.failure = Some(ExploreFailure::NoProbePlan);
+            return Ok(ex);
+        };
+        let border = ex.face.borders[steps[0].border];
+        let m = ex.face.plane.vector(border.normal);
+        let (_, inside) = border.foot(c0);
+        let o = robot
+            .guarded_with(&MotionPrimitive::guarded(m, 0.0, inside + 0.02), &slide_guard(&robot.guard))?;
+        if o.status != MoveStatus::SituationChanged {
+            ex.failure = Some(ExploreFailure::EdgeNotFound);
+            return Ok(ex);
+        }
+        let measured = ex.face.plane.coords(&Point3::from(robot.position() + end_offset));
+        ex.kappa =
+            border.normal[0] * (border.a[0] - measured[0]) + border.normal[1] * (border.a[1] - measured[1]);
+        Ok(ex)
+    }
+
+    fn unusable(
+        task: Task,
+        failure: ExploreFailure,
+        end_offset: Vector3<f64>,
+        radius: f64,
+        sd: [f64; 2],
+    ) -> Self {
+        let plane = Plane::new(Vector3::z(), &Point3::origin());
+        Explorer {
+            task,
+            face: FaceModel { name: String::new(), plane, borders: Vec::new(), openings: Vec::new() },
+            min_depth: 0.0,
+            hole_centre: Point3::origin(),
+            clearance_pitch: radius,
+            end_offset,
+            radius,
+            contact_distance: 0.0,
+            kappa: 0.0,
+            sigma: sd[0],
+            yaw_sd: sd[1],
+            failure: Some(failure),
+        }
+    }
+
+    /// The prepared explorer of (`source`, `task`), computed once per
+    /// scene fingerprint and task (the calibration is deterministic, so
+    /// whichever thread computes it, it is the same).
+    pub fn cached(source: &SceneSource, task: &str) -> Result<Explorer, ExploreError> {
+        static CACHE: OnceLock<Mutex<HashMap<(String, String), Explorer>>> = OnceLock::new();
+        let key = (crate::net::file::scene_fingerprint(source.nominal()), task.to_string());
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(e) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+            return Ok(e);
+        }
+        let e = Explorer::new(source, task)?;
+        if let Ok(mut c) = cache.lock() {
+            c.insert(key, e.clone());
+        }
+        Ok(e)
+    }
+
+    /// The face's plane.
+    pub fn plane(&self) -> &Plane {
+        &self.face.plane
+    }
+
+    /// The pitch of the spiral searches (half the clearance), m.
+    pub fn pitch(&self) -> f64 {
+        self.clearance_pitch
+    }
+
+    fn start_end(&self) -> Point3<f64> {
+        Point3::from(self.task.start.translation.vector + self.end_offset)
+    }
+
+    fn start_contact_point(&self) -> [f64; 2] {
+        self.face.plane.coords(&self.start_end())
+    }
+
+    fn start_height(&self) -> f64 {
+        let p = &self.face.plane;
+        (self.start_end() - p.origin).dot(&p.normal) - self.radius
+    }
+
+    /// Where the gripper goes for the end (nominally) to be at plane point
+    /// `q`, `height` (m) above the face (shifted by `offset` along the normal).
+    fn gripper_for(&self, q: [f64; 2], height: f64, offset: f64) -> Vector3<f64> {
+        let p = &self.face.plane;
+        p.origin.coords + p.vector(q) + p.normal * (height + offset + self.radius) - self.end_offset
+    }
+
+    /// The hole's centre and axis in the model moved by `pose` and `offset`
+    /// along the normal (the scene moved rigidly, as the perturbation moves it).
+    fn moved_hole(&self, pose: &PlanarPose, offset: f64) -> (Point3<f64>, Vector3<f64>) {
+        let p = &self.face.plane;
+        let motion = Isometry3::from_parts(
+            Translation3::from(p.vector([pose.x, pose.y]) + p.normal * offset),
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(p.normal), pose.yaw),
+        );
+        let h = &self.hole_centre;
+        let axis = -p.normal;
+        (motion * h, motion.rotation * axis)
+    }
+}
+
+/// The probed pose so far, for the next probe's prediction: the least
+/// squares with the prior of the uncertainty model (`sigma` per axis, m;
+/// 5 degrees of yaw per level... scaled by `level`).
+fn estimate(probes: &[EdgeProbe], sigma: f64, yaw_sd: f64) -> PlanarPose {
+    let refs: Vec<&EdgeProbe> = probes.iter().collect();
+    least_squares_prior(&refs, Some([sigma.max(1e-4), sigma.max(1e-4), yaw_sd.max(1e-3)])).unwrap_or_default()
+}
+
+/// Runs exploration of `ex`'s task in `pw` from where it is (the gripper
+/// at the task's start, the cable settled); `level` scales the search margins.
+pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, level: f64) -> Exploration {
+    let mut robot = Robot::new(pw, *guard);
+    let mut out = Exploration {
+        failure: ex.failure,
+        probes: Vec::new(),
+        fit: None,
+        normal_offset: None,
+        local_search: false,
+        motion_m: 0.0,
+        counts: SimCounts::default(),
+    };
+    if out.failure.is_none() {
+        out.failure = match run_exploration(ex, &mut robot, level, &mut out) {
+            Ok(f) => f,
+            Err(_) => Some(ExploreFailure::SimulationFailed),
+        };
+    }
+    out.motion_m = robot.motion;
+    out.counts = robot.counts;
+    out
+}
+
+fn run_exploration(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    level: f64,
+    out: &mut Exploration,
+) -> Result<Option<ExploreFailure>, ExploreError> {
+    let plane = ex.face.plane;
+    let n = plane.normal;
+    let margin = 3.0 * level * ex.sigma + 0.005;
+    let Some(first) = robot.press_on(-n, ex.start_height() + margin)? else {
+        return Ok(Some(ExploreFailure::FaceNotFound));
+    };
+    let offset = ex.contact_distance - first.distance;
+    if offset.abs() > margin.max(0.01) {
+        return Ok(Some(ExploreFailure::FaceNotFound));
+    }
+    out.normal_offset = Some(offset);
+    let c0 = ex.start_contact_point();
+    let Some(steps) = plan(&ex.face, c0, ex.radius + 0.003) else {
+        return Ok(Some(ExploreFailure::NoProbePlan));
+    };
+    let mut probes: Vec<EdgeProbe> = Vec::new();
+    let mut measured_borders: Vec<usize> = Vec::new();
+    for (k, step) in steps.iter().enumerate() {
+        let border = ex.face.borders[step.border];
+        let pose = estimate(&probes, level * ex.sigma, level * ex.yaw_sd);
+        let (s, c) = pose.yaw.sin_cos();
+        let mn = [c * border.normal[0] - s * border.normal[1], s * border.normal[0] + c * border.normal[1]];
+        let m = plane.vector(mn);
+        let target = pose.apply(border.at(step.at));
+        let known = measured_borders.contains(&step.border);
+        let max = if k == 0 {
+            border.foot(c0).1 + margin
+        } else {
+            // Start inside the predicted edge: a known edge closely, an
+            // unknown one by its uncertainty's worth.
+            let back = if known { SLIDE_IN } else { SLIDE_IN.max(margin / 2.0) };
+            let mut placed = false;
+            let mut start = [target[0] - mn[0] * back, target[1] - mn[1] * back];
+            let mut back_total = back;
+            for _ in 0..=RETRIES {
+                robot.move_by(n * LIFT)?;
+                robot.move_to(ex.gripper_for(start, LIFT, offset))?;
+                match robot.press_on(-n, LIFT + 0.003)? {
+                    Some(_) => {
+                        placed = true;
+                        break;
+                    }
+                    None => {
+                        // Off the face: back up and in.
+                        robot.move_by(n * 0.003)?;
+                        start = [start[0] - mn[0] * STEP_IN, start[1] - mn[1] * STEP_IN];
+                        back_total += STEP_IN;
+                    }
+                }
+            }
+            if !placed {
+                return Ok(Some(ExploreFailure::StartOffFace));
+            }
+            back_total + if known { SLIDE_IN } else { margin }
+        };
+        let o = robot.guarded_with(&MotionPrimitive::guarded(m, 0.0, max), &slide_guard(&robot.guard))?;
+        if o.status != MoveStatus::SituationChanged {
+            return Ok(Some(ExploreFailure::EdgeNotFound));
+        }
+        let g = robot.position();
+        let point = plane.coords(&Point3::from(g + ex.end_offset));
+        let point = [point[0] + ex.kappa * mn[0], point[1] + ex.kappa * mn[1]];
+        let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
+        out.probes.push(ProbeRecord {
+            border: step.border,
+            gripper: [g.x, g.y, g.z],
+            wrench: [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z],
+            distance: o.distance,
+            point,
+        });
+        probes.push(border.probe(point));
+        measured_borders.push(step.border);
+        robot.move_by(n * LIFT)?;
+    }
+    let fit = fit_pose(&probes, FIT_TOLERANCE);
+    let status = fit.status;
+    let pose = fit.pose;
+    out.fit = Some(fit);
+    match status {
+        FitStatus::Explained => {}
+        FitStatus::Inconsistent => return Ok(Some(ExploreFailure::ProbesInconsistent)),
+        FitStatus::Underdetermined => return Ok(Some(ExploreFailure::Underdetermined)),
+    }
+    // The model moved by the fit; the hole from it.
+    let (centre, axis) = ex.moved_hole(&pose, offset);
+    let q = plane.coords(&centre);
+    if insert_at(ex, robot, q, axis, offset)? {
+        return Ok(None);
+    }
+    out.local_search = true;
+    if spiral_in(ex, robot, axis, LOCAL_SEARCH_RADIUS.max(3.0 * level * FIT_TOLERANCE))? {
+        return Ok(None);
+    }
+    Ok(Some(ExploreFailure::LocalSearchFailed))
+}
+
+/// Brings the end over plane point `q` [`LIFT`] above the face and pushes
+/// it along `axis` (the hole's): whether it went in at least the goal's
+/// depth below the face. An end that landed on the face is left pressed
+/// there.
+fn insert_at(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    q: [f64; 2],
+    axis: Vector3<f64>,
+    offset: f64,
+) -> Result<bool, ExploreError> {
+    robot.move_to(ex.gripper_for(q, LIFT, offset))?;
+    let depth = robot.push_in(axis, LIFT + ex.min_depth + 0.004)?;
+    if depth - LIFT >= ex.min_depth + 0.001 {
+        return Ok(true);
+    }
+    // On the face: back off and press on lightly for the search.
+    robot.move_by(-axis * 0.001)?;
+    let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
+    robot.guarded_with(&MotionPrimitive::press(axis, PRESS_FORCE, 0.003), &fine)?;
+    Ok(false)
+}
+
+/// A spiral of the end, pressed on the face, about where it is, out to
+/// `radius` (m): whether the end went in (see the module docs).
+fn spiral_in(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    axis: Vector3<f64>,
+    radius: f64,
+) -> Result<bool, ExploreError> {
+    let plane = ex.face.plane;
+    let centre = robot.position();
+    let points = spiral_points(ex.clearance_pitch, radius, SPIRAL_STEP);
+    for w in points.windows(2) {
+        let here = robot.position();
+        let to = centre + plane.vector(w[1]);
+        let d = to - here;
+        let d = d - plane.normal * plane.normal.dot(&d);
+        if d.norm() < 1e-6 {
+            continue;
+        }
+        let o = robot.guarded(&MotionPrimitive::guarded(d, 0.0, d.norm()))?;
+        if o.status == MoveStatus::SituationChanged || o.status == MoveStatus::WrenchLimit {
+            let depth = robot.push_in(axis, ex.min_depth + 0.004)?;
+            if depth >= ex.min_depth + 0.001 {
+                return Ok(true);
+            }
+            // Not in: back to the face's height, pressed, and on.
+            robot.move_by(-axis * (depth + 0.001))?;
+            let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
+            robot.guarded_with(&MotionPrimitive::press(axis, PRESS_FORCE, 0.003 + depth), &fine)?;
+        }
+    }
+    Ok(false)
+}
+
+/// The spiral baseline in `pw` from the task's start (see the module docs).
+pub fn spiral_search(
+    ex: &Explorer,
+    pw: &mut PerturbedWorld,
+    guard: &GuardSettings,
+    level: f64,
+) -> Exploration {
+    let mut robot = Robot::new(pw, *guard);
+    let mut out = Exploration {
+        failure: ex
+            .failure
+            .filter(|f| matches!(f, ExploreFailure::NoHoleGoal | ExploreFailure::FaceNotUpward)),
+        probes: Vec::new(),
+        fit: None,
+        normal_offset: None,
+        local_search: false,
+        motion_m: 0.0,
+        counts: SimCounts::default(),
+    };
+    if out.failure.is_none() {
+        out.failure = match run_spiral(ex, &mut robot, level) {
+            Ok(f) => f,
+            Err(_) => Some(ExploreFailure::SimulationFailed),
+        };
+    }
+    out.motion_m = robot.motion;
+    out.counts = robot.counts;
+    out
+}
+
+fn run_spiral(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    level: f64,
+) -> Result<Option<ExploreFailure>, ExploreError> {
+    let plane = ex.face.plane;
+    let n = plane.normal;
+    let axis = -n;
+    let margin = 3.0 * level * ex.sigma + 0.005;
+    let h = plane.coords(&ex.hole_centre);
+    robot.move_to(ex.gripper_for(h, ex.start_height(), 0.0))?;
+    let Some(_) = robot.press_on(axis, ex.start_height() + margin)? else {
+        // Nothing met: straight into the hole (or past everything).
+        return Ok(None);
+    };
+    let depth = robot.push_in(axis, ex.min_depth + 0.004)?;
+    if depth >= ex.min_depth + 0.001 {
+        return Ok(None);
+    }
+    if depth > 0.0 {
+        robot.move_by(-axis * depth)?;
+    }
+    if spiral_in(ex, robot, axis, 3.0 * level * ex.sigma + ex.clearance_pitch)? {
+        return Ok(None);
+    }
+    Ok(Some(ExploreFailure::SpiralExhausted))
+}
+
+/// The fitted pose's error against the world's perturbation (for reports
+/// only: the robot never sees it). `start_offset` is the end's true offset
+/// from the gripper at the start minus the nominal one, m.
+pub fn fit_error(
+    ex: &Explorer,
+    e: &Exploration,
+    truth: &Perturbation,
+    start_offset: Vector3<f64>,
+) -> Option<FitError> {
+    let fit = e.fit.as_ref()?;
+    let plane = ex.face.plane;
+    let env = truth.environment();
+    let d = env * plane.origin - plane.origin;
+    let t = [d.dot(&plane.e1), d.dot(&plane.e2)];
+    let e1 = env.rotation * plane.e1;
+    let yaw = e1.dot(&plane.e2).atan2(e1.dot(&plane.e1));
+    let (dx, dy) = (fit.pose.x - t[0], fit.pose.y - t[1]);
+    let dev = [start_offset.dot(&plane.e1), start_offset.dot(&plane.e2)];
+    Some(FitError {
+        translation_mm: (dx * dx + dy * dy).sqrt() * 1e3,
+        yaw_deg: (fit.pose.yaw - yaw).to_degrees().abs(),
+        end_relative_mm: ((dx + dev[0]).powi(2) + (dy + dev[1]).powi(2)).sqrt() * 1e3,
+    })
+}
+
+fn record(
+    ex: &Explorer,
+    e: &Exploration,
+    pw: &PerturbedWorld,
+    start_offset: Vector3<f64>,
+) -> Option<FitErrorRecord> {
+    fit_error(ex, e, &pw.perturbation, start_offset).map(|f| FitErrorRecord {
+        translation_mm: f.translation_mm,
+        yaw_deg: f.yaw_deg,
+        end_relative_mm: f.end_relative_mm,
+    })
+}
+
+/// The end's true offset from the gripper minus the nominal (reports only).
+fn true_deviation(ex: &Explorer, pw: &PerturbedWorld) -> Vector3<f64> {
+    let (p, _) = pw.end_point(ex.task.grip.end);
+    p.coords - pw.gripper_pose().translation.vector - ex.end_offset
+}
+
+fn trial(
+    source: &SceneSource,
+    task: &str,
+    level: f64,
+    seed: u64,
+    run: fn(&Explorer, &mut PerturbedWorld, &GuardSettings, f64) -> Exploration,
+) -> Result<TrialResult, TrialError> {
+    let clock = std::time::Instant::now();
+    let ex = Explorer::cached(source, task)?;
+    let guard = guard_for(source, &ex.task);
+    let mut pw = source.perturbed_world(ex.task.grip, &ex.task.start, level, seed)?;
+    let r = pw.settle()?;
+    let deviation = true_deviation(&ex, &pw);
+    let e = if r.status == crate::sim::StepStatus::Converged {
+        run(&ex, &mut pw, &guard, level)
+    } else {
+        Exploration {
+            failure: Some(ExploreFailure::SimulationFailed),
+            probes: Vec::new(),
+            fit: None,
+            normal_offset: None,
+            local_search: false,
+            motion_m: 0.0,
+            counts: SimCounts::default(),
+        }
+    };
+    let success = pw.goal_holds(&ex.task.name).unwrap_or(false);
+    let failure = match (success, e.failure) {
+        (true, _) => None,
+        (false, Some(f)) => Some(f.name()),
+        (false, None) => Some("goal_not_reached".to_string()),
+    };
+    Ok(TrialResult {
+        success,
+        failure,
+        motion_m: e.motion_m,
+        robot_time_s: e.motion_m / ROBOT_SPEED,
+        wall_s: clock.elapsed().as_secs_f64(),
+        fit: record(&ex, &e, &pw, deviation),
+        explored: None,
+    })
+}
+
+/// The sweep's `spiral` trial: the spiral baseline of task `task`.
+pub fn spiral_trial(
+    source: &SceneSource,
+    task: &str,
+    level: f64,
+    seed: u64,
+) -> Result<TrialResult, TrialError> {
+    trial(source, task, level, seed, spiral_search)
+}
+
+/// Exploration alone of task `task` from its start (no net).
+pub fn explore_trial(
+    source: &SceneSource,
+    task: &str,
+    level: f64,
+    seed: u64,
+) -> Result<TrialResult, TrialError> {
+    trial(source, task, level, seed, explore)
+}
+
+/// The closed loop's hook: exploration from where the robot is, with the
+/// fit's error for the report.
+pub fn from_loop(
+    source: &SceneSource,
+    task: &str,
+    pw: &mut PerturbedWorld,
+    guard: &GuardSettings,
+) -> Result<(Exploration, Option<FitErrorRecord>), ExploreError> {
+    let ex = Explorer::cached(source, task)?;
+    let deviation = true_deviation(&ex, pw);
+    let e = explore(&ex, pw, guard, pw.perturbation.level);
+    let f = record(&ex, &e, pw, deviation);
+    Ok((e, f))
+}
