@@ -19,7 +19,10 @@ pub mod run;
 
 pub use belief::{Belief, NetIndex, Observation, SensorModel};
 pub use policy::{default_horizon, Policy};
-pub use run::{closed_loop, closed_loop_observed, run_trial, Navigator, RunOptions, RunReport, StepRecord};
+pub use run::{
+    closed_loop, closed_loop_explore, closed_loop_observed, run_trial, Navigator, RunOptions, RunReport,
+    StepRecord,
+};
 
 /// Why a closed-loop trial cannot run (bad input or a bug; a trial that
 /// fails is a [`RunReport`] with a failure cause).
@@ -37,4 +40,7 @@ pub enum NavigateError {
     /// A link's motion cannot be run (a bug in the net).
     #[error(transparent)]
     Skill(#[from] crate::skills::SkillError),
+    /// Exploration could not run.
+    #[error(transparent)]
+    Explore(#[from] crate::explore::ExploreError),
 }

@@ -77,6 +77,10 @@ pub struct RunOptions {
     /// (0.9 instead of 0.5 on paper_block B, 100 trials: 0.43 instead of
     /// 0.46; acting on from a likely goal moves the cable out of it).
     pub goal_confidence: f64,
+    /// Explore ([`crate::explore`]) when, at the start, the policy's value
+    /// is below this (None: never; the sweep's `explore` strategy sets
+    /// [`crate::explore::EXPLORE_BELOW`]).
+    pub explore_below: Option<f64>,
 }
 
 impl Default for RunOptions {
@@ -89,6 +93,7 @@ impl Default for RunOptions {
             sensors: SensorModel::default(),
             top: 3,
             goal_confidence: 0.5,
+            explore_below: None,
         }
     }
 }
@@ -173,6 +178,12 @@ pub struct RunReport {
     pub counts: SimCounts,
     /// Wall time, s.
     pub wall_seconds: f64,
+    /// The exploration, when the robot explored.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exploration: Option<crate::explore::Exploration>,
+    /// Its pose fit's error against the sampled pose (reports only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_error: Option<crate::sweep::FitErrorRecord>,
 }
 
 /// What a trial needs of a net, computed once per net: the policy, the
@@ -254,6 +265,8 @@ fn words(net: &Net, l: usize) -> String {
 /// One trial's running state.
 struct Trial<'n, 'a> {
     nav: &'n Navigator<'a>,
+    source: &'n SceneSource,
+    explored: Option<(crate::explore::Exploration, Option<crate::sweep::FitErrorRecord>)>,
     task: Task,
     guard: GuardSettings,
     opts: RunOptions,
@@ -375,6 +388,8 @@ pub fn run_trial(
     errors.set_stream(OBSERVER_STREAM);
     let mut t = Trial {
         nav,
+        source,
+        explored: None,
         task,
         guard,
         opts,
@@ -419,6 +434,8 @@ pub fn run_trial(
         robot_time_s: t.motion / ROBOT_SPEED,
         counts: t.counts,
         wall_seconds: clock.elapsed().as_secs_f64(),
+        fit_error: t.explored.as_ref().and_then(|e| e.1),
+        exploration: t.explored.map(|e| e.0),
     })
 }
 
@@ -454,6 +471,16 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 None
             }
         });
+        // Issue 14's hook: no usable route from a known start, explore.
+        let value = choice.map_or(0.0, |(_, s)| s);
+        if chain.is_empty() && t.opts.explore_below.is_some_and(|below| value < below) {
+            let (e, fit) = crate::explore::probe::from_loop(t.source, &t.task.name, &mut t.pw, &t.guard)?;
+            t.motion += e.motion_m;
+            t.counts += e.counts;
+            let failure = e.failure.map(|f| f.name());
+            t.explored = Some((e, fit));
+            return Ok(failure);
+        }
         if cause.is_some() && chain.is_empty() {
             // Already at the start, and still nowhere to go.
             return Ok(Some("no_route".into()));
@@ -592,6 +619,17 @@ pub fn closed_loop(
     trial_result(source, net, level, seed, &RunOptions::default())
 }
 
+/// The same with the exploration hook on ([`crate::explore::EXPLORE_BELOW`]).
+pub fn closed_loop_explore(
+    source: &SceneSource,
+    net: &Net,
+    level: f64,
+    seed: u64,
+) -> Result<TrialResult, TrialError> {
+    let opts = RunOptions { explore_below: Some(crate::explore::EXPLORE_BELOW), ..RunOptions::default() };
+    trial_result(source, net, level, seed, &opts)
+}
+
 /// The same with the situation observer on.
 pub fn closed_loop_observed(
     source: &SceneSource,
@@ -617,6 +655,8 @@ fn trial_result(
         motion_m: r.motion_length_m,
         robot_time_s: r.robot_time_s,
         wall_s: r.wall_seconds,
+        fit: r.fit_error,
+        explored: opts.explore_below.map(|_| r.exploration.is_some()),
     })
 }
 
