@@ -85,6 +85,9 @@ pub const LOCAL_SEARCH_RADIUS: f64 = 0.006;
 pub const STEP_IN: f64 = 0.008;
 /// Retries of a slide's start point.
 pub const RETRIES: usize = 3;
+/// A confirming push that goes down less than this found the face still
+/// under the end, m.
+pub const CONFIRM_DROP: f64 = 0.0015;
 /// Arc length between the spiral's way points, m.
 pub const SPIRAL_STEP: f64 = 0.001;
 
@@ -468,13 +471,11 @@ fn run_exploration(
             if !placed {
                 return Ok(Some(ExploreFailure::StartOffFace));
             }
-            back_total + if known { SLIDE_IN } else { margin }
+            back_total + if known { SLIDE_IN.max(margin / 2.0) } else { margin }
         };
-        let o = robot.guarded_with(&MotionPrimitive::guarded(m, 0.0, max), &slide_guard(&robot.guard))?;
-        if o.status != MoveStatus::SituationChanged {
+        let Some((o, g)) = slide_to_edge(robot, m, n, max)? else {
             return Ok(Some(ExploreFailure::EdgeNotFound));
-        }
-        let g = robot.position();
+        };
         let point = plane.coords(&Point3::from(g + ex.end_offset));
         let point = [point[0] + ex.kappa * mn[0], point[1] + ex.kappa * mn[1]];
         let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
@@ -509,6 +510,43 @@ fn run_exploration(
         return Ok(None);
     }
     Ok(Some(ExploreFailure::LocalSearchFailed))
+}
+
+/// Slides the pressed end along `m` at most `max` (m) until it falls off
+/// the face: a stop is confirmed by pushing down along `-n`; an end still
+/// on the face (it stops within [`CONFIRM_DROP`]) was a lift-off or a
+/// brush, and the slide goes on pressed. The last slide's outcome and the
+/// gripper position where it stopped; None at the maximal distance.
+fn slide_to_edge(
+    robot: &mut Robot<'_>,
+    m: Vector3<f64>,
+    n: Vector3<f64>,
+    max: f64,
+) -> Result<Option<(crate::skills::MoveOutcome, Vector3<f64>)>, ExploreError> {
+    let mut done = 0.0;
+    while done < max - 1e-9 {
+        let o =
+            robot.guarded_with(&MotionPrimitive::guarded(m, 0.0, max - done), &slide_guard(&robot.guard))?;
+        done += o.distance;
+        if o.status != MoveStatus::SituationChanged {
+            return Ok(None);
+        }
+        let g = robot.position();
+        let down = robot.guarded(&MotionPrimitive::guarded(-n, 0.0, 2.0 * CONFIRM_DROP))?;
+        let on_face = matches!(down.status, MoveStatus::WrenchLimit | MoveStatus::SituationChanged)
+            && down.distance < CONFIRM_DROP;
+        if !on_face {
+            robot.move_by(n * down.distance)?;
+            return Ok(Some((o, g)));
+        }
+        robot.move_by(n * (down.distance + super::robot::BACK_OFF))?;
+        let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
+        robot.guarded_with(&MotionPrimitive::press(-n, PRESS_FORCE, 3.0 * super::robot::BACK_OFF), &fine)?;
+        if o.distance < 1e-4 {
+            done += 1e-3;
+        }
+    }
+    Ok(None)
 }
 
 /// Brings the end over plane point `q` [`LIFT`] above the face and pushes
