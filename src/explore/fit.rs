@@ -112,9 +112,11 @@ pub fn least_squares(probes: &[&EdgeProbe]) -> Option<PlanarPose> {
     least_squares_prior(probes, None)
 }
 
-/// The same with a Gaussian prior on the nominal pose of standard
-/// deviations `prior` (x and y in m, yaw in rad), which keeps one or two
-/// probes' normal equations regular: each probe moves only what it sees.
+/// The same with a Gaussian prior on the nominal pose, which keeps one or
+/// two probes' normal equations regular (each probe moves only what it
+/// sees): `prior` holds its standard deviations of x, y (m) and yaw (rad)
+/// each divided by a probe residual's standard deviation (m), the
+/// probes' residuals being weighted 1.
 pub fn least_squares_prior(probes: &[&EdgeProbe], prior: Option<[f64; 3]>) -> Option<PlanarPose> {
     let mut pose = PlanarPose::default();
     for _ in 0..20 {
@@ -151,41 +153,58 @@ pub fn least_squares_prior(probes: &[&EdgeProbe], prior: Option<[f64; 3]>) -> Op
 }
 
 /// Fits the pose to `probes`, dropping outliers whose residual exceeds
-/// `tolerance` (m), worst first (see the module docs).
+/// `tolerance` (m): while the kept probes are not all explained, the one
+/// whose removal leaves the best-explained rest (least root mean square
+/// residual among the rests explained within the tolerance, else among
+/// all) is dropped, as long as four remain on two non-parallel edges
+/// (three probes fit any three lines exactly: dropping down to three
+/// proves nothing).
 pub fn fit_pose(probes: &[EdgeProbe], tolerance: f64) -> PoseFit {
-    let mut kept: Vec<usize> = (0..probes.len()).collect();
-    let mut rejected = Vec::new();
-    loop {
+    let solve = |kept: &[usize]| -> Option<(PlanarPose, Vec<f64>, f64)> {
         let set: Vec<&EdgeProbe> = kept.iter().map(|&i| &probes[i]).collect();
-        let pose = if determined(&set) { least_squares(&set) } else { None };
-        let Some(pose) = pose else {
-            return PoseFit {
-                status: FitStatus::Underdetermined,
-                pose: PlanarPose::default(),
-                residuals: probes.iter().map(|p| residual(p, &PlanarPose::default())).collect(),
-                rms: f64::NAN,
-                rejected,
-            };
-        };
+        if !determined(&set) {
+            return None;
+        }
+        let pose = least_squares(&set)?;
         let residuals: Vec<f64> = probes.iter().map(|p| residual(p, &pose)).collect();
         let rms = (kept.iter().map(|&i| residuals[i].powi(2)).sum::<f64>() / kept.len() as f64).sqrt();
-        let worst = kept
-            .iter()
-            .copied()
-            .filter(|&i| residuals[i].abs() > tolerance)
-            .max_by(|&a, &b| residuals[a].abs().total_cmp(&residuals[b].abs()));
-        let Some(w) = worst else {
-            return PoseFit { status: FitStatus::Explained, pose, residuals, rms, rejected };
+        Some((pose, residuals, rms))
+    };
+    let explained = |kept: &[usize], r: &[f64]| kept.iter().all(|&i| r[i].abs() <= tolerance);
+    let mut kept: Vec<usize> = (0..probes.len()).collect();
+    let mut rejected = Vec::new();
+    let Some(mut best) = solve(&kept) else {
+        return PoseFit {
+            status: FitStatus::Underdetermined,
+            pose: PlanarPose::default(),
+            residuals: probes.iter().map(|p| residual(p, &PlanarPose::default())).collect(),
+            rms: f64::NAN,
+            rejected,
         };
-        let rest: Vec<usize> = kept.iter().copied().filter(|&i| i != w).collect();
-        let rest_set: Vec<&EdgeProbe> = rest.iter().map(|&i| &probes[i]).collect();
-        if !determined(&rest_set) || rest.len() < 4 {
-            // Three probes fit exactly any three lines: with fewer than
-            // four left, dropping proves nothing.
-            return PoseFit { status: FitStatus::Inconsistent, pose, residuals, rms, rejected };
+    };
+    loop {
+        let (pose, residuals, rms) = best.clone();
+        if explained(&kept, &residuals) {
+            return PoseFit { status: FitStatus::Explained, pose, residuals, rms, rejected };
         }
-        rejected.push(w);
+        let drop = (kept.len() > 4)
+            .then(|| {
+                kept.iter()
+                    .filter_map(|&d| {
+                        let rest: Vec<usize> = kept.iter().copied().filter(|&i| i != d).collect();
+                        let s = solve(&rest)?;
+                        let ok = explained(&rest, &s.1);
+                        Some((d, rest, s, ok))
+                    })
+                    .min_by(|a, b| b.3.cmp(&a.3).then(a.2 .2.total_cmp(&b.2 .2)))
+            })
+            .flatten();
+        let Some((d, rest, s, _)) = drop else {
+            return PoseFit { status: FitStatus::Inconsistent, pose, residuals, rms, rejected };
+        };
+        rejected.push(d);
         kept = rest;
+        best = s;
     }
 }
 

@@ -83,6 +83,10 @@ pub const LOCAL_SEARCH_RADIUS: f64 = 0.006;
 /// A start point found off the face is moved this far inward and tried
 /// again, m; at most [`RETRIES`] times.
 pub const STEP_IN: f64 = 0.008;
+/// How much deeper than in the nominal model the first contact may come
+/// and still be the face, m: a bent end meets it in a slide rather than
+/// head on, up to about 7 mm late at level 1.
+pub const FACE_WINDOW: f64 = 0.012;
 /// Retries of a slide's start point.
 pub const RETRIES: usize = 3;
 /// A confirming push that goes down less than this found the face still
@@ -182,12 +186,16 @@ pub struct Explorer {
     task: Task,
     face: FaceModel,
     min_depth: f64,
+    normal_sd: f64,
     hole_centre: Point3<f64>,
     clearance_pitch: f64,
     end_offset: Vector3<f64>,
     radius: f64,
     /// Gripper travel to the first contact in the nominal model, m.
     pub contact_distance: f64,
+    /// The pressed gripper's height along the face normal in the nominal
+    /// model, m: the reference of the face's offset.
+    pub pressed_height: f64,
     /// Probe point minus (stop gripper position + nominal end offset)
     /// along the slide in the nominal model, m.
     pub kappa: f64,
@@ -255,11 +263,13 @@ impl Explorer {
             task: task.clone(),
             face,
             min_depth,
+            normal_sd: u.environment.translation_sd[2],
             hole_centre: h.center,
             clearance_pitch,
             end_offset,
             radius,
             contact_distance: 0.0,
+            pressed_height: 0.0,
             kappa: 0.0,
             sigma,
             yaw_sd,
@@ -276,6 +286,7 @@ impl Explorer {
             return Ok(ex);
         };
         ex.contact_distance = contact.distance;
+        ex.pressed_height = robot.position().dot(&ex.face.plane.normal);
         let Some(steps) = plan(&ex.face, c0, radius + 0.003) else {
             ex.failure = Some(ExploreFailure::NoProbePlan);
             return Ok(ex);
@@ -307,11 +318,13 @@ impl Explorer {
             task,
             face: FaceModel { name: String::new(), plane, borders: Vec::new(), openings: Vec::new() },
             min_depth: 0.0,
+            normal_sd: 0.0,
             hole_centre: Point3::origin(),
             clearance_pitch: radius,
             end_offset,
             radius,
             contact_distance: 0.0,
+            pressed_height: 0.0,
             kappa: 0.0,
             sigma: sd[0],
             yaw_sd: sd[1],
@@ -385,7 +398,12 @@ impl Explorer {
 /// 5 degrees of yaw per level... scaled by `level`).
 fn estimate(probes: &[EdgeProbe], sigma: f64, yaw_sd: f64) -> PlanarPose {
     let refs: Vec<&EdgeProbe> = probes.iter().collect();
-    least_squares_prior(&refs, Some([sigma.max(1e-4), sigma.max(1e-4), yaw_sd.max(1e-3)])).unwrap_or_default()
+    // The prior's standard deviations in units of a probe's (about a third
+    // of the fit's tolerance).
+    let probe_sd = FIT_TOLERANCE / 3.0;
+    let rel = |sd: f64| sd / probe_sd;
+    least_squares_prior(&refs, Some([rel(sigma.max(1e-4)), rel(sigma.max(1e-4)), rel(yaw_sd.max(1e-3))]))
+        .unwrap_or_default()
 }
 
 /// Runs exploration of `ex`'s task in `pw` from where it is (the gripper
@@ -421,15 +439,40 @@ fn run_exploration(
     let plane = ex.face.plane;
     let n = plane.normal;
     let margin = 3.0 * level * ex.sigma + 0.005;
-    let Some(first) = robot.press_on(-n, ex.start_height() + margin)? else {
+    // The first contact: the face within its uncertainty along the
+    // normal. Nothing there, or only deeper, the end missed the face (the
+    // start is far from the hole, more than three standard deviations at
+    // level 1): back up and try again nearer the hole, [`STEP_IN`] at a time.
+    let face_tol = 3.0 * level * ex.normal_sd + 0.003;
+    let start = robot.position();
+    let mut c0 = ex.start_contact_point();
+    let mut offset = None;
+    for _ in 0..=RETRIES {
+        let contact = robot.press_on(-n, ex.contact_distance + FACE_WINDOW)?;
+        match contact {
+            Some(c) if ex.contact_distance - c.distance <= face_tol => {
+                // The pressed height, found in the press's fine increments.
+                offset = Some(robot.position().dot(&n) - ex.pressed_height);
+                break;
+            }
+            Some(_) => return Ok(Some(ExploreFailure::FaceNotFound)),
+            None => {
+                // Missed: the end hangs beside the face.
+                let h = plane.coords(&ex.hole_centre);
+                let (dx, dy) = (h[0] - c0[0], h[1] - c0[1]);
+                let l = dx.hypot(dy).max(1e-9);
+                let step = STEP_IN.min(l);
+                c0 = [c0[0] + dx / l * step, c0[1] + dy / l * step];
+                let up = n * (start - robot.position()).dot(&n);
+                robot.move_by(up)?;
+                robot.move_to(ex.gripper_for(c0, ex.start_height(), 0.0))?;
+            }
+        }
+    }
+    let Some(offset) = offset else {
         return Ok(Some(ExploreFailure::FaceNotFound));
     };
-    let offset = ex.contact_distance - first.distance;
-    if offset.abs() > margin.max(0.01) {
-        return Ok(Some(ExploreFailure::FaceNotFound));
-    }
     out.normal_offset = Some(offset);
-    let c0 = ex.start_contact_point();
     let Some(steps) = plan(&ex.face, c0, ex.radius + 0.003) else {
         return Ok(Some(ExploreFailure::NoProbePlan));
     };
@@ -772,16 +815,21 @@ pub fn explore_trial(
 }
 
 /// The closed loop's hook: exploration from where the robot is, with the
-/// fit's error for the report.
+/// fit's error for the report; None where exploration does not apply (the
+/// goal is no hole, or its face does not face up: the loop goes on as
+/// without the hook).
 pub fn from_loop(
     source: &SceneSource,
     task: &str,
     pw: &mut PerturbedWorld,
     guard: &GuardSettings,
-) -> Result<(Exploration, Option<FitErrorRecord>), ExploreError> {
+) -> Result<Option<(Exploration, Option<FitErrorRecord>)>, ExploreError> {
     let ex = Explorer::cached(source, task)?;
+    if matches!(ex.failure, Some(ExploreFailure::NoHoleGoal | ExploreFailure::FaceNotUpward)) {
+        return Ok(None);
+    }
     let deviation = true_deviation(&ex, pw);
     let e = explore(&ex, pw, guard, pw.perturbation.level);
     let f = record(&ex, &e, pw, deviation);
-    Ok((e, f))
+    Ok(Some((e, f)))
 }
