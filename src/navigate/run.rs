@@ -474,12 +474,15 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         // Issue 14's hook: no usable route from a known start, explore.
         let value = choice.map_or(0.0, |(_, s)| s);
         if chain.is_empty() && t.opts.explore_below.is_some_and(|below| value < below) {
-            let (e, fit) = crate::explore::probe::from_loop(t.source, &t.task.name, &mut t.pw, &t.guard)?;
-            t.motion += e.motion_m;
-            t.counts += e.counts;
-            let failure = e.failure.map(|f| f.name());
-            t.explored = Some((e, fit));
-            return Ok(failure);
+            if let Some((e, fit)) =
+                crate::explore::probe::from_loop(t.source, &t.task.name, &mut t.pw, &t.guard)?
+            {
+                t.motion += e.motion_m;
+                t.counts += e.counts;
+                let failure = e.failure.map(|f| f.name());
+                t.explored = Some((e, fit));
+                return Ok(failure);
+            }
         }
         if cause.is_some() && chain.is_empty() {
             // Already at the start, and still nowhere to go.
