@@ -52,7 +52,8 @@ fn fit_rejects_an_inconsistent_probe() {
     assert_eq!(f.status, FitStatus::Explained);
     assert_eq!(f.rejected, vec![4]);
     assert!((f.pose.x - 0.003).abs() < 1e-9 && (f.pose.y + 0.002).abs() < 1e-9, "{:?}", f.pose);
-    assert!((f.residuals[4] + 0.005 * c).abs() < 1e-4, "{:?}", f.residuals);
+    // Its residual: 5 mm outward along the turned normal (0, -1).
+    assert!((f.residuals[4] - 0.005 * c).abs() < 1e-4, "{:?}", f.residuals);
     // With four probes, one of them off by 5 mm: nothing to tell which,
     // the fit does not explain them all.
     let mut four = exact_probes();

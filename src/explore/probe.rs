@@ -73,13 +73,14 @@ pub const EXPLORE_BELOW: f64 = 0.25;
 /// A probe is explained when its distance from its fitted edge line is
 /// at most this, m: the guarded move's 1 mm increment (the stop comes
 /// within one increment of the drop) plus the drag's spread with the
-/// friction.
-pub const FIT_TOLERANCE: f64 = 0.0015;
+/// friction (mu from 0.2 to 0.5 at level 1). 1.5 mm left 26 of 200 level-1
+/// trials of unguided_hole unexplained; the local search covers the rest.
+pub const FIT_TOLERANCE: f64 = 0.0025;
 /// How far inside a predicted edge a slide starts once the edge's position
 /// is known from the fit so far, m.
 pub const SLIDE_IN: f64 = 0.006;
 /// The local search's radius about the fitted hole centre, m.
-pub const LOCAL_SEARCH_RADIUS: f64 = 0.006;
+pub const LOCAL_SEARCH_RADIUS: f64 = 0.008;
 /// A start point found off the face is moved this far inward and tried
 /// again, m; at most [`RETRIES`] times.
 pub const STEP_IN: f64 = 0.008;
