@@ -54,11 +54,14 @@ fn fit_rejects_an_inconsistent_probe() {
     assert!((f.pose.x - 0.003).abs() < 1e-9 && (f.pose.y + 0.002).abs() < 1e-9, "{:?}", f.pose);
     // Its residual: 5 mm outward along the turned normal (0, -1).
     assert!((f.residuals[4] - 0.005 * c).abs() < 1e-4, "{:?}", f.residuals);
-    // With four probes, one of them off by 5 mm: nothing to tell which,
-    // the fit does not explain them all.
+    // With four probes, one of them off by 5 mm: the one redundant
+    // equation spreads it over all four (about 1.2 mm each), nothing tells
+    // which to drop, and at a 0.5 mm tolerance the fit explains not all.
     let mut four = exact_probes();
     four[3].point[0] += 0.005;
-    assert_eq!(fit_pose(&four, 0.0015).status, FitStatus::Inconsistent);
+    let f = fit_pose(&four, 0.0005);
+    assert_eq!(f.status, FitStatus::Inconsistent, "{:?}", f.residuals);
+    assert!(f.residuals.iter().all(|r| r.abs() > 0.0005), "{:?}", f.residuals);
 }
 
 #[test]

@@ -21,7 +21,11 @@
 //!    brought over its centre and pushed in along its axis;
 //! 5. if the end lands on the face instead, a small spiral about the
 //!    fitted centre ([`LOCAL_SEARCH_RADIUS`]) as the last resort
-//!    (`local_search_failed`).
+//!    (`local_search_failed`);
+//! 6. where probing gave no pose (a face not found, an edge not found, a
+//!    fit that does not explain its probes), the blind spiral about the
+//!    nominal hole as the last resort; if it fails too, the failure is
+//!    probing's cause.
 //!
 //! **Where the end is.** The robot knows its gripper pose; the end hangs
 //! about the grip distance below it, bent by its unknown rest curvature
@@ -125,6 +129,20 @@ pub enum ExploreFailure {
 }
 
 impl ExploreFailure {
+    /// Whether probing failed before a pose was fitted, so that the blind
+    /// spiral is the last resort ([`explore`]).
+    pub fn falls_back(self) -> bool {
+        matches!(
+            self,
+            ExploreFailure::FaceNotFound
+                | ExploreFailure::NoProbePlan
+                | ExploreFailure::StartOffFace
+                | ExploreFailure::EdgeNotFound
+                | ExploreFailure::ProbesInconsistent
+                | ExploreFailure::Underdetermined
+        )
+    }
+
     /// The snake_case name (the sweep's failure cause).
     pub fn name(self) -> String {
         serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
@@ -160,6 +178,8 @@ pub struct Exploration {
     pub normal_offset: Option<f64>,
     /// Whether the local search ran.
     pub local_search: bool,
+    /// Whether probing failed and the blind spiral ran as the last resort.
+    pub fallback: bool,
     /// Gripper path length, m.
     pub motion_m: f64,
     /// The simulator's work.
@@ -417,6 +437,7 @@ pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, le
         fit: None,
         normal_offset: None,
         local_search: false,
+        fallback: false,
         motion_m: 0.0,
         counts: SimCounts::default(),
     };
@@ -425,6 +446,19 @@ pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, le
             Ok(f) => f,
             Err(_) => Some(ExploreFailure::SimulationFailed),
         };
+    }
+    // The last resort where probing gave no pose: back to the start's
+    // height and the blind spiral about the nominal hole. A failed
+    // fallback keeps probing's cause.
+    if out.failure.is_some_and(ExploreFailure::falls_back) {
+        out.fallback = true;
+        let start_height = ex.task.start.translation.vector.dot(&ex.face.plane.normal);
+        let up = start_height - robot.position().dot(&ex.face.plane.normal);
+        let searched =
+            robot.move_by(ex.face.plane.normal * up.max(0.0)).and_then(|_| run_spiral(ex, &mut robot, level));
+        if matches!(searched, Ok(None)) {
+            out.failure = None;
+        }
     }
     out.motion_m = robot.motion;
     out.counts = robot.counts;
@@ -666,6 +700,7 @@ pub fn spiral_search(
         fit: None,
         normal_offset: None,
         local_search: false,
+        fallback: false,
         motion_m: 0.0,
         counts: SimCounts::default(),
     };
@@ -774,6 +809,7 @@ fn trial(
             fit: None,
             normal_offset: None,
             local_search: false,
+            fallback: false,
             motion_m: 0.0,
             counts: SimCounts::default(),
         }
