@@ -8,7 +8,7 @@ use std::path::Path;
 
 use dlonet::exec::SceneSource;
 use dlonet::explore::spiral::{distance_to_path, pitch_for, spiral_length, spiral_points};
-use dlonet::explore::{explore_trial, fit_pose, EdgeProbe, FitStatus};
+use dlonet::explore::{fit_pose, search_trial, EdgeProbe, FitStatus, Search};
 
 /// The square of half-width 0.04 m the probes lie on: its bottom edge
 /// (outward normal -y) and right edge (+x), nominal.
@@ -108,7 +108,7 @@ fn spiral_length_and_coverage() {
 fn exploration_inserts_on_fixed_seeds() {
     let source = SceneSource::load(Path::new("scenes/unguided_hole")).unwrap();
     for seed in [0, 3] {
-        let r = explore_trial(&source, "insert", 1.0, seed).unwrap();
+        let r = search_trial(&source, "insert", 1.0, seed, Search::Explore).unwrap();
         assert!(r.success, "seed {seed}: {:?}", r.failure);
         let fit = r.fit.expect("a fit");
         // Within the local search's reach of the hole.
@@ -133,7 +133,7 @@ fn the_closed_loop_explores_where_the_net_has_no_route() {
 fn exploration_inserts_in_the_turned_rectangular_variant() {
     let source = SceneSource::load(Path::new("scenes/unguided_hole_rot30")).unwrap();
     for seed in [2, 3] {
-        let r = explore_trial(&source, "insert", 1.0, seed).unwrap();
+        let r = search_trial(&source, "insert", 1.0, seed, Search::Explore).unwrap();
         assert!(r.success, "seed {seed}: {:?}", r.failure);
     }
 }

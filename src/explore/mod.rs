@@ -26,8 +26,8 @@ pub mod spiral;
 
 pub use fit::{fit_pose, EdgeProbe, FitStatus, PlanarPose, PoseFit};
 pub use probe::{
-    explore, explore_trial, fit_error, spiral_search, spiral_trial, Exploration, ExploreFailure, Explorer,
-    FitError, ProbeRecord, EXPLORE_BELOW,
+    explore, fit_error, search_trial, spiral_search, Exploration, ExploreFailure, Explorer, FitError,
+    ProbeRecord, Search, EXPLORE_BELOW,
 };
 
 /// Why exploration could not run (bad input or a bug; an exploration that

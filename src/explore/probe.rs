@@ -187,6 +187,22 @@ pub struct Exploration {
     pub counts: SimCounts,
 }
 
+impl Exploration {
+    /// An account of nothing done yet, or of nothing done because of `failure`.
+    pub fn empty(failure: Option<ExploreFailure>) -> Self {
+        Exploration {
+            failure,
+            probes: Vec::new(),
+            fit: None,
+            normal_offset: None,
+            local_search: false,
+            fallback: false,
+            motion_m: 0.0,
+            counts: SimCounts::default(),
+        }
+    }
+}
+
 /// The fitted pose's error against the world's sampled pose.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FitError {
@@ -431,16 +447,7 @@ fn estimate(probes: &[EdgeProbe], sigma: f64, yaw_sd: f64) -> PlanarPose {
 /// at the task's start, the cable settled); `level` scales the search margins.
 pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, level: f64) -> Exploration {
     let mut robot = Robot::new(pw, *guard);
-    let mut out = Exploration {
-        failure: ex.failure,
-        probes: Vec::new(),
-        fit: None,
-        normal_offset: None,
-        local_search: false,
-        fallback: false,
-        motion_m: 0.0,
-        counts: SimCounts::default(),
-    };
+    let mut out = Exploration::empty(ex.failure);
     if out.failure.is_none() {
         out.failure = match run_exploration(ex, &mut robot, level, &mut out) {
             Ok(f) => f,
@@ -692,18 +699,9 @@ pub fn spiral_search(
     level: f64,
 ) -> Exploration {
     let mut robot = Robot::new(pw, *guard);
-    let mut out = Exploration {
-        failure: ex
-            .failure
-            .filter(|f| matches!(f, ExploreFailure::NoHoleGoal | ExploreFailure::FaceNotUpward)),
-        probes: Vec::new(),
-        fit: None,
-        normal_offset: None,
-        local_search: false,
-        fallback: false,
-        motion_m: 0.0,
-        counts: SimCounts::default(),
-    };
+    let mut out = Exploration::empty(
+        ex.failure.filter(|f| matches!(f, ExploreFailure::NoHoleGoal | ExploreFailure::FaceNotUpward)),
+    );
     if out.failure.is_none() {
         out.failure = match run_spiral(ex, &mut robot, level) {
             Ok(f) => f,
@@ -803,16 +801,7 @@ fn trial(
     let e = if r.status == crate::sim::StepStatus::Converged {
         run(&ex, &mut pw, &guard, level)
     } else {
-        Exploration {
-            failure: Some(ExploreFailure::SimulationFailed),
-            probes: Vec::new(),
-            fit: None,
-            normal_offset: None,
-            local_search: false,
-            fallback: false,
-            motion_m: 0.0,
-            counts: SimCounts::default(),
-        }
+        Exploration::empty(Some(ExploreFailure::SimulationFailed))
     };
     let success = pw.goal_holds(&ex.task.name).unwrap_or(false);
     let failure = match (success, e.failure) {
@@ -831,24 +820,29 @@ fn trial(
     })
 }
 
-/// The sweep's `spiral` trial: the spiral baseline of task `task`.
-pub fn spiral_trial(
-    source: &SceneSource,
-    task: &str,
-    level: f64,
-    seed: u64,
-) -> Result<TrialResult, TrialError> {
-    trial(source, task, level, seed, spiral_search)
+/// What a trial without the net runs from the task's start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Search {
+    /// Exploration ([`explore`]).
+    Explore,
+    /// The spiral baseline ([`spiral_search`]; the sweep's `spiral`).
+    Spiral,
 }
 
-/// Exploration alone of task `task` from its start (no net).
-pub fn explore_trial(
+/// One trial of `search` for task `task` in the world of (`level`, `seed`).
+pub fn search_trial(
     source: &SceneSource,
     task: &str,
     level: f64,
     seed: u64,
+    search: Search,
 ) -> Result<TrialResult, TrialError> {
-    trial(source, task, level, seed, explore)
+    let run = match search {
+        Search::Explore => explore,
+        Search::Spiral => spiral_search,
+    };
+    trial(source, task, level, seed, run)
 }
 
 /// The closed loop's hook: exploration from where the robot is, with the

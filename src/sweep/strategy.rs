@@ -16,7 +16,7 @@
 //!   retreat recovery; the situation observer off). With [`CLOSED_LOOP`]
 //!   None, `--strategies net` is refused as not available (exit 2);
 //! - `spiral`: blind Archimedean spiral search about the nominal hole, the
-//!   end pressed on its face ([`crate::explore::spiral_trial`]; no net);
+//!   end pressed on its face ([`crate::explore::search_trial`]; no net);
 //! - `explore`: the closed loop with its exploration hook on
 //!   ([`crate::navigate::closed_loop_explore`]): where the policy's value
 //!   at the start is below [`crate::explore::EXPLORE_BELOW`], the robot
@@ -199,7 +199,7 @@ struct SpiralTrial {
 
 impl Trial for SpiralTrial {
     fn run(&self, source: &SceneSource, level: f64, seed: u64) -> Result<TrialResult, TrialError> {
-        crate::explore::spiral_trial(source, &self.task, level, seed)
+        crate::explore::search_trial(source, &self.task, level, seed, crate::explore::Search::Spiral)
     }
 }
 
