@@ -443,16 +443,19 @@ fn estimate(probes: &[EdgeProbe], sigma: f64, yaw_sd: f64) -> PlanarPose {
         .unwrap_or_default()
 }
 
+/// The failure cause of a run: a simulator that found no equilibrium
+/// ends it as `simulation_failed`.
+fn cause_of(r: Result<Option<ExploreFailure>, ExploreError>) -> Option<ExploreFailure> {
+    r.unwrap_or(Some(ExploreFailure::SimulationFailed))
+}
+
 /// Runs exploration of `ex`'s task in `pw` from where it is (the gripper
 /// at the task's start, the cable settled); `level` scales the search margins.
 pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, level: f64) -> Exploration {
     let mut robot = Robot::new(pw, *guard);
     let mut out = Exploration::empty(ex.failure);
     if out.failure.is_none() {
-        out.failure = match run_exploration(ex, &mut robot, level, &mut out) {
-            Ok(f) => f,
-            Err(_) => Some(ExploreFailure::SimulationFailed),
-        };
+        out.failure = cause_of(run_exploration(ex, &mut robot, level, &mut out));
     }
     // The last resort where probing gave no pose: back to the start's
     // height and the blind spiral about the nominal hole. A failed
@@ -703,10 +706,7 @@ pub fn spiral_search(
         ex.failure.filter(|f| matches!(f, ExploreFailure::NoHoleGoal | ExploreFailure::FaceNotUpward)),
     );
     if out.failure.is_none() {
-        out.failure = match run_spiral(ex, &mut robot, level) {
-            Ok(f) => f,
-            Err(_) => Some(ExploreFailure::SimulationFailed),
-        };
+        out.failure = cause_of(run_spiral(ex, &mut robot, level));
     }
     out.motion_m = robot.motion;
     out.counts = robot.counts;
