@@ -12,7 +12,9 @@
 //! - [`robot`]: the gripper commands and what the robot reads back;
 //! - [`probe`]: probing, the fit, the model update, the insertion and the
 //!   local search of last resort ([`explore`]); the spiral baseline
-//!   ([`spiral_search`]); the sweep's entries.
+//!   ([`spiral_search`]); in `probe::trial`, the sweep's trials
+//!   ([`search_trial`]), the closed loop's hook ([`probe::from_loop`]) and
+//!   the fit's error against the sampled pose ([`fit_error`]).
 //!
 //! The robot uses only its own gripper pose and its guarded moves' stop
 //! status and distance; the true world is read only to judge the goal and
