@@ -97,6 +97,12 @@ pub struct TrialRecord {
     /// Closed loop: how often it knew where it was ([`TrialResult::localisation`]).
     #[serde(default)]
     pub localisation: Localisation,
+    /// The pose fit's error, when the trial fitted one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<super::strategy::FitErrorRecord>,
+    /// Whether the closed loop explored (strategies with the hook only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explored: Option<bool>,
 }
 
 impl TrialRecord {
@@ -120,6 +126,8 @@ impl TrialRecord {
             motion_m: result.motion_m,
             robot_time_s: result.robot_time_s,
             localisation: result.localisation,
+            fit: result.fit,
+            explored: result.explored,
         }
     }
 }
@@ -546,6 +554,8 @@ mod tests {
             motion_m: motion,
             robot_time_s: motion * 50.0,
             localisation: Localisation { located: trial, links: 2 * trial },
+            fit: None,
+            explored: None,
         }
     }
 

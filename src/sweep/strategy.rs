@@ -17,6 +17,13 @@
 //!   None, `--strategies net` is refused as not available (exit 2);
 //! - `net-observed`: the same with the situation observer on
 //!   ([`crate::navigate::closed_loop_observed`], [`CLOSED_LOOP_OBSERVED`]).
+//! - `spiral`: blind Archimedean spiral search about the nominal hole, the
+//!   end pressed on its face ([`crate::explore::search_trial`]; no net);
+//! - `explore`: the closed loop with its exploration hook on
+//!   ([`crate::navigate::closed_loop_explore`]): where the policy's value
+//!   at the start is below [`crate::explore::EXPLORE_BELOW`], the robot
+//!   probes the face, fits the environment's pose and inserts
+//!   ([`crate::explore`]). Its records carry the fit's error.
 
 use std::path::Path;
 use std::str::FromStr;
@@ -40,11 +47,22 @@ pub enum Strategy {
     Net,
     /// The closed loop on the net with the situation observer on.
     NetObserved,
+    /// Blind Archimedean spiral search about the nominal hole (no net).
+    Spiral,
+    /// The closed loop on the net, exploring where the net has no usable
+    /// route ([`crate::explore::EXPLORE_BELOW`]).
+    Explore,
 }
 
 /// Every strategy, in the order errors list them.
-pub const STRATEGIES: [Strategy; 4] =
-    [Strategy::OpenLoop, Strategy::NetPath, Strategy::Net, Strategy::NetObserved];
+pub const STRATEGIES: [Strategy; 6] = [
+    Strategy::OpenLoop,
+    Strategy::NetPath,
+    Strategy::Net,
+    Strategy::NetObserved,
+    Strategy::Spiral,
+    Strategy::Explore,
+];
 
 impl Strategy {
     /// The name on the command line and in results.
@@ -54,12 +72,14 @@ impl Strategy {
             Strategy::NetPath => "net-path",
             Strategy::Net => "net",
             Strategy::NetObserved => "net-observed",
+            Strategy::Spiral => "spiral",
+            Strategy::Explore => "explore",
         }
     }
 
     /// Whether it needs `--net`.
     pub fn needs_net(self) -> bool {
-        matches!(self, Strategy::NetPath | Strategy::Net | Strategy::NetObserved)
+        matches!(self, Strategy::NetPath | Strategy::Net | Strategy::NetObserved | Strategy::Explore)
     }
 }
 
@@ -101,6 +121,14 @@ pub struct TrialResult {
     /// was the true one, and the links run (0 and 0 open loop).
     #[serde(default)]
     pub localisation: Localisation,
+    /// The pose fit's error against the world's sampled pose, when the
+    /// trial fitted one (exploration, [`crate::explore`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<FitErrorRecord>,
+    /// Whether the closed loop handed over to exploration (None: a
+    /// strategy without the hook).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub explored: Option<bool>,
 }
 
 /// How often a closed loop knew where it was: after how many of its
@@ -118,6 +146,18 @@ impl std::ops::Add for Localisation {
     fn add(self, o: Localisation) -> Localisation {
         Localisation { located: self.located + o.located, links: self.links + o.links }
     }
+}
+
+/// A pose fit's error against the true sampled pose (see
+/// [`crate::explore::FitError`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitErrorRecord {
+    /// Translation error in the probed face's plane, mm.
+    pub translation_mm: f64,
+    /// Yaw error, degrees.
+    pub yaw_deg: f64,
+    /// Translation error of the hole relative to where the end hangs, mm.
+    pub end_relative_mm: f64,
 }
 
 /// The stable name of an open-loop failure cause (its serde name).
@@ -138,6 +178,8 @@ impl TrialResult {
             robot_time_s: r.robot_time_s,
             wall_s: r.wall_seconds,
             localisation: Localisation::default(),
+            fit: None,
+            explored: None,
         }
     }
 }
@@ -186,7 +228,18 @@ impl Trial for ProgramTrial {
     }
 }
 
-/// The closed loop on a net (`net`).
+/// The spiral baseline (`spiral`) of a task.
+struct SpiralTrial {
+    task: String,
+}
+
+impl Trial for SpiralTrial {
+    fn run(&self, source: &SceneSource, level: f64, seed: u64) -> Result<TrialResult, TrialError> {
+        crate::explore::search_trial(source, &self.task, level, seed, crate::explore::Search::Spiral)
+    }
+}
+
+/// The closed loop on a net (`net`, `explore`).
 struct ClosedLoopTrial {
     net: Arc<Net>,
     run: ClosedLoopFn,
@@ -199,8 +252,11 @@ impl Trial for ClosedLoopTrial {
 }
 
 /// What the strategies of a sweep may need: the open-loop program (read
-/// from `file`) and the net (read from `file`, checked against the scene).
+/// from `file`) and the net (read from `file`, checked against the scene),
+/// and the task.
 pub struct Inputs<'a> {
+    /// The sweep's task, for `spiral`.
+    pub task: &'a str,
     /// The taught program and its file, for `open-loop`.
     pub program: Option<(&'a Program, &'a str)>,
     /// The net and its file, for `net-path` and `net`.
@@ -250,6 +306,11 @@ pub fn prepare(
             let (net, _) = inputs.net.ok_or_else(missing_net)?;
             Ok(Box::new(ClosedLoopTrial { net: Arc::clone(net), run }))
         }
+        Strategy::Spiral => Ok(Box::new(SpiralTrial { task: inputs.task.to_string() })),
+        Strategy::Explore => {
+            let (net, _) = inputs.net.ok_or_else(missing_net)?;
+            Ok(Box::new(ClosedLoopTrial { net: Arc::clone(net), run: crate::navigate::closed_loop_explore }))
+        }
     }
 }
 
@@ -264,7 +325,10 @@ mod tests {
             assert_eq!(serde_json::to_value(s).unwrap(), serde_json::json!(s.name()));
         }
         let e = "closed".parse::<Strategy>().unwrap_err();
-        assert!(e.contains("open-loop, net-path, net, net-observed") && e.contains("\"closed\""), "{e}");
+        assert!(
+            e.contains("open-loop, net-path, net, net-observed, spiral, explore") && e.contains("\"closed\""),
+            "{e}"
+        );
     }
 
     #[test]
