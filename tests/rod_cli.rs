@@ -142,3 +142,23 @@ fn bad_rod_input_exits_with_status_2() {
         assert!(!stderr.is_empty());
     }
 }
+
+/// A reader that stops early (`dlonet scene ... | head -1`) closes the pipe:
+/// the command still ends normally, exit 0, without a panic over the
+/// output nobody reads.
+#[test]
+fn a_closed_stdout_pipe_is_no_panic() {
+    use std::process::{Command, Stdio};
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dlonet"))
+        .args(["scene", &format!("{root}/scenes/paper_block/scene.toml")])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn dlonet");
+    // Close the read end before the command has written anything.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !stderr.contains("panicked"), "{:?}: {stderr}", out.status);
+}

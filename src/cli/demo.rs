@@ -91,17 +91,17 @@ pub fn run(args: DemoArgs) -> Result<(), CliError> {
             "report": report.display().to_string(), "bytes": html.len(), "level": args.level,
             "rows": runs, "seconds": seconds,
         });
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
-        print!("{}", demo_table(&rows, args.level));
-        println!(
+        out!("{}", demo_table(&rows, args.level));
+        outln!(
             "report: {} ({} kB, {} runs; open it in a browser, it needs no network)",
             report.display(),
             html.len().div_ceil(1024),
             traces.len()
         );
-        println!("traces: {}/ (dlonet report TRACE... makes a report of any of them)", traces_dir.display());
-        println!("finished in {seconds:.1} s");
+        outln!("traces: {}/ (dlonet report TRACE... makes a report of any of them)", traces_dir.display());
+        outln!("finished in {seconds:.1} s");
     }
     Ok(())
 }

@@ -4,6 +4,24 @@
 
 use clap::{Parser, Subcommand};
 
+/// `println!` to stdout that ignores a closed pipe (`dlonet net show N |
+/// head`): the rest of the output is not wanted, and the command's work
+/// and files must not be lost to a panic over it.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `print!` to stdout that ignores a closed pipe (see `outln!`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($t)*);
+    }};
+}
+
 pub mod demo;
 pub mod exec;
 pub mod net;

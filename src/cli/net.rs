@@ -223,10 +223,10 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
                 let mut v = summary(&net, best.as_ref());
                 v["seconds"] = json!(seconds);
                 v["file"] = json!(out.display().to_string());
-                println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+                outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
             } else {
-                print!("{}", table(&net, best.as_ref()));
-                println!("\nbuilt in {seconds:.1} s, written to {}", out.display());
+                out!("{}", table(&net, best.as_ref()));
+                outln!("\nbuilt in {seconds:.1} s, written to {}", out.display());
             }
             Ok(())
         }
@@ -242,9 +242,9 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
                 super::write_output(path, &drawing)?;
             }
             if json {
-                println!("{}", serde_json::to_string_pretty(&summary(&n, best.as_ref())).unwrap_or_default());
+                outln!("{}", serde_json::to_string_pretty(&summary(&n, best.as_ref())).unwrap_or_default());
             } else {
-                print!("{}", table(&n, best.as_ref()));
+                out!("{}", table(&n, best.as_ref()));
             }
             Ok(())
         }
@@ -259,7 +259,7 @@ pub fn run(args: NetArgs) -> Result<(), CliError> {
             program
                 .save(&output)
                 .map_err(|source| CliError::Write { path: output.display().to_string(), source })?;
-            println!(
+            outln!(
                 "wrote {} ({} steps, predicted success {:.2})",
                 output.display(),
                 program.steps.len(),

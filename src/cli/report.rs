@@ -41,9 +41,9 @@ pub fn run(args: ReportArgs) -> Result<(), CliError> {
             .map(|t| serde_json::json!({"file": t.file, "strategy": t.header.strategy, "steps": t.steps.len(), "success": t.end.success}))
             .collect();
         let v = serde_json::json!({"report": path, "bytes": html.len(), "runs": runs});
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
-        println!("report of {} runs: {path} ({} kB)", traces.len(), html.len().div_ceil(1024));
+        outln!("report of {} runs: {path} ({} kB)", traces.len(), html.len().div_ceil(1024));
     }
     Ok(())
 }

@@ -76,12 +76,12 @@ pub fn run(args: RodArgs) -> Result<(), CliError> {
                 return Err(CliError::Solver { what: format!("cantilever equilibrium: {:?}", s.status) });
             }
             if json {
-                println!("{}", to_json(&s));
+                outln!("{}", to_json(&s));
             } else {
-                println!("tip        [{:.6}, {:.6}, {:.6}] m", s.tip[0], s.tip[1], s.tip[2]);
-                println!("iterations {}", s.iterations);
-                println!("residual   {:.3e} N", s.residual);
-                println!("seconds    {:.6}", s.seconds);
+                outln!("tip        [{:.6}, {:.6}, {:.6}] m", s.tip[0], s.tip[1], s.tip[2]);
+                outln!("iterations {}", s.iterations);
+                outln!("residual   {:.3e} N", s.residual);
+                outln!("seconds    {:.6}", s.seconds);
             }
             Ok(())
         }
@@ -92,12 +92,12 @@ pub fn run(args: RodArgs) -> Result<(), CliError> {
                     other => CliError::Solver { what: other.to_string() },
                 })?;
             if json {
-                println!("{}", to_json(&c));
+                outln!("{}", to_json(&c));
             } else {
-                println!("ei      {:.6e} N m^2", c.ei);
-                println!("sag     {:.6} m", c.sag);
-                println!("solves  {}", c.solves);
-                println!("seconds {:.4}", c.seconds);
+                outln!("ei      {:.6e} N m^2", c.ei);
+                outln!("sag     {:.6} m", c.sag);
+                outln!("solves  {}", c.solves);
+                outln!("seconds {:.4}", c.seconds);
             }
             Ok(())
         }

@@ -158,9 +158,9 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         }
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
     } else {
-        print!("{}", report_text(&report));
+        out!("{}", report_text(&report));
     }
     Ok(())
 }

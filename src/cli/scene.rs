@@ -179,9 +179,9 @@ pub fn run(args: SceneArgs) -> Result<(), CliError> {
             .map_err(|source| CliError::Write { path: path.display().to_string(), source })?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&scene_json(&scene)).unwrap_or_default());
+        outln!("{}", serde_json::to_string_pretty(&scene_json(&scene)).unwrap_or_default());
     } else {
-        print!("{}", scene_text(&scene));
+        out!("{}", scene_text(&scene));
     }
     Ok(())
 }

@@ -109,14 +109,14 @@ fn finish(
             .map_err(|source| CliError::Write { path: p.display().to_string(), source })?;
     }
     if json {
-        print!("{}", report.to_json());
+        out!("{}", report.to_json());
     } else {
-        print!("{}", report.table());
+        out!("{}", report.table());
         let wall = timing["wall_seconds"].as_f64().unwrap_or(0.0);
         let what = if timing.get("merged_from").is_some() { "the inputs' wall, summed" } else { "wall" };
-        println!("\n{what} {wall:.1} s; written to {}", written.join(", "));
+        outln!("\n{what} {wall:.1} s; written to {}", written.join(", "));
         if let Some(p) = plot {
-            println!("plot: {}", p.display());
+            outln!("plot: {}", p.display());
         }
     }
     Ok(())
@@ -205,7 +205,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         let html = crate::report::sweep::sweep_report_html(&cfg, &report)?;
         super::write_output(path, &html)?;
         if !args.json {
-            println!("report: {} ({} kB)", path.display(), html.len().div_ceil(1024));
+            outln!("report: {} ({} kB)", path.display(), html.len().div_ceil(1024));
         }
     }
     Ok(())

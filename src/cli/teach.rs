@@ -104,12 +104,9 @@ pub fn run(args: TeachArgs) -> Result<(), CliError> {
     if args.json {
         let mut v = serde_json::to_value(program).map_err(|e| CliError::Solver { what: e.to_string() })?;
         v["teach"] = teach_json(&taught);
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| CliError::Solver { what: e.to_string() })?
-        );
+        outln!("{}", serde_json::to_string_pretty(&v).map_err(|e| CliError::Solver { what: e.to_string() })?);
     } else {
-        print!("{}", table(&taught, &demo.file));
+        out!("{}", table(&taught, &demo.file));
     }
     Ok(())
 }
