@@ -22,6 +22,13 @@
 //!   lead out again. A link lost to a risk takes its press variants (the
 //!   same step and aim from the same node) with it: they were lost before
 //!   their press would have begun.
+//! - A push the force guard stopped is weighed as an outcome before it
+//!   counts as lost: the net counts such a stop a goal when the goal held
+//!   (`net::build`, the guard's last wrench and no distance), so the robot
+//!   reads it the same way, and opens if the belief then puts more than
+//!   [`RunOptions::goal_confidence`] on goal nodes (on the shipped nets,
+//!   200 trials at level 1: A 142 to 144, B 133 to 143, u_channel 0 to 28
+//!   successes).
 //! - With [`RunOptions::expand`], the last recovery first expands the net
 //!   online where the robot is ([`super::expand`]): simulates candidates
 //!   from the particles that explain the surprise and runs the one that
@@ -598,7 +605,15 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             return Ok(Some("simulation_failed".into()));
         }
         let before = belief.clone();
-        if let Some(risk) = seen.lost {
+        // The net counts a push the guard stopped once the goal held as
+        // reaching the goal: the robot weighs that reading as an outcome.
+        let by_guard = (seen.lost == Some(Risk::ForceLimit))
+            .then(|| belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors))
+            .filter(|b| b.goal_mass(net) > t.opts.goal_confidence);
+        let opened = by_guard.is_some();
+        if let Some(b) = by_guard {
+            belief = b;
+        } else if let Some(risk) = seen.lost {
             pending = Some(risk_name(risk).to_string());
         } else {
             belief = belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors);
@@ -612,7 +627,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         let step = t.step_record("link", Some(l), words(net, l), score, &seen, &belief);
         chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
         t.record(step, &belief, &seen.true_wrench);
-        if seen.lost.is_none() && belief.goal_mass(net) > t.opts.goal_confidence {
+        if (seen.lost.is_none() || opened) && belief.goal_mass(net) > t.opts.goal_confidence {
             // Open: the trial is judged by the goal.
             return Ok(None);
         }
@@ -641,7 +656,12 @@ impl Trial<'_, '_> {
     ) -> Result<Seen, NavigateError> {
         let mut travel = 0.0;
         let mut counts = SimCounts::default();
+        let mut guard_wrench = [0.0; 6];
         let result = run_motion(&mut self.pw, step, press, aim, &self.guard, &mut |o, _, _| {
+            if let Some(w) = o.wrench_trace.last() {
+                let (f, t) = (w.wrench.force, w.wrench.torque);
+                guard_wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
+            }
             travel += o.distance;
             counts.increments += o.counts.increments;
             counts.newton_iterations += o.counts.newton_iterations;
@@ -661,6 +681,11 @@ impl Trial<'_, '_> {
                 a.wrench,
                 None,
             ),
+            // The guard's stop is read as the net recorded it when it
+            // counted one a goal (`net::build`): its last wrench, no distance.
+            MotionResult::Lost(Risk::ForceLimit) => {
+                (risk_name(Risk::ForceLimit).to_string(), 0.0, guard_wrench, Some(Risk::ForceLimit))
+            }
             MotionResult::Lost(risk) => (risk_name(*risk).to_string(), travel, [0.0; 6], Some(*risk)),
         };
         let (true_situation, true_node) = self.truth(&true_wrench);
