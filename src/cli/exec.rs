@@ -177,10 +177,6 @@ pub fn run(args: ExecArgs) -> Result<(), CliError> {
             report
         }
     };
-    if args.json {
-        outln!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
-    } else {
-        out!("{}", report_text(&report));
-    }
+    super::print_result(args.json, &report, report_text);
     Ok(())
 }

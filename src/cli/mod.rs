@@ -212,3 +212,13 @@ pub(crate) fn write_output(path: &std::path::Path, text: &str) -> Result<(), Cli
         }
     })
 }
+
+/// Prints a command's result: pretty JSON under `--json`, else its text
+/// for people.
+fn print_result<T: serde::Serialize>(json: bool, result: &T, text: impl FnOnce(&T) -> String) {
+    if json {
+        outln!("{}", serde_json::to_string_pretty(result).unwrap_or_default());
+    } else {
+        out!("{}", text(result));
+    }
+}

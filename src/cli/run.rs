@@ -157,10 +157,6 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             report
         }
     };
-    if args.json {
-        outln!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
-    } else {
-        out!("{}", report_text(&report));
-    }
+    super::print_result(args.json, &report, report_text);
     Ok(())
 }
