@@ -206,12 +206,12 @@ fn explains(
 }
 
 /// The particles that explain the surprise, best first, with their worlds
-/// in the state they reached.
+/// in the state they reached, and the motions re-run to find them.
 fn explaining(
     cx: &Context<'_>,
     before: &Belief,
     surprise: &Surprise<'_>,
-) -> Result<Vec<Restored>, NavigateError> {
+) -> Result<(Vec<Restored>, usize), NavigateError> {
     let sources: Vec<(usize, f64)> = before
         .top(3)
         .into_iter()
@@ -246,7 +246,8 @@ fn explaining(
     // Stable: equal scores keep the particles' order.
     kept.sort_by(|a, b| b.score.total_cmp(&a.score));
     kept.truncate(EXPLAINING);
-    Ok(kept)
+    let reruns = if replay.is_some() { jobs.len() } else { 0 };
+    Ok((kept, reruns))
 }
 
 /// Expands the net from the particles that explain `surprise` (the belief
@@ -258,17 +259,7 @@ pub fn expand(
     before: &Belief,
     surprise: &Surprise<'_>,
 ) -> Result<Option<Detour>, NavigateError> {
-    let mut kept = explaining(cx, before, surprise)?;
-    let mut motions = match surprise {
-        Surprise::Stuck => 0,
-        _ => before
-            .top(3)
-            .into_iter()
-            .filter(|(_, b)| *b >= MIN_SOURCE_MASS)
-            .map(|(n, _)| cx.net.nodes[n].particles.len())
-            .sum::<usize>()
-            .min(MOTION_BUDGET / 2),
-    };
+    let (mut kept, mut motions) = explaining(cx, before, surprise)?;
     let Some(best) = kept.first() else { return Ok(None) };
     let end = best.pw.world.model.grip.end;
     let situation = observe(&best.pw, cx.guard);
