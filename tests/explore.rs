@@ -1,14 +1,19 @@
 //! Exploration (issue 14): the planar pose fit against hand-derived probe
 //! points, the spiral's pitch, length and coverage against their closed
-//! forms, and end-to-end trials on fixed seeds of unguided_hole (alone and
-//! through the closed loop's hook) and of its 30-degree rectangular-hole
-//! variant.
+//! forms, the contact point located from a wrench against the point the
+//! force was put at, the end located by the robot's noisy sensor against
+//! where the world has it, and end-to-end trials on fixed seeds of
+//! unguided_hole (alone and through the closed loop's hook) and of its
+//! 30-degree rectangular-hole variant.
 
 use std::path::Path;
 
 use dlonet::exec::SceneSource;
 use dlonet::explore::spiral::{distance_to_path, pitch_for, spiral_length, spiral_points};
-use dlonet::explore::{fit_pose, search_trial, EdgeProbe, FitStatus, Search};
+use dlonet::explore::robot::contact_point;
+use dlonet::explore::{explore, fit_pose, search_trial, EdgeProbe, Explorer, FitStatus, Search};
+use dlonet::sim::Wrench;
+use nalgebra::Vector3;
 
 /// The square of half-width 0.04 m the probes lie on: its bottom edge
 /// (outward normal -y) and right edge (+x), nominal.
@@ -102,6 +107,50 @@ fn spiral_length_and_coverage() {
         }
     }
     assert!(worst <= pitch / 2.0 + 1e-4, "{worst}");
+}
+
+#[test]
+fn a_contact_is_located_from_its_wrench() {
+    // A force f at p, the grip point at g: the sensor reads f and the
+    // moment (p - g) x f on top of the free-hanging wrench.
+    let g = Vector3::new(0.01, -0.02, 0.10);
+    let p = Vector3::new(0.013, -0.024, 0.04);
+    let free = Wrench { force: Vector3::new(0.0, 0.0, -0.16), torque: Vector3::new(0.003, -0.001, 0.0) };
+    for f in [Vector3::new(0.0, 0.0, 1.0), Vector3::new(0.3, -0.1, 0.8), Vector3::new(-0.2, 0.25, 0.5)] {
+        let w = Wrench { force: free.force + f, torque: free.torque + (p - g).cross(&f) };
+        let c = contact_point(&g, &w, &free, &Vector3::z(), 0.04).expect("a contact");
+        assert!((c - p).norm() < 1e-12, "{c:?} vs {p:?} for {f:?}");
+    }
+    // A force along the plane locates nothing.
+    let w = Wrench { force: free.force + Vector3::x(), torque: free.torque };
+    assert_eq!(contact_point(&g, &w, &free, &Vector3::z(), 0.04), None);
+}
+
+#[test]
+fn the_sensor_locates_where_the_end_hangs() {
+    // Worlds of level 1 whose ends hang up to a centimetre off the nominal:
+    // the shift the robot measures with its noisy wrench sensor against
+    // the shift the world has.
+    let source = SceneSource::load(Path::new("scenes/unguided_hole")).unwrap();
+    let ex = Explorer::cached(&source, "insert").unwrap();
+    let guard = ex.guard(&source);
+    let task = ex.task().clone();
+    let mut worst: f64 = 0.0;
+    for seed in [11, 12, 13] {
+        let mut pw = source.perturbed_world(task.grip, &task.start, 1.0, seed).unwrap();
+        pw.settle().unwrap();
+        let (tip, _) = pw.end_point(task.grip.end);
+        let dev = tip.coords - pw.gripper_pose().translation.vector - ex.end_offset();
+        let e = explore(&ex, &mut pw, &guard, 1.0);
+        let shift = e.end_shift.expect("a first contact");
+        // Pressing leans a bent end a little further: 10 % of its shift
+        // plus the sensor's noise.
+        let err = ((shift[0] - dev.x).powi(2) + (shift[1] - dev.y).powi(2)).sqrt();
+        let allowed = 0.1 * dev.xy().norm() + 0.0005;
+        assert!(err <= allowed, "seed {seed}: measured {shift:?}, true {dev:?}");
+        worst = worst.max(err);
+    }
+    assert!(worst > 0.0, "a measurement without noise or error");
 }
 
 #[test]

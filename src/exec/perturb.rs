@@ -41,7 +41,7 @@ use serde::Serialize;
 
 use crate::dlo::{CableEnd, Dlo, Grip};
 use crate::scene::{Scene, SceneError, SceneSpec, Uncertainty};
-use crate::sim::{RodModel, SimError, StepReport, World};
+use crate::sim::{RodModel, SimError, StepReport, World, Wrench};
 use crate::skills::{guarded_move, GuardSettings, MotionPrimitive, MoveOutcome, SkillError};
 
 /// The ChaCha stream the perturbation of a seed is drawn from.
@@ -326,6 +326,14 @@ impl PerturbedWorld {
     pub fn gripper_pose(&self) -> Isometry3<f64> {
         let p = &self.world.state.pose;
         Isometry3::from_parts(p.translation, p.rotation * self.hold.inverse())
+    }
+
+    /// A wrench of the simulated sensor (the clamped section's frame, as
+    /// the simulator reports it) in the world frame, N and N m: what the
+    /// robot reads from its force-torque sensor, whose pose it knows.
+    pub fn world_wrench(&self, w: &Wrench) -> Wrench {
+        let r = self.world.state.pose.rotation;
+        Wrench { force: r * w.force, torque: r * w.torque }
     }
 
     /// Moves the gripper to `target` and brings the cable to equilibrium.

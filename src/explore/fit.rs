@@ -87,7 +87,8 @@ pub struct PoseFit {
 /// Two normals closer than this (sine of their angle) are parallel.
 const PARALLEL_SIN: f64 = 0.2;
 
-fn residual(p: &EdgeProbe, pose: &PlanarPose) -> f64 {
+/// The signed distance of `p`'s point from its edge line moved by `pose`, m.
+pub fn residual(p: &EdgeProbe, pose: &PlanarPose) -> f64 {
     let (s, c) = pose.yaw.sin_cos();
     let (dx, dy) = (p.point[0] - pose.x, p.point[1] - pose.y);
     // R(-yaw) (p - t)

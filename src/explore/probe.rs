@@ -6,12 +6,16 @@
 //! 1. the end is lowered along the hole face's inward normal until it
 //!    meets something, backed off and pressed on to [`PRESS_FORCE`]; the
 //!    first contact's height against the nominal model's gives the face's
-//!    offset along its normal ("z from the first contact");
-//! 2. four guarded slides of the pressed end toward border edges of the
-//!    face ([`plan`]: two on the nearest edge, two on its neighbour), each
-//!    from a start point inside the face predicted by the pose fitted so
-//!    far, until the situation changes (the end falls off the edge); the
-//!    gripper pose at the stop is the probe;
+//!    offset along its normal ("z from the first contact"); the end is
+//!    lifted clear and set down again finely, and the wrench locates where
+//!    it touched (see "Where the end is");
+//! 2. four probes of border edges of the face ([`plan`]: two on the
+//!    nearest edge, two on its neighbour), each from a start point inside
+//!    the face predicted by the pose fitted so far: a guarded slide of the
+//!    pressed end until the situation changes (the end falls off the edge)
+//!    brackets the edge, and touches pin it down (`touch_edge`: the
+//!    hanging end set down at points along the slide, stepping out or in
+//!    until one meets the face and one does not, then bisecting);
 //! 3. the least-squares planar pose of the probes ([`fit_pose`], residual
 //!    tolerance [`FIT_TOLERANCE`]); a fit that does not explain every probe
 //!    is a failure (`probes_inconsistent`);
@@ -29,17 +33,25 @@
 //!
 //! **Where the end is.** The robot knows its gripper pose; the end hangs
 //! about the grip distance below it, bent by its unknown rest curvature
-//! and grip angle, and while it slides pressed it drags behind the gripper
-//! (friction). Each probe point is the gripper position at the stop plus
-//! the nominal end offset (the straight cable along the gripper's +x, as
-//! the model has it) plus a calibration `kappa` along the slide: the same
-//! first probe run in the nominal model, where the edge is known
-//! ([`Explorer::new`]). The cable's own deviation from the nominal is the
-//! same in every probe and in the insertion (the gripper keeps its
-//! orientation throughout), so it shifts the fitted pose and the insertion
-//! target alike and cancels where the end meets the hole; it does not
-//! cancel in the fit's error against the true pose, which is reported both
-//! ways ([`FitError`]).
+//! and grip angle, so where it hangs is the nominal offset (the straight
+//! cable along the gripper's +x) plus a shift of up to a centimetre at
+//! level 1. The robot measures the shift with its wrench sensor
+//! (intrinsic contact sensing, [`super::robot::contact_point`]): the end
+//! set down finely on the face sticks where it touched, and the moment of
+//! the contact force about the grip point places the force's line of
+//! action, which meets the face's plane at the end. Averaged over half a
+//! second at rest this is about 0.2 mm (the sensor noise of DESIGN §10.1).
+//! Touches then place the hanging end by that measured offset.
+//!
+//! Why touches and not the slide's stop. Dragged pressed, the end sticks,
+//! slips, hops and lags behind the gripper by what friction and the
+//! cable's bend make of it (several millimetres, and of either sign when a
+//! bent end flips), so the stop is only a bracket. A touch has no drag: the
+//! end hangs as it was measured to hang. The boundary the touches find is
+//! where the end's centre stops meeting the face, about its radius past
+//! the edge; the calibration `kappa_touch`, the same first probe run in
+//! the nominal model where the edge is known ([`Explorer::new`]), turns it
+//! into the edge.
 //!
 //! **The spiral baseline** ([`spiral_search`]): the end brought over the
 //! nominal hole centre, lowered and pressed on the face, then an
@@ -58,7 +70,7 @@ use serde::{Deserialize, Serialize};
 
 use super::face::{plan, FaceModel, Plane};
 use super::fit::{fit_pose, least_squares_prior, EdgeProbe, FitStatus, PlanarPose, PoseFit};
-use super::robot::{Robot, LIFT, PRESS_FORCE};
+use super::robot::{contact_point, Robot, LIFT, PRESS_FORCE};
 use super::spiral::{pitch_for, spiral_points};
 use super::ExploreError;
 
@@ -66,6 +78,7 @@ mod trial;
 use crate::contact::StabilityParams;
 use crate::exec::{Perturbation, PerturbedWorld, SceneSource};
 use crate::scene::{Goal, Task};
+use crate::sim::Wrench;
 use crate::skills::{GuardSettings, MotionPrimitive, MoveStatus, SimCounts};
 pub use trial::{fit_error, from_loop, search_trial, Search};
 
@@ -99,6 +112,28 @@ pub const RETRIES: usize = 3;
 /// A confirming push that goes down less than this found the face still
 /// under the end, m.
 pub const CONFIRM_DROP: f64 = 0.0015;
+/// How far the end is lifted off after the first contact before it is
+/// set down again finely to locate where it hangs, m: past the first
+/// contact's coarse increment, so it leaves the face.
+pub const TOUCH_CLEAR: f64 = 0.002;
+/// How high above the face the end hangs between touches, m: clears the
+/// face's tilt over a touch search's few millimetres with margin.
+pub const POKE_LIFT: f64 = 0.0015;
+/// How far below the face's height a touch may meet something and still
+/// count as the face (or its rim), m: the face's tilt over the probe's
+/// span (1 degree over 60 mm, 1 mm) with margin. An end past the edge
+/// falls the block's height before it meets anything.
+pub const POKE_DEPTH: f64 = 0.003;
+/// A touch's descent increment, m: fine enough that an end coming down on
+/// the rim meets it before it slips off (a coarser step lands it past the
+/// rim or on it depending on where the step falls).
+pub const POKE_INCREMENT: f64 = 0.0002;
+/// The touch search stops when the edge is bracketed this closely, m.
+pub const POKE_RESOLUTION: f64 = 0.0004;
+/// The touch search's first step, m, doubled until the bracket closes.
+pub const POKE_STEP: f64 = 0.002;
+/// Touches a search makes at most.
+pub const POKE_BUDGET: usize = 12;
 /// Arc length between the spiral's way points, m.
 pub const SPIRAL_STEP: f64 = 0.001;
 
@@ -165,6 +200,12 @@ pub struct ProbeRecord {
     pub distance: f64,
     /// The probe point in the face's plane coordinates, m.
     pub point: [f64; 2],
+    /// The point where the end would be, hanging as it hung at the first
+    /// contact, with the gripper at the stop (plane coordinates, m).
+    pub hanging: [f64; 2],
+    /// The point where the wrench located the end's last contact before
+    /// the stop (plane coordinates, m).
+    pub located: Option<[f64; 2]>,
 }
 
 /// An exploration's or a spiral search's account.
@@ -178,12 +219,17 @@ pub struct Exploration {
     pub fit: Option<PoseFit>,
     /// The face's offset along its normal from the first contact, m.
     pub normal_offset: Option<f64>,
+    /// The end's offset from the gripper in the face's plane as the robot
+    /// measured it at the first contact, minus the nominal offset, m.
+    pub end_shift: Option<[f64; 2]>,
     /// Whether the local search ran.
     pub local_search: bool,
     /// Whether probing failed and the blind spiral ran as the last resort.
     pub fallback: bool,
     /// Gripper path length, m.
     pub motion_m: f64,
+    /// Time held still to read the wrench sensor, s.
+    pub dwell_s: f64,
     /// The simulator's work.
     #[serde(flatten)]
     pub counts: SimCounts,
@@ -197,9 +243,11 @@ impl Exploration {
             probes: Vec::new(),
             fit: None,
             normal_offset: None,
+            end_shift: None,
             local_search: false,
             fallback: false,
             motion_m: 0.0,
+            dwell_s: 0.0,
             counts: SimCounts::default(),
         }
     }
@@ -227,6 +275,7 @@ pub struct Explorer {
     min_depth: f64,
     normal_sd: f64,
     hole_centre: Point3<f64>,
+    hole_depth: f64,
     clearance_pitch: f64,
     end_offset: Vector3<f64>,
     radius: f64,
@@ -238,6 +287,12 @@ pub struct Explorer {
     /// Probe point minus (stop gripper position + nominal end offset)
     /// along the slide in the nominal model, m.
     pub kappa: f64,
+    /// Probe point minus the end's last contact located from the wrench
+    /// ([`Robot::sliding_contact`]) along the slide in the nominal model, m.
+    pub kappa_contact: f64,
+    /// Probe point minus the boundary the touches found, along the
+    /// slide in the nominal model, m: about the end's radius.
+    pub kappa_touch: f64,
     /// One standard deviation of the end's position in the face's plane
     /// per axis at level 1 (the environment's and the cable's), m.
     pub sigma: f64,
@@ -304,12 +359,15 @@ impl Explorer {
             min_depth,
             normal_sd: u.environment.translation_sd[2],
             hole_centre: h.center,
+            hole_depth: h.depth,
             clearance_pitch,
             end_offset,
             radius,
             contact_distance: 0.0,
             pressed_height: 0.0,
             kappa: 0.0,
+            kappa_contact: 0.0,
+            kappa_touch: 0.0,
             sigma,
             yaw_sd,
             failure: None,
@@ -318,8 +376,9 @@ impl Explorer {
         let nominal = Perturbation::nominal(scene.cable().friction, 0);
         let mut pw = source.world_with(task.grip, &task.start, nominal)?;
         pw.settle()?;
-        let mut robot = Robot::new(&mut pw, guard_for(source, &task));
+        let mut robot = Robot::new(&mut pw, guard_for(source, &task)).exact();
         let c0 = ex.start_contact_point();
+        let free = robot.read_wrench()?;
         let Some(contact) = robot.press_on(-ex.face.plane.normal, ex.start_height() + 0.02)? else {
             ex.failure = Some(ExploreFailure::FaceNotFound);
             return Ok(ex);
@@ -333,15 +392,29 @@ impl Explorer {
         let border = ex.face.borders[steps[0].border];
         let m = ex.face.plane.vector(border.normal);
         let (_, inside) = border.foot(c0);
-        let o = robot
-            .guarded_with(&MotionPrimitive::guarded(m, 0.0, inside + 0.02), &slide_guard(&robot.guard))?;
-        if o.status != MoveStatus::SituationChanged {
+        let height = ex.face.plane.origin.coords.dot(&ex.face.plane.normal);
+        let Some(stop) = slide_to_edge(&mut robot, m, ex.face.plane.normal, inside + 0.02, &free, height)?
+        else {
             ex.failure = Some(ExploreFailure::EdgeNotFound);
             return Ok(ex);
-        }
-        let measured = ex.face.plane.coords(&Point3::from(robot.position() + end_offset));
-        ex.kappa =
-            border.normal[0] * (border.a[0] - measured[0]) + border.normal[1] * (border.a[1] - measured[1]);
+        };
+        // Each way of locating the probe point, against the edge where it
+        // is known.
+        let plane = ex.face.plane;
+        let coords = |p: Vector3<f64>| plane.coords(&Point3::from(p));
+        let beyond =
+            |q: [f64; 2]| border.normal[0] * (border.a[0] - q[0]) + border.normal[1] * (border.a[1] - q[1]);
+        let hanging = coords(stop.gripper + end_offset);
+        ex.kappa = beyond(hanging);
+        ex.kappa_contact = stop.contact.map_or(ex.kappa, |c| beyond(coords(c)));
+        robot.move_by(plane.normal * LIFT)?;
+        let mn = border.normal;
+        let coarse = [hanging[0] + ex.kappa * mn[0], hanging[1] + ex.kappa * mn[1]];
+        let Some(boundary) = touch_edge(&ex, &mut robot, coarse, mn, 0.0, Vector3::zeros())? else {
+            ex.failure = Some(ExploreFailure::EdgeNotFound);
+            return Ok(ex);
+        };
+        ex.kappa_touch = beyond(boundary);
         Ok(ex)
     }
 
@@ -359,12 +432,15 @@ impl Explorer {
             min_depth: 0.0,
             normal_sd: 0.0,
             hole_centre: Point3::origin(),
+            hole_depth: 0.0,
             clearance_pitch: radius,
             end_offset,
             radius,
             contact_distance: 0.0,
             pressed_height: 0.0,
             kappa: 0.0,
+            kappa_contact: 0.0,
+            kappa_touch: 0.0,
             sigma: sd[0],
             yaw_sd: sd[1],
             failure: Some(failure),
@@ -386,6 +462,55 @@ impl Explorer {
             c.insert(key, e.clone());
         }
         Ok(e)
+    }
+
+    /// How far a push into the hole goes, m: halfway from the goal's depth
+    /// to the bottom. A bent end that enters at a slant straightens as it
+    /// goes, so the gripper's travel outruns the end's by millimetres; a
+    /// push to just past the goal's depth left the end short of it.
+    fn push_depth(&self) -> f64 {
+        self.min_depth + 0.5 * (self.hole_depth - self.min_depth).max(0.004)
+    }
+
+    /// The goal hole's centre in the nominal model, m.
+    pub fn hole_centre(&self) -> Point3<f64> {
+        self.hole_centre
+    }
+
+    /// The task explored.
+    pub fn task(&self) -> &Task {
+        &self.task
+    }
+
+    /// The end's nominal offset from the gripper (the straight cable along
+    /// the gripper's +x), m.
+    pub fn end_offset(&self) -> Vector3<f64> {
+        self.end_offset
+    }
+
+    /// The robot's guarded-move settings for exploring `source`'s task.
+    pub fn guard(&self, source: &SceneSource) -> GuardSettings {
+        guard_for(source, &self.task)
+    }
+
+    /// A recorded probe as the fit takes it: its point on its edge's
+    /// nominal line.
+    pub fn edge_probe(&self, r: &ProbeRecord) -> EdgeProbe {
+        self.face.borders[r.border].probe(r.point)
+    }
+
+    /// The face's planar pose in a world perturbed by `truth` (reports
+    /// only: the robot never sees it).
+    pub fn true_pose(&self, truth: &Perturbation) -> PlanarPose {
+        let plane = self.face.plane;
+        let env = truth.environment();
+        let d = env * plane.origin - plane.origin;
+        let e1 = env.rotation * plane.e1;
+        PlanarPose {
+            x: d.dot(&plane.e1),
+            y: d.dot(&plane.e2),
+            yaw: e1.dot(&plane.e2).atan2(e1.dot(&plane.e1)),
+        }
     }
 
     /// The face's plane.
@@ -473,6 +598,7 @@ pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, le
         }
     }
     out.motion_m = robot.motion;
+    out.dwell_s = robot.dwell_s;
     out.counts = robot.counts;
     out
 }
@@ -492,6 +618,7 @@ fn run_exploration(
     // level 1): back up and try again nearer the hole, [`STEP_IN`] at a time.
     let face_tol = 3.0 * level * ex.normal_sd + 0.003;
     let start = robot.position();
+    let free = robot.read_wrench()?;
     let mut c0 = ex.start_contact_point();
     let mut offset = None;
     for _ in 0..=RETRIES {
@@ -520,6 +647,20 @@ fn run_exploration(
         return Ok(Some(ExploreFailure::FaceNotFound));
     };
     out.normal_offset = Some(offset);
+    let height = plane.origin.coords.dot(&n) + offset;
+    // Where the end touched, from the pressed wrench: the end sticks where
+    // it first met the face, so this is where it hangs, relative to the
+    // gripper, in the plane (the insertion brings it over the hole).
+    // The first contact came in coarse increments, which may have pushed
+    // the end aside: lift it clear and set it down again finely.
+    robot.move_by(n * TOUCH_CLEAR)?;
+    let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
+    robot.guarded_with(&MotionPrimitive::press(-n, PRESS_FORCE, TOUCH_CLEAR + 0.002), &fine)?;
+    let g0 = robot.position();
+    let touched = contact_point(&g0, &robot.read_wrench()?, &free, &n, height);
+    let lateral = |v: Vector3<f64>| v - n * v.dot(&n);
+    let end_shift = touched.map(|c| lateral(c - g0) - lateral(ex.end_offset)).unwrap_or_default();
+    out.end_shift = Some([end_shift.dot(&plane.e1), end_shift.dot(&plane.e2)]);
     let Some(steps) = plan(&ex.face, c0, ex.radius + 0.003) else {
         return Ok(Some(ExploreFailure::NoProbePlan));
     };
@@ -563,11 +704,24 @@ fn run_exploration(
             }
             back_total + if known { SLIDE_IN.max(margin / 2.0) } else { margin }
         };
-        let Some((o, g)) = slide_to_edge(robot, m, n, max)? else {
+        let Some(stop) = slide_to_edge(robot, m, n, max, &free, height)? else {
             return Ok(Some(ExploreFailure::EdgeNotFound));
         };
-        let point = plane.coords(&Point3::from(g + ex.end_offset));
-        let point = [point[0] + ex.kappa * mn[0], point[1] + ex.kappa * mn[1]];
+        let (o, g) = (stop.outcome, stop.gripper);
+        let on_line = |at: Vector3<f64>, kappa: f64| {
+            let q = plane.coords(&Point3::from(at));
+            [q[0] + kappa * mn[0], q[1] + kappa * mn[1]]
+        };
+        let hanging = on_line(g + ex.end_offset + end_shift, ex.kappa);
+        let located = stop.contact.map(|c| on_line(c, ex.kappa_contact));
+        // The slide's stop only brackets the edge (the dragged end sticks,
+        // slips and hops); touches pin it down.
+        robot.move_by(n * LIFT)?;
+        let coarse = located.unwrap_or(hanging);
+        let Some(boundary) = touch_edge(ex, robot, coarse, mn, offset, end_shift)? else {
+            return Ok(Some(ExploreFailure::EdgeNotFound));
+        };
+        let point = [boundary[0] + ex.kappa_touch * mn[0], boundary[1] + ex.kappa_touch * mn[1]];
         let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
         out.probes.push(ProbeRecord {
             border: step.border,
@@ -575,6 +729,8 @@ fn run_exploration(
             wrench: [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z],
             distance: o.distance,
             point,
+            hanging,
+            located,
         });
         probes.push(border.probe(point));
         measured_borders.push(step.border);
@@ -592,6 +748,7 @@ fn run_exploration(
     // The model moved by the fit; the hole from it.
     let (centre, axis) = ex.moved_hole(&pose, offset);
     let q = plane.coords(&centre);
+    let q = plane.coords(&(Point3::from(plane.origin.coords + plane.vector(q)) - end_shift));
     if insert_at(ex, robot, q, axis, offset)? {
         return Ok(None);
     }
@@ -600,6 +757,88 @@ fn run_exploration(
         return Ok(None);
     }
     Ok(Some(ExploreFailure::LocalSearchFailed))
+}
+
+/// Lowers the hanging end, from [`POKE_LIFT`] above the face, onto plane
+/// point `q` (the gripper placed by the end's measured `shift` from its
+/// nominal offset, the face at `offset` along its normal): whether it met
+/// something within [`POKE_DEPTH`] below the face's height. The gripper
+/// goes back up to where it started.
+fn touches(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    q: [f64; 2],
+    offset: f64,
+    shift: Vector3<f64>,
+) -> Result<bool, ExploreError> {
+    let n = ex.face.plane.normal;
+    robot.move_to(ex.gripper_for(q, POKE_LIFT, offset) - shift)?;
+    let fine = GuardSettings { increment: POKE_INCREMENT, ..robot.guard };
+    let o = robot.guarded_with(&MotionPrimitive::guarded(-n, 0.0, POKE_LIFT + POKE_DEPTH), &fine)?;
+    robot.move_by(n * o.distance)?;
+    Ok(matches!(o.status, MoveStatus::SituationChanged | MoveStatus::WrenchLimit))
+}
+
+/// The edge crossed along the in-plane direction `mn` near plane point
+/// `guess`, by touches (a touch probe's search, as a coordinate measuring
+/// machine makes it): steps of [`POKE_STEP`], doubled, until one touch
+/// meets the face and one does not, then bisection to
+/// [`POKE_RESOLUTION`]. The midpoint of the last bracket: where the end's
+/// centre stops finding the face, about its radius past the edge. None
+/// when [`POKE_BUDGET`] touches do not bracket it.
+fn touch_edge(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    guess: [f64; 2],
+    mn: [f64; 2],
+    offset: f64,
+    shift: Vector3<f64>,
+) -> Result<Option<[f64; 2]>, ExploreError> {
+    let at = |s: f64| [guess[0] + s * mn[0], guess[1] + s * mn[1]];
+    let mut on = touches(ex, robot, at(0.0), offset, shift)?;
+    let (mut inside, mut outside) = if on { (0.0, f64::NAN) } else { (f64::NAN, 0.0) };
+    let mut step = POKE_STEP;
+    let mut used = 1;
+    // Outward from a touch that met the face, inward from one that did not.
+    while inside.is_nan() || outside.is_nan() {
+        if used == POKE_BUDGET {
+            return Ok(None);
+        }
+        let s = if on { inside + step } else { outside - step };
+        let hit = touches(ex, robot, at(s), offset, shift)?;
+        used += 1;
+        if hit {
+            inside = s;
+        } else {
+            outside = s;
+        }
+        on = hit;
+        step *= 2.0;
+    }
+    while (outside - inside).abs() > POKE_RESOLUTION {
+        if used == POKE_BUDGET {
+            break;
+        }
+        let s = 0.5 * (inside + outside);
+        if touches(ex, robot, at(s), offset, shift)? {
+            inside = s;
+        } else {
+            outside = s;
+        }
+        used += 1;
+    }
+    Ok(Some(at(0.5 * (inside + outside))))
+}
+
+/// Where a slide to an edge stopped.
+struct EdgeStop {
+    /// The slide's last guarded move.
+    outcome: crate::skills::MoveOutcome,
+    /// The gripper position at the stop, m.
+    gripper: Vector3<f64>,
+    /// Where the end touched the face last before it fell off, from the
+    /// wrench ([`Robot::sliding_contact`]), m.
+    contact: Option<Vector3<f64>>,
 }
 
 /// Slides the pressed end along `m` at most `max` (m) until it falls off
@@ -612,9 +851,12 @@ fn slide_to_edge(
     m: Vector3<f64>,
     n: Vector3<f64>,
     max: f64,
-) -> Result<Option<(crate::skills::MoveOutcome, Vector3<f64>)>, ExploreError> {
+    free: &Wrench,
+    height: f64,
+) -> Result<Option<EdgeStop>, ExploreError> {
     let mut done = 0.0;
     while done < max - 1e-9 {
+        let from = robot.position();
         let o =
             robot.guarded_with(&MotionPrimitive::guarded(m, 0.0, max - done), &slide_guard(&robot.guard))?;
         done += o.distance;
@@ -626,8 +868,9 @@ fn slide_to_edge(
         let on_face = matches!(down.status, MoveStatus::WrenchLimit | MoveStatus::SituationChanged)
             && down.distance < CONFIRM_DROP;
         if !on_face {
+            let contact = robot.sliding_contact(&from, &m, &o, free, &n, height);
             robot.move_by(n * down.distance)?;
-            return Ok(Some((o, g)));
+            return Ok(Some(EdgeStop { outcome: o, gripper: g, contact }));
         }
         robot.move_by(n * (down.distance + super::robot::BACK_OFF))?;
         let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
@@ -651,7 +894,7 @@ fn insert_at(
     offset: f64,
 ) -> Result<bool, ExploreError> {
     robot.move_to(ex.gripper_for(q, LIFT, offset))?;
-    let depth = robot.push_in(axis, LIFT + ex.min_depth + 0.004)?;
+    let depth = robot.push_in(axis, LIFT + ex.push_depth())?;
     if depth - LIFT >= ex.min_depth + 0.001 {
         return Ok(true);
     }
@@ -683,7 +926,7 @@ fn spiral_in(
         }
         let o = robot.guarded(&MotionPrimitive::guarded(d, 0.0, d.norm()))?;
         if o.status == MoveStatus::SituationChanged || o.status == MoveStatus::WrenchLimit {
-            let depth = robot.push_in(axis, ex.min_depth + 0.004)?;
+            let depth = robot.push_in(axis, ex.push_depth())?;
             if depth >= ex.min_depth + 0.001 {
                 return Ok(true);
             }
@@ -711,6 +954,7 @@ pub fn spiral_search(
         out.failure = cause_of(run_spiral(ex, &mut robot, level));
     }
     out.motion_m = robot.motion;
+    out.dwell_s = robot.dwell_s;
     out.counts = robot.counts;
     out
 }
@@ -730,7 +974,7 @@ fn run_spiral(
         // Nothing met: straight into the hole (or past everything).
         return Ok(None);
     };
-    let depth = robot.push_in(axis, ex.min_depth + 0.004)?;
+    let depth = robot.push_in(axis, ex.push_depth())?;
     if depth >= ex.min_depth + 0.001 {
         return Ok(None);
     }

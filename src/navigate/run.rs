@@ -249,7 +249,8 @@ impl<'a> Navigator<'a> {
 }
 
 /// A standard normal by Box-Muller.
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
+/// A standard normal draw (Box-Muller).
+pub fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1 = 1.0 - rng.random::<f64>();
     let u2 = rng.random::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -315,7 +316,9 @@ impl Trial<'_, '_> {
 
     fn noisy(&mut self, w: &[f64; 6]) -> [f64; 6] {
         let s = self.opts.sensors;
-        std::array::from_fn(|i| w[i] + normal(&mut self.noise) * if i < 3 { s.force_sd } else { s.torque_sd })
+        std::array::from_fn(|i| {
+            w[i] + standard_normal(&mut self.noise) * if i < 3 { s.force_sd } else { s.torque_sd }
+        })
     }
 
     fn report(&mut self, truth: &str) -> Option<String> {
@@ -857,7 +860,7 @@ mod tests {
         let draw = |seed: u64| {
             let mut r = ChaCha8Rng::seed_from_u64(seed);
             r.set_stream(SENSOR_STREAM);
-            (0..1000).map(|_| normal(&mut r)).collect::<Vec<_>>()
+            (0..1000).map(|_| standard_normal(&mut r)).collect::<Vec<_>>()
         };
         let a = draw(7);
         assert_eq!(a, draw(7));

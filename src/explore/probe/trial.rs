@@ -22,13 +22,11 @@ pub fn fit_error(
 ) -> Option<FitError> {
     let fit = e.fit.as_ref()?;
     let plane = ex.face.plane;
-    let env = truth.environment();
-    let d = env * plane.origin - plane.origin;
-    let t = [d.dot(&plane.e1), d.dot(&plane.e2)];
-    let e1 = env.rotation * plane.e1;
-    let yaw = e1.dot(&plane.e2).atan2(e1.dot(&plane.e1));
-    let (dx, dy) = (fit.pose.x - t[0], fit.pose.y - t[1]);
-    let dev = [start_offset.dot(&plane.e1), start_offset.dot(&plane.e2)];
+    let t = ex.true_pose(truth);
+    let yaw = t.yaw;
+    let (dx, dy) = (fit.pose.x - t.x, fit.pose.y - t.y);
+    let shift = e.end_shift.unwrap_or_default();
+    let dev = [start_offset.dot(&plane.e1) - shift[0], start_offset.dot(&plane.e2) - shift[1]];
     Some(FitError {
         translation_mm: (dx * dx + dy * dy).sqrt() * 1e3,
         yaw_deg: (fit.pose.yaw - yaw).to_degrees().abs(),
@@ -83,7 +81,7 @@ fn trial(
         success,
         failure,
         motion_m: e.motion_m,
-        robot_time_s: e.motion_m / ROBOT_SPEED,
+        robot_time_s: e.motion_m / ROBOT_SPEED + e.dwell_s,
         wall_s: clock.elapsed().as_secs_f64(),
         fit: record(&ex, &e, &pw, deviation),
         explored: None,
