@@ -56,7 +56,7 @@ fn main() -> Result<()> {
             "seed {seed} ok {ok} fail {:?} mu {:.2} env ({:.1},{:.1}) mm yaw {:.2} deg dev ({:.1},{:.1},{:.1}) mm local {} fallback {} motion {:.0} mm",
             e.failure, truth.friction,
             tp0.x * 1e3, tp0.y * 1e3, tp0.yaw.to_degrees(),
-            dev.x * 1e3, dev.y * 1e3, dev.z * 1e3, e.local_search, e.fallback, e.motion_m * 1e3
+            dev.x * 1e3, dev.y * 1e3, dev.z * 1e3, e.local_search, e.fallback.map(|f| f.name()).unwrap_or_default(), e.motion_m * 1e3
         );
         println!(
             "   measured shift {:?} mm vs true dev ({:.1},{:.1})",
@@ -88,15 +88,14 @@ fn main() -> Result<()> {
                     &tp,
                 ) * 1e3
             };
+            let located = pr.slide.located.map(|q| (res(q) * 100.0).round() / 100.0);
+            println!("      slide: hanging {:+.2} located {located:?}", res(pr.slide.hanging));
             println!(
-                "      hanging {:+.2} located {:?}",
-                res(pr.hanging),
-                pr.located.map(|q| (res(q) * 100.0).round() / 100.0)
-            );
-            println!(
-                "   probe border {} dist {:.1} mm residual {:+.2} mm, dev along {:+.2}, rest {:+.2} mm, wrench f ({:+.2},{:+.2},{:+.2}) t ({:+.4},{:+.4},{:+.4})",
-                pr.border, pr.distance * 1e3, r * 1e3, along * 1e3, (r - along) * 1e3,
-                pr.wrench[0], pr.wrench[1], pr.wrench[2], pr.wrench[3], pr.wrench[4], pr.wrench[5]
+                "   probe border {} touches {} residual {:+.2} mm (end's shift along the normal {:+.2} mm)",
+                pr.border,
+                pr.touches,
+                r * 1e3,
+                along * 1e3
             );
         }
     }

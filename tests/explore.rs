@@ -9,8 +9,8 @@
 use std::path::Path;
 
 use dlonet::exec::SceneSource;
-use dlonet::explore::spiral::{distance_to_path, pitch_for, spiral_length, spiral_points};
 use dlonet::explore::robot::contact_point;
+use dlonet::explore::spiral::{distance_to_path, pitch_for, spiral_length, spiral_points};
 use dlonet::explore::{explore, fit_pose, search_trial, EdgeProbe, Explorer, FitStatus, Search};
 use dlonet::sim::Wrench;
 use nalgebra::Vector3;

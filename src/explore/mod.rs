@@ -29,7 +29,7 @@ pub mod spiral;
 pub use fit::{fit_pose, EdgeProbe, FitStatus, PlanarPose, PoseFit};
 pub use probe::{
     explore, fit_error, search_trial, spiral_search, Exploration, ExploreFailure, Explorer, FitError,
-    ProbeRecord, Search, EXPLORE_BELOW,
+    ProbeRecord, Search, SlideRecord, EXPLORE_BELOW,
 };
 
 /// Why exploration could not run (bad input or a bug; an exploration that

@@ -96,7 +96,7 @@ pub const EXPLORE_BELOW: f64 = 0.25;
 /// trials of unguided_hole unexplained; the local search covers the rest.
 pub const FIT_TOLERANCE: f64 = 0.0025;
 /// How far inside a predicted edge a slide starts once the edge's position
-/// is known from the fit so far, m.
+/// is known from the fit so far (and the least for a new edge), m.
 pub const SLIDE_IN: f64 = 0.006;
 /// The local search's radius about the fitted hole centre, m.
 pub const LOCAL_SEARCH_RADIUS: f64 = 0.008;
@@ -123,7 +123,7 @@ pub const POKE_LIFT: f64 = 0.0015;
 /// count as the face (or its rim), m: the face's tilt over the probe's
 /// span (1 degree over 60 mm, 1 mm) with margin. An end past the edge
 /// falls the block's height before it meets anything.
-pub const POKE_DEPTH: f64 = 0.003;
+pub const POKE_DEPTH: f64 = 0.002;
 /// A touch's descent increment, m: fine enough that an end coming down on
 /// the rim meets it before it slips off (a coarser step lands it past the
 /// rim or on it depending on where the step falls).
@@ -191,20 +191,29 @@ impl ExploreFailure {
 pub struct ProbeRecord {
     /// The border edge's index in the face's outer loop.
     pub border: usize,
+    /// The probe point in the face's plane coordinates, m.
+    pub point: [f64; 2],
+    /// Touches made to pin the edge down.
+    pub touches: usize,
+    /// The slide that bracketed the edge.
+    pub slide: SlideRecord,
+}
+
+/// A probe's slide to its edge.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SlideRecord {
     /// The gripper position at the stop, m.
     pub gripper: [f64; 3],
     /// The gripper wrench read at the stop `[fx, fy, fz, tx, ty, tz]`, N
-    /// and N m (gripper frame; recorded, not used by the fit).
+    /// and N m (world frame, without noise).
     pub wrench: [f64; 6],
     /// Slide distance to the stop, m.
     pub distance: f64,
-    /// The probe point in the face's plane coordinates, m.
-    pub point: [f64; 2],
-    /// The point where the end would be, hanging as it hung at the first
-    /// contact, with the gripper at the stop (plane coordinates, m).
+    /// Where the end would be, hanging as it hung at the first contact,
+    /// with the gripper at the stop (plane coordinates, m).
     pub hanging: [f64; 2],
-    /// The point where the wrench located the end's last contact before
-    /// the stop (plane coordinates, m).
+    /// Where the wrench located the end's last contact before the stop
+    /// (plane coordinates, m).
     pub located: Option<[f64; 2]>,
 }
 
@@ -224,8 +233,9 @@ pub struct Exploration {
     pub end_shift: Option<[f64; 2]>,
     /// Whether the local search ran.
     pub local_search: bool,
-    /// Whether probing failed and the blind spiral ran as the last resort.
-    pub fallback: bool,
+    /// Why probing failed, when it did and the blind spiral ran as the
+    /// last resort.
+    pub fallback: Option<ExploreFailure>,
     /// Gripper path length, m.
     pub motion_m: f64,
     /// Time held still to read the wrench sensor, s.
@@ -245,7 +255,7 @@ impl Exploration {
             normal_offset: None,
             end_shift: None,
             local_search: false,
-            fallback: false,
+            fallback: None,
             motion_m: 0.0,
             dwell_s: 0.0,
             counts: SimCounts::default(),
@@ -410,7 +420,7 @@ impl Explorer {
         robot.move_by(plane.normal * LIFT)?;
         let mn = border.normal;
         let coarse = [hanging[0] + ex.kappa * mn[0], hanging[1] + ex.kappa * mn[1]];
-        let Some(boundary) = touch_edge(&ex, &mut robot, coarse, mn, 0.0, Vector3::zeros())? else {
+        let Some((boundary, _)) = touch_edge(&ex, &mut robot, coarse, mn, 0.0, Vector3::zeros())? else {
             ex.failure = Some(ExploreFailure::EdgeNotFound);
             return Ok(ex);
         };
@@ -588,7 +598,7 @@ pub fn explore(ex: &Explorer, pw: &mut PerturbedWorld, guard: &GuardSettings, le
     // height and the blind spiral about the nominal hole. A failed
     // fallback keeps probing's cause.
     if out.failure.is_some_and(ExploreFailure::falls_back) {
-        out.fallback = true;
+        out.fallback = out.failure;
         let start_height = ex.task.start.translation.vector.dot(&ex.face.plane.normal);
         let up = start_height - robot.position().dot(&ex.face.plane.normal);
         let searched =
@@ -661,7 +671,29 @@ fn run_exploration(
     let lateral = |v: Vector3<f64>| v - n * v.dot(&n);
     let end_shift = touched.map(|c| lateral(c - g0) - lateral(ex.end_offset)).unwrap_or_default();
     out.end_shift = Some([end_shift.dot(&plane.e1), end_shift.dot(&plane.e2)]);
-    let Some(steps) = plan(&ex.face, c0, ex.radius + 0.003) else {
+    // Probes slide clear of the openings. An end that met the face too near
+    // the hole for that (after the start's retries toward it) is set down
+    // again further out on the same line.
+    let clear = ex.radius + 0.003;
+    let mut steps = plan(&ex.face, c0, clear);
+    let hole = plane.coords(&ex.hole_centre);
+    let (dx, dy) = (c0[0] - hole[0], c0[1] - hole[1]);
+    let l = dx.hypot(dy).max(1e-9);
+    let reach = ex.face.openings.iter().map(|o| o.1).fold(0.0, f64::max) + 2.0 * clear + STEP_IN;
+    // Straight out from the hole first, then to either side, then across.
+    for (cx, cy) in [(dx, dy), (-dy, dx), (dy, -dx), (-dx, -dy)] {
+        if steps.is_some() {
+            break;
+        }
+        let c1 = [hole[0] + cx / l * reach, hole[1] + cy / l * reach];
+        robot.move_by(n * LIFT)?;
+        robot.move_to(ex.gripper_for(c1, LIFT, offset))?;
+        if robot.press_on(-n, LIFT + 0.003)?.is_some() {
+            c0 = c1;
+            steps = plan(&ex.face, c0, clear);
+        }
+    }
+    let Some(steps) = steps else {
         return Ok(Some(ExploreFailure::NoProbePlan));
     };
     let mut probes: Vec<EdgeProbe> = Vec::new();
@@ -674,67 +706,52 @@ fn run_exploration(
         let m = plane.vector(mn);
         let target = pose.apply(border.at(step.at));
         let known = measured_borders.contains(&step.border);
-        let max = if k == 0 {
-            border.foot(c0).1 + margin
-        } else {
-            // Start inside the predicted edge: a known edge closely, an
-            // unknown one by its uncertainty's worth.
-            let back = if known { SLIDE_IN } else { SLIDE_IN.max(margin / 2.0) };
-            let mut placed = false;
-            let mut start = [target[0] - mn[0] * back, target[1] - mn[1] * back];
-            let mut back_total = back;
-            for _ in 0..=RETRIES {
-                robot.move_by(n * LIFT)?;
-                robot.move_to(ex.gripper_for(start, LIFT, offset))?;
-                match robot.press_on(-n, LIFT + 0.003)? {
-                    Some(_) => {
-                        placed = true;
-                        break;
-                    }
-                    None => {
-                        // Off the face: back up and in.
-                        robot.move_by(n * 0.003)?;
-                        start = [start[0] - mn[0] * STEP_IN, start[1] - mn[1] * STEP_IN];
-                        back_total += STEP_IN;
-                    }
-                }
-            }
-            if !placed {
-                return Ok(Some(ExploreFailure::StartOffFace));
-            }
-            back_total + if known { SLIDE_IN.max(margin / 2.0) } else { margin }
+        let (guess, slide) = {
+            let max = if k == 0 {
+                border.foot(c0).1.max(0.0) + margin
+            } else {
+                // Start inside the predicted edge: a measured edge closely
+                // (the fit so far places it to a few millimetres, its yaw
+                // still open), a new one by its uncertainty's worth.
+                let back = if known { SLIDE_IN } else { SLIDE_IN.max(margin / 2.0) };
+                let Some(start) = place_inside(ex, robot, target, mn, back, offset, c0)? else {
+                    return Ok(Some(ExploreFailure::StartOffFace));
+                };
+                start + if known { SLIDE_IN.max(margin / 2.0) } else { margin }
+            };
+            let Some(stop) = slide_to_edge(robot, m, n, max, &free, height)? else {
+                return Ok(Some(ExploreFailure::EdgeNotFound));
+            };
+            let (o, g) = (stop.outcome, stop.gripper);
+            let on_line = |at: Vector3<f64>, kappa: f64| {
+                let q = plane.coords(&Point3::from(at));
+                [q[0] + kappa * mn[0], q[1] + kappa * mn[1]]
+            };
+            let hanging = on_line(g + ex.end_offset + end_shift, ex.kappa);
+            let located = stop.contact.map(|c| on_line(c, ex.kappa_contact));
+            let w = o.wrench_trace.last().map(|w| robot.pw.world_wrench(&w.wrench)).unwrap_or_default();
+            robot.move_by(n * LIFT)?;
+            let coarse = located.unwrap_or(hanging);
+            let slide = SlideRecord {
+                gripper: [g.x, g.y, g.z],
+                wrench: [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z],
+                distance: o.distance,
+                hanging,
+                located,
+            };
+            ([coarse[0] - ex.kappa_touch * mn[0], coarse[1] - ex.kappa_touch * mn[1]], slide)
         };
-        let Some(stop) = slide_to_edge(robot, m, n, max, &free, height)? else {
-            return Ok(Some(ExploreFailure::EdgeNotFound));
-        };
-        let (o, g) = (stop.outcome, stop.gripper);
-        let on_line = |at: Vector3<f64>, kappa: f64| {
-            let q = plane.coords(&Point3::from(at));
-            [q[0] + kappa * mn[0], q[1] + kappa * mn[1]]
-        };
-        let hanging = on_line(g + ex.end_offset + end_shift, ex.kappa);
-        let located = stop.contact.map(|c| on_line(c, ex.kappa_contact));
         // The slide's stop only brackets the edge (the dragged end sticks,
         // slips and hops); touches pin it down.
-        robot.move_by(n * LIFT)?;
-        let coarse = located.unwrap_or(hanging);
-        let Some(boundary) = touch_edge(ex, robot, coarse, mn, offset, end_shift)? else {
+        let Some((boundary, touches)) = touch_edge(ex, robot, guess, mn, offset, end_shift)? else {
             return Ok(Some(ExploreFailure::EdgeNotFound));
         };
         let point = [boundary[0] + ex.kappa_touch * mn[0], boundary[1] + ex.kappa_touch * mn[1]];
-        let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
-        out.probes.push(ProbeRecord {
-            border: step.border,
-            gripper: [g.x, g.y, g.z],
-            wrench: [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z],
-            distance: o.distance,
-            point,
-            hanging,
-            located,
-        });
+        out.probes.push(ProbeRecord { border: step.border, point, touches, slide });
         probes.push(border.probe(point));
         measured_borders.push(step.border);
-        robot.move_by(n * LIFT)?;
+        // The touches leave the end hanging just above the face's height:
+        // free to move over the face to the next probe or the hole.
     }
     let fit = fit_pose(&probes, FIT_TOLERANCE);
     let status = fit.status;
@@ -757,6 +774,38 @@ fn run_exploration(
         return Ok(None);
     }
     Ok(Some(ExploreFailure::LocalSearchFailed))
+}
+
+/// Presses the end on the face `back` (m) inside plane point `target`
+/// against the in-plane outward direction `mn`, stepping [`STEP_IN`]
+/// toward `home` (a point where the end met the face) while it finds no
+/// face, [`RETRIES`] times: how far inside the target's edge line it was
+/// placed, m; None when it stayed off the face.
+fn place_inside(
+    ex: &Explorer,
+    robot: &mut Robot<'_>,
+    target: [f64; 2],
+    mn: [f64; 2],
+    back: f64,
+    offset: f64,
+    home: [f64; 2],
+) -> Result<Option<f64>, ExploreError> {
+    let n = ex.face.plane.normal;
+    let mut start = [target[0] - mn[0] * back, target[1] - mn[1] * back];
+    for _ in 0..=RETRIES {
+        robot.move_to(ex.gripper_for(start, LIFT, offset))?;
+        if robot.press_on(-n, LIFT + 0.003)?.is_some() {
+            return Ok(Some(mn[0] * (target[0] - start[0]) + mn[1] * (target[1] - start[1])));
+        }
+        // Off the face (past a corner, or an edge further in than
+        // predicted): up, and toward where the face was met.
+        robot.move_by(n * 0.003)?;
+        let (dx, dy) = (home[0] - start[0], home[1] - start[1]);
+        let l = dx.hypot(dy).max(1e-9);
+        let step = STEP_IN.min(l);
+        start = [start[0] + dx / l * step, start[1] + dy / l * step];
+    }
+    Ok(None)
 }
 
 /// Lowers the hanging end, from [`POKE_LIFT`] above the face, onto plane
@@ -785,7 +834,7 @@ fn touches(
 /// meets the face and one does not, then bisection to
 /// [`POKE_RESOLUTION`]. The midpoint of the last bracket: where the end's
 /// centre stops finding the face, about its radius past the edge. None
-/// when [`POKE_BUDGET`] touches do not bracket it.
+/// when [`POKE_BUDGET`] touches do not bracket it; with the touches made.
 fn touch_edge(
     ex: &Explorer,
     robot: &mut Robot<'_>,
@@ -793,7 +842,7 @@ fn touch_edge(
     mn: [f64; 2],
     offset: f64,
     shift: Vector3<f64>,
-) -> Result<Option<[f64; 2]>, ExploreError> {
+) -> Result<Option<([f64; 2], usize)>, ExploreError> {
     let at = |s: f64| [guess[0] + s * mn[0], guess[1] + s * mn[1]];
     let mut on = touches(ex, robot, at(0.0), offset, shift)?;
     let (mut inside, mut outside) = if on { (0.0, f64::NAN) } else { (f64::NAN, 0.0) };
@@ -827,7 +876,7 @@ fn touch_edge(
         }
         used += 1;
     }
-    Ok(Some(at(0.5 * (inside + outside))))
+    Ok(Some((at(0.5 * (inside + outside)), used)))
 }
 
 /// Where a slide to an edge stopped.
