@@ -285,7 +285,7 @@ pub struct Explorer {
     min_depth: f64,
     normal_sd: f64,
     hole_centre: Point3<f64>,
-    hole_depth: f64,
+    seating_push: f64,
     clearance_pitch: f64,
     end_offset: Vector3<f64>,
     radius: f64,
@@ -369,7 +369,7 @@ impl Explorer {
             min_depth,
             normal_sd: u.environment.translation_sd[2],
             hole_centre: h.center,
-            hole_depth: h.depth,
+            seating_push: h.seating_push(min_depth),
             clearance_pitch,
             end_offset,
             radius,
@@ -442,7 +442,7 @@ impl Explorer {
             min_depth: 0.0,
             normal_sd: 0.0,
             hole_centre: Point3::origin(),
-            hole_depth: 0.0,
+            seating_push: 0.0,
             clearance_pitch: radius,
             end_offset,
             radius,
@@ -474,12 +474,9 @@ impl Explorer {
         Ok(e)
     }
 
-    /// How far a push into the hole goes, m: halfway from the goal's depth
-    /// to the bottom. A bent end that enters at a slant straightens as it
-    /// goes, so the gripper's travel outruns the end's by millimetres; a
-    /// push to just past the goal's depth left the end short of it.
+    /// How far a push into the hole goes, m ([`crate::scene::Hole::seating_push`]).
     fn push_depth(&self) -> f64 {
-        self.min_depth + 0.5 * (self.hole_depth - self.min_depth).max(0.004)
+        self.seating_push
     }
 
     /// The goal hole's centre in the nominal model, m.

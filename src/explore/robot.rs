@@ -142,7 +142,8 @@ impl<'w> Robot<'w> {
         height: f64,
     ) -> Option<Vector3<f64>> {
         let dir = dir.try_normalize(1e-12)?;
-        // (offset from the gripper, weight, gripper) of the pressed run
+        // (offset from the gripper, weight, distance along the slide) of
+        // the pressed run
         // that ends at the drop.
         let mut run: Vec<(Vector3<f64>, f64, f64)> = Vec::new();
         let (mut previous, mut gap) = (0.0, false);

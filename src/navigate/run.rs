@@ -62,7 +62,7 @@ use crate::net::key::{key_of, NodeKey};
 use crate::net::Net;
 use crate::scene::Task;
 use crate::sim::{StepReport, StepStatus};
-use crate::skills::{GuardSettings, SimCounts};
+use crate::skills::{GuardSettings, MotionPrimitive, SimCounts};
 use crate::sweep::{TrialError, TrialResult};
 
 /// The ChaCha stream of the wrench sensor's noise.
@@ -306,6 +306,24 @@ struct Trial<'n, 'a> {
 }
 
 impl Trial<'_, '_> {
+    /// Before it opens on a hole goal, the robot pushes the end on along
+    /// the hole's axis (the nominal model's), guarded, by the hole's
+    /// seating push: an end that met the goal's contact at the hole's mouth
+    /// goes in (the net's goal nodes are contact situations, and an end at
+    /// a bore's side edge can touch it at any depth), one already deep
+    /// stops at the guard.
+    fn seat(&mut self) -> Result<(), NavigateError> {
+        let crate::scene::Goal::InHole { hole, min_depth, .. } = self.task.goal else {
+            return Ok(());
+        };
+        let h = &self.source.nominal().holes()[hole];
+        let push = MotionPrimitive::transfer(h.axis.into_inner(), h.seating_push(min_depth));
+        let o = self.pw.guarded_move(&push, &self.guard)?;
+        self.motion += o.distance;
+        self.counts += o.counts;
+        Ok(())
+    }
+
     /// The true key's situation and node now, the world feeling `wrench`.
     fn truth(&self, wrench: &[f64; 6]) -> (String, Option<usize>) {
         let s = observe(&self.pw, &self.guard);
@@ -631,6 +649,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
         t.record(step, &belief, &seen.true_wrench);
         if (seen.lost.is_none() || opened) && belief.goal_mass(net) > t.opts.goal_confidence {
+            t.seat()?;
             // Open: the trial is judged by the goal.
             return Ok(None);
         }

@@ -28,6 +28,15 @@ pub struct Hole {
 }
 
 impl Hole {
+    /// How far a robot pushes a cable end in along the axis to seat it at
+    /// least `min_depth` (m) deep: halfway from there to the bottom (at
+    /// least 2 mm past it). A bent end that enters at a slant straightens
+    /// as it goes, so the gripper's travel outruns the end's by
+    /// millimetres; a push to just the goal's depth leaves it short.
+    pub fn seating_push(&self, min_depth: f64) -> f64 {
+        min_depth + 0.5 * (self.depth - min_depth).max(0.004)
+    }
+
     /// How deep `p` is inside the bore (m along the axis from the opening),
     /// or None if `p` is not within the bore's cross-section and depth.
     pub fn depth_of(&self, p: &Point3<f64>) -> Option<f64> {
