@@ -69,8 +69,38 @@ fn net(nodes: Vec<Node>, links: Vec<Link>) -> Net {
     }
 }
 
-fn normal_pdf(x: f64, mean: f64, sd: f64) -> f64 {
-    (-(x - mean).powi(2) / (2.0 * sd * sd)).exp() / (sd * (2.0 * std::f64::consts::PI).sqrt())
+/// Γ(x) for x a positive integer or half-integer: (x - 1)!, or
+/// (2m)! sqrt(pi) / (4^m m!) for x = m + 1/2.
+fn gamma(x: f64) -> f64 {
+    let fact = |n: u32| (1..=n).map(f64::from).product::<f64>();
+    if x.fract() == 0.0 {
+        fact(x as u32 - 1)
+    } else {
+        assert_eq!(x.fract(), 0.5);
+        let m = (x - 0.5) as u32;
+        fact(2 * m) * std::f64::consts::PI.sqrt() / (4f64.powi(m as i32) * fact(m))
+    }
+}
+
+/// The density of a Student's t of `nu` degrees of freedom in
+/// `r.len()` dimensions with diagonal covariance `var` (its scale
+/// `var (nu - 2) / nu`) at residual `r`.
+fn student_pdf(r: &[f64], var: &[f64], nu: f64) -> f64 {
+    let d = r.len() as f64;
+    let scale: Vec<f64> = var.iter().map(|v| v * (nu - 2.0) / nu).collect();
+    let q: f64 = r.iter().zip(&scale).map(|(r, s)| r * r / s).sum();
+    let det: f64 = scale.iter().product();
+    gamma((nu + d) / 2.0) / (gamma(nu / 2.0) * (nu * std::f64::consts::PI).powf(d / 2.0) * det.sqrt())
+        * (1.0 + q / nu).powf(-(nu + d) / 2.0)
+}
+
+/// An outcome of `n` particles read as the belief reads it: the wrench's
+/// six axes (variances `wrench_var`) and the distance (variance `d_var`)
+/// each a Student's t of `n - 1 + 7` degrees of freedom (the covariance's
+/// particles' worth, `belief::PRIOR_DOF` = 7 of them the prior's).
+fn outcome_pdf(n: f64, r: [f64; 6], wrench_var: [f64; 6], d: f64, d_var: f64) -> f64 {
+    let nu = n - 1.0 + 7.0;
+    student_pdf(&r, &wrench_var, nu) * student_pdf(&[d], &[d_var], nu)
 }
 
 /// Start node 0, link 0 from it: 6 of 10 particles to node 1 (1 N up,
@@ -84,14 +114,12 @@ fn three_nodes() -> Net {
 
 /// The posterior by hand: priors (6+1)/13, (2+1)/13, lost (2+1)/13; zero
 /// outcome covariances, so each wrench variance is the floor (2 sd)^2;
-/// distance sd 1 mm; outside uniform over ±5 N, ±0.25 N m, [0, 50 mm].
+/// distance sd 1 mm; Student's t of 12 and 8 degrees of freedom; outside
+/// uniform over ±5 N, ±0.25 N m, [0, 50 mm].
 fn hand_posterior(fz: f64, d: f64, report: Option<&str>) -> [f64; 4] {
-    let (fsd, tsd) = (0.1, 0.004);
-    let sig = |mean_fz: f64, mean_d: f64| {
-        normal_pdf(0.0, 0.0, fsd).powi(2)
-            * normal_pdf(fz, mean_fz, fsd)
-            * normal_pdf(0.0, 0.0, tsd).powi(3)
-            * normal_pdf(d, mean_d, 1e-3)
+    let (fv, tv) = (0.1f64.powi(2), 0.004f64.powi(2));
+    let sig = |n: f64, mean_fz: f64, mean_d: f64| {
+        outcome_pdf(n, [0.0, 0.0, fz - mean_fz, 0.0, 0.0, 0.0], [fv, fv, fv, tv, tv, tv], d - mean_d, 1e-6)
     };
     let outside_density = (1.0 / 10.0_f64).powi(3) * (1.0 / 0.5_f64).powi(3) / 0.05;
     // Observer: 3 situations, 0.9 right, 0.05 each wrong, 1/3 outside.
@@ -100,8 +128,8 @@ fn hand_posterior(fz: f64, d: f64, report: Option<&str>) -> [f64; 4] {
         Some(r) if r == s => 0.9,
         Some(_) => 0.05,
     };
-    let w1 = 7.0 / 13.0 * sig(1.0, 0.010) * obs("B");
-    let w2 = 3.0 / 13.0 * sig(2.0, 0.020) * obs("C");
+    let w1 = 7.0 / 13.0 * sig(6.0, 1.0, 0.010) * obs("B");
+    let w2 = 3.0 / 13.0 * sig(2.0, 2.0, 0.020) * obs("C");
     let wo = 3.0 / 13.0 * outside_density * if report.is_some() { 1.0 / 3.0 } else { 1.0 };
     let z = w1 + w2 + wo;
     [0.0, w1 / z, w2 / z, wo / z]
@@ -240,16 +268,13 @@ fn few_particles_borrow_the_pooled_spread() {
     let pooled = 0.2 / 6.0;
     let var = |n: f64, s: f64| ((n - 1.0) * s + 7.0 * pooled) / (n - 1.0 + 7.0) * (1.0 + 1.0 / n) + 0.0025;
     let (v1, v2) = (var(6.0, 0.04), var(2.0, 0.0));
-    let (fsd, tsd) = (0.1, 0.004);
+    let (fv, tv) = (0.1f64.powi(2), 0.004f64.powi(2));
     for (fz, d) in [(1.3, 0.012), (1.6, 0.016), (2.4, 0.020)] {
-        let sig = |mean_fz: f64, v: f64, mean_d: f64| {
-            normal_pdf(0.0, 0.0, fsd).powi(2)
-                * normal_pdf(fz, mean_fz, v.sqrt())
-                * normal_pdf(0.0, 0.0, tsd).powi(3)
-                * normal_pdf(d, mean_d, 1e-3)
+        let sig = |n: f64, mean_fz: f64, v: f64, mean_d: f64| {
+            outcome_pdf(n, [0.0, 0.0, fz - mean_fz, 0.0, 0.0, 0.0], [fv, fv, v, tv, tv, tv], d - mean_d, 1e-6)
         };
-        let w1 = 7.0 / 13.0 * sig(1.0, v1, 0.010);
-        let w2 = 3.0 / 13.0 * sig(2.0, v2, 0.020);
+        let w1 = 7.0 / 13.0 * sig(6.0, 1.0, v1, 0.010);
+        let w2 = 3.0 / 13.0 * sig(2.0, 2.0, v2, 0.020);
         let wo = 3.0 / 13.0 * (1.0 / 10.0_f64).powi(3) * (1.0 / 0.5_f64).powi(3) / 0.05;
         let z = w1 + w2 + wo;
         let obs = Observation { wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0], distance: d, situation: None };

@@ -20,7 +20,7 @@
 //! **Correct**: every predicted hypothesis (a node reached by a link's
 //! outcome, with that outcome's signature) is weighed by the likelihood of
 //! the observation:
-//! - wrench: Gaussian with the outcome's mean and a covariance that
+//! - wrench: Student's t with the outcome's mean and a covariance that
 //!   shrinks its particles' own toward the spread pooled over the link's
 //!   outcomes ([`Spread`]; over the whole net's when the link has fewer
 //!   than [`PRIOR_DOF`] degrees of freedom), the posterior predictive of
@@ -32,10 +32,15 @@
 //!   belief's most likely one after 74 % of the links without it. Then the
 //!   sensor noise's (diagonal, [`SensorModel::force_sd`],
 //!   [`SensorModel::torque_sd`]) is added and each diagonal entry floored
-//!   at `(floor_factor x sensor sd)^2`;
-//! - distance: Gaussian with the outcome's mean and `sqrt(var + r^2)`,
-//!   `var` shrunk as the wrench's, `r` = 1 mm, the resolution of a guarded
-//!   move's increments;
+//!   at `(floor_factor x sensor sd)^2`. A covariance estimated from
+//!   `n - 1 + 7` particles' worth gives the predictive tails of Student's
+//!   t of as many degrees of freedom ([`log_student`]; a normal, as the
+//!   first version had, called a stiff contact's 4.9 N reading on
+//!   paper_block B "outside" at the node the world was in, and the robot
+//!   retreated from there);
+//! - distance: the same t with the outcome's mean and variance
+//!   `var + r^2`, `var` shrunk as the wrench's, `r` = 1 mm, the resolution
+//!   of a guarded move's increments;
 //! - the situation observer, when on: `1 - e` when it reports the
 //!   hypothesis's situation, `e / (M - 1)` otherwise (`M` the net's
 //!   distinct situations, `e` its error rate, 0.1);
@@ -274,6 +279,9 @@ pub fn log_likelihood_outcome(
         }
     }
     let mut distance_var = o.distance_sd.powi(2);
+    // The covariance estimated from this many particles' worth: the
+    // predictive's tails are Student's t of as many degrees of freedom.
+    let mut dof = f64::INFINITY;
     if let Some(p) = prior.filter(|p| p.dof > 0.0) {
         // The posterior predictive of a normal with a scaled-inverse-
         // Wishart prior of PRIOR_DOF particles: the spread shrunk toward
@@ -283,6 +291,7 @@ pub fn log_likelihood_outcome(
         let widen = (1.0 + 1.0 / n) / (k + PRIOR_DOF);
         cov = (cov * k + p.wrench * PRIOR_DOF) * widen;
         distance_var = (distance_var * k + p.distance_var * PRIOR_DOF) * widen;
+        dof = k + PRIOR_DOF;
     }
     for i in 0..6 {
         let sd = if i < 3 { sensors.force_sd } else { sensors.torque_sd };
@@ -294,7 +303,7 @@ pub fn log_likelihood_outcome(
         Some(ch) => {
             let z = ch.l().solve_lower_triangular(&r).unwrap_or(r);
             let log_det: f64 = (0..6).map(|i| ch.l()[(i, i)].ln()).sum::<f64>() * 2.0;
-            -0.5 * (z.norm_squared() + log_det + 6.0 * std::f64::consts::TAU.ln())
+            log_student(z.norm_squared(), log_det, 6.0, dof)
         }
         // Not positive definite (a covariance that is not one): its diagonal.
         None => (0..6)
@@ -304,9 +313,53 @@ pub fn log_likelihood_outcome(
             })
             .sum(),
     };
-    let sd = (distance_var + DISTANCE_RESOLUTION.powi(2)).sqrt();
-    let d = (obs.distance - o.distance_mean) / sd;
-    wrench - 0.5 * (d * d + (std::f64::consts::TAU * sd * sd).ln())
+    let var = distance_var + DISTANCE_RESOLUTION.powi(2);
+    let d = obs.distance - o.distance_mean;
+    wrench + log_student(d * d / var, var.ln(), 1.0, dof)
+}
+
+/// The log-density of a `d`-dimensional Student's t of `dof` degrees of
+/// freedom with covariance `C` (finite for `dof` > 2; a normal for `dof`
+/// infinite), at a point of squared Mahalanobis distance `q` under `C`,
+/// `log_det` = ln |C|. Its scale is `C (dof - 2) / dof`.
+pub fn log_student(q: f64, log_det: f64, d: f64, dof: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    if !dof.is_finite() {
+        return -0.5 * (q + log_det + d * tau.ln());
+    }
+    let nu = dof.max(2.5);
+    // The scale's: Mahalanobis distance and determinant.
+    let c = nu / (nu - 2.0);
+    let (q, log_det) = (q * c, log_det - d * c.ln());
+    ln_gamma(0.5 * (nu + d))
+        - ln_gamma(0.5 * nu)
+        - 0.5 * d * (nu * 0.5 * tau).ln()
+        - 0.5 * log_det
+        - 0.5 * (nu + d) * (q / nu).ln_1p()
+}
+
+/// ln Γ(x) for x > 0 (Lanczos, g = 7, nine terms: about 15 digits).
+pub fn ln_gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        // Reflection: Γ(x) Γ(1 - x) = π / sin(π x).
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let a = G[1..].iter().enumerate().fold(G[0], |a, (i, g)| a + g / (x + i as f64 + 1.0));
+    0.5 * std::f64::consts::TAU.ln() + (x + 0.5) * t.ln() - t + a.ln()
 }
 
 /// The log-density of the observed wrench and distance outside the net
@@ -544,21 +597,60 @@ mod tests {
     }
 
     #[test]
+    fn ln_gamma_and_student_against_closed_forms() {
+        let mut fact: f64 = 1.0;
+        for n in 1..25 {
+            // Γ(n) = (n - 1)!
+            assert!((ln_gamma(f64::from(n)) - fact.ln()).abs() < 1e-10, "{n}");
+            fact *= f64::from(n);
+        }
+        let pi = std::f64::consts::PI;
+        assert!((ln_gamma(0.5) - pi.sqrt().ln()).abs() < 1e-12);
+        assert!((ln_gamma(0.25) - 3.625_609_908_221_908_f64.ln()).abs() < 1e-10);
+        // 1-D: integrates to one, has the variance asked (3 dof, variance
+        // 2: the trapezoid over +-400 leaves tails of about 3e-5 and 0.15
+        // of the variance), and is the normal for infinite dof.
+        let (var, nu) = (2.0_f64, 3.0);
+        let h = 0.01;
+        let xs = (-40_000..=40_000).map(|i| f64::from(i) * h);
+        let (mass, second) = xs.fold((0.0, 0.0), |(m, s), x| {
+            let p = log_student(x * x / var, var.ln(), 1.0, nu).exp() * h;
+            (m + p, s + p * x * x)
+        });
+        assert!((mass - 1.0).abs() < 1e-4, "{mass}");
+        assert!((second - var).abs() < 0.2, "{second}");
+        let normal = -0.5 * (0.7 + var.ln() + (2.0 * pi).ln());
+        assert!((log_student(0.7, var.ln(), 1.0, f64::INFINITY) - normal).abs() < 1e-12);
+        assert!((log_student(0.7, var.ln(), 1.0, 1e9) - normal).abs() < 1e-6);
+    }
+
+    #[test]
     fn a_single_particle_is_read_with_the_pooled_spread() {
         // One particle (no spread of its own) under a pooled variance v:
         // the predictive variance is v (1 + 1/1) = 2 v per axis, on top of
-        // the sensor noise; hand-written 6-D diagonal Gaussian beside it.
+        // the sensor noise; the 6-D Student's t written by hand beside it.
         let s = SensorModel::default();
         let v = 0.04;
         let prior = Spread { wrench: Matrix6::identity() * v, distance_var: 1e-6, dof: 20.0 };
         let o = outcome(0, 1, 0.0, 0.01);
         let obs = Observation { wrench: [0.1, 0.0, 0.3, 0.0, 0.0, 0.0], distance: 0.0105, situation: None };
         let got = log_likelihood_outcome(&o, Some(&prior), &obs, &s);
-        let gauss = |r: f64, var: f64| -0.5 * (r * r / var + (std::f64::consts::TAU * var).ln());
+        // Student's t of 0 + 7 degrees of freedom, scale var (7 - 2) / 7:
+        // Γ(6.5) / Γ(3.5) = 5.5 4.5 3.5 (6-D) and Γ(4) / Γ(3.5) (1-D).
+        let nu: f64 = 7.0;
+        let c = (nu - 2.0) / nu;
         let (fv, tv) = (2.0 * v + s.force_sd.powi(2), 2.0 * v + s.torque_sd.powi(2));
         let dv = 2.0 * 1e-6 + DISTANCE_RESOLUTION.powi(2);
-        let want =
-            gauss(0.1, fv) + gauss(0.0, fv) + gauss(0.3, fv) + 3.0 * gauss(0.0, tv) + gauss(0.0005, dv);
+        let q = (0.1f64.powi(2) + 0.3f64.powi(2)) / (fv * c);
+        let log_det = 3.0 * (fv * c).ln() + 3.0 * (tv * c).ln();
+        let pi = std::f64::consts::PI;
+        let wrench =
+            (5.5f64 * 4.5 * 3.5).ln() - 3.0 * (nu * pi).ln() - 0.5 * log_det - 6.5 * (1.0 + q / nu).ln();
+        let gamma_4_over_3_5 = 6.0 / (15.0 / 8.0 * pi.sqrt());
+        let distance = gamma_4_over_3_5.ln()
+            - 0.5 * (nu * pi * dv * c).ln()
+            - 4.0 * (1.0 + 0.0005f64.powi(2) / (dv * c) / nu).ln();
+        let want = wrench + distance;
         assert!((got - want).abs() < 1e-9, "{got} against {want}");
         // Without the prior the same particle claims the sensor's
         // precision: the same residual costs it more.
@@ -566,7 +658,10 @@ mod tests {
         let drop = |p: Option<&Spread>| {
             log_likelihood_outcome(&o, p, &exact, &s) - log_likelihood_outcome(&o, p, &obs, &s)
         };
-        assert!(drop(None) > 5.0 * drop(Some(&prior)), "{} {}", drop(None), drop(Some(&prior)));
+        // By hand, a normal at the floors (0.1 N)^2 and the distance's 1 mm:
+        // (0.1^2 + 0.3^2) / 0.01 / 2 + 0.5^2 / 1 / 2 = 5.125.
+        assert!((drop(None) - 5.125).abs() < 1e-9, "{}", drop(None));
+        assert!(drop(None) > 3.0 * drop(Some(&prior)), "{} {}", drop(None), drop(Some(&prior)));
     }
 
     #[test]

@@ -29,6 +29,19 @@
 //!   [`RunOptions::goal_confidence`] on goal nodes (on the shipped nets,
 //!   200 trials at level 1: A 142 to 144, B 133 to 143, u_channel 0 to 28
 //!   successes).
+//! - A link the policy chooses a second time at the same most likely node
+//!   since the last (re)start is a cycle: in a fixed world it does what it
+//!   did the first time, which brought the robot back there. It is left
+//!   out of the policy for the rest of the trial, and the policy chooses
+//!   again from where the robot is (no retreat, no recovery counted). A
+//!   heavy-tailed belief without this rule ran out of steps in 24 of 200
+//!   trials of paper_block A, going back and forth between two nodes.
+//! - Before it opens on a hole goal, the robot seats the end: a guarded
+//!   push along the hole's axis by [`crate::scene::Hole::seating_push`].
+//!   A net's goal nodes are contact situations, and an end at a bore's
+//!   side edge touches it at any depth: without the push, 17 of A's and 20
+//!   of B's 200 level-1 trials opened with the end short of the goal's
+//!   depth.
 //! - With [`RunOptions::expand`], the last recovery first expands the net
 //!   online where the robot is ([`super::expand`]): simulates candidates
 //!   from the particles that explain the surprise and runs the one that
@@ -523,9 +536,25 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
     let mut chain: Vec<(usize, Option<usize>)> = Vec::new();
     let mut replanned: Option<Policy> = None;
     let mut last: Option<LastLink> = None;
+    // (node the belief put most mass on, link chosen there) since the
+    // last (re)start: a pair chosen again is a cycle in this world.
+    let mut tried: Vec<(usize, usize)> = Vec::new();
     loop {
         let policy = replanned.as_ref().unwrap_or(&nav.policy);
         let choice = policy.choose(&belief);
+        let here = belief.top(1).first().map(|(n, _)| *n);
+        if let (Some((l, _)), Some(n)) = (choice, here) {
+            if tried.contains(&(n, l)) {
+                // In a fixed world the link does from here what it did the
+                // last time, which brought the robot back: the policy
+                // without it, from where the robot is.
+                banned[l] = true;
+                replanned = Some(Policy::without(net, nav.policy.horizon, &banned));
+                tried.clear();
+                continue;
+            }
+            tried.push((n, l));
+        }
         let cause = pending.take().or_else(|| {
             if belief.outside > 0.5 {
                 Some("outside_mass".to_string())
@@ -576,6 +605,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 .or(chain.last())
                 .map(|(l, _)| *l);
             chain.clear();
+            tried.clear();
             if let Some(l) = blame {
                 banned[l] = true;
                 if lost_last == Some(l) {
