@@ -36,11 +36,6 @@ fn main() -> Result<()> {
         let (p, _) = pw.end_point(ex.task().grip.end);
         let dev = p.coords - pw.gripper_pose().translation.vector - ex.end_offset();
         let truth = pw.perturbation.clone();
-        println!(
-            "   lowest node {:.1} mm; nodes z: {:?}",
-            lowest(&pw) * 1e3,
-            pw.world.state.nodes.iter().step_by(5).map(|n| (n.z * 1e3).round()).collect::<Vec<_>>()
-        );
         let e = explore(&ex, &mut pw, &guard, level);
         let ok = pw.goal_holds(&ex.task().name).unwrap_or(false);
         let (tip, tangent) = pw.end_point(ex.task().grip.end);
@@ -100,11 +95,4 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The lowest node's height and the number of nodes below `z` (m), for
-/// seeing whether the cable's tail lies on the table.
-#[allow(dead_code)]
-fn lowest(pw: &dlonet::exec::PerturbedWorld) -> f64 {
-    pw.world.state.nodes.iter().map(|n| n.z).fold(f64::INFINITY, f64::min)
 }

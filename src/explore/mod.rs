@@ -11,14 +11,17 @@
 //!   probe plan drawn from them;
 //! - [`robot`]: the gripper commands and what the robot reads back;
 //! - [`probe`]: probing, the fit, the model update, the insertion and the
-//!   local search of last resort ([`explore`]); the spiral baseline
-//!   ([`spiral_search`]); in `probe::trial`, the sweep's trials
-//!   ([`search_trial`]), the closed loop's hook ([`probe::from_loop`]) and
-//!   the fit's error against the sampled pose ([`fit_error`]).
+//!   local search of last resort ([`explore`]); in `probe::edge`, the
+//!   slide that brackets an edge and the touches that pin it down; in
+//!   `probe::blind`, the spiral baseline ([`spiral_search`]); in
+//!   `probe::trial`, the sweep's trials ([`search_trial`]), the closed
+//!   loop's hook ([`probe::from_loop`]) and the fit's error against the
+//!   sampled pose ([`fit_error`]).
 //!
-//! The robot uses only its own gripper pose and its guarded moves' stop
-//! status and distance; the true world is read only to judge the goal and
-//! to report the fit's error against the sampled pose.
+//! The robot uses only its own gripper pose, its guarded moves' stop
+//! status and distance, and its wrench sensor with noise; the true world
+//! is read only to judge the goal and to report the fit's error against
+//! the sampled pose.
 
 pub mod face;
 pub mod fit;

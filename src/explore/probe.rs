@@ -71,15 +71,20 @@ use serde::{Deserialize, Serialize};
 use super::face::{plan, FaceModel, Plane};
 use super::fit::{fit_pose, least_squares_prior, EdgeProbe, FitStatus, PlanarPose, PoseFit};
 use super::robot::{contact_point, Robot, LIFT, PRESS_FORCE};
-use super::spiral::{pitch_for, spiral_points};
+use super::spiral::pitch_for;
 use super::ExploreError;
 
+mod blind;
+mod edge;
 mod trial;
 use crate::contact::StabilityParams;
 use crate::exec::{Perturbation, PerturbedWorld, SceneSource};
 use crate::scene::{Goal, Task};
-use crate::sim::Wrench;
-use crate::skills::{GuardSettings, MotionPrimitive, MoveStatus, SimCounts};
+use crate::skills::{GuardSettings, MotionPrimitive, SimCounts};
+pub use blind::spiral_search;
+use blind::{run_spiral, spiral_in};
+use edge::{place_inside, slide_to_edge, touch_edge};
+pub use edge::{POKE_BUDGET, POKE_DEPTH, POKE_INCREMENT, POKE_LIFT, POKE_RESOLUTION, POKE_STEP};
 pub use trial::{fit_error, from_loop, search_trial, Search};
 
 /// The closed loop explores when the policy's probability of reaching the
@@ -116,24 +121,6 @@ pub const CONFIRM_DROP: f64 = 0.0015;
 /// set down again finely to locate where it hangs, m: past the first
 /// contact's coarse increment, so it leaves the face.
 pub const TOUCH_CLEAR: f64 = 0.002;
-/// How high above the face the end hangs between touches, m: clears the
-/// face's tilt over a touch search's few millimetres with margin.
-pub const POKE_LIFT: f64 = 0.0015;
-/// How far below the face's height a touch may meet something and still
-/// count as the face (or its rim), m: the face's tilt over the probe's
-/// span (1 degree over 60 mm, 1 mm) with margin. An end past the edge
-/// falls the block's height before it meets anything.
-pub const POKE_DEPTH: f64 = 0.002;
-/// A touch's descent increment, m: fine enough that an end coming down on
-/// the rim meets it before it slips off (a coarser step lands it past the
-/// rim or on it depending on where the step falls).
-pub const POKE_INCREMENT: f64 = 0.0002;
-/// The touch search stops when the edge is bracketed this closely, m.
-pub const POKE_RESOLUTION: f64 = 0.0004;
-/// The touch search's first step, m, doubled until the bracket closes.
-pub const POKE_STEP: f64 = 0.002;
-/// Touches a search makes at most.
-pub const POKE_BUDGET: usize = 12;
 /// Arc length between the spiral's way points, m.
 pub const SPIRAL_STEP: f64 = 0.001;
 
@@ -773,161 +760,6 @@ fn run_exploration(
     Ok(Some(ExploreFailure::LocalSearchFailed))
 }
 
-/// Presses the end on the face `back` (m) inside plane point `target`
-/// against the in-plane outward direction `mn`, stepping [`STEP_IN`]
-/// toward `home` (a point where the end met the face) while it finds no
-/// face, [`RETRIES`] times: how far inside the target's edge line it was
-/// placed, m; None when it stayed off the face.
-fn place_inside(
-    ex: &Explorer,
-    robot: &mut Robot<'_>,
-    target: [f64; 2],
-    mn: [f64; 2],
-    back: f64,
-    offset: f64,
-    home: [f64; 2],
-) -> Result<Option<f64>, ExploreError> {
-    let n = ex.face.plane.normal;
-    let mut start = [target[0] - mn[0] * back, target[1] - mn[1] * back];
-    for _ in 0..=RETRIES {
-        robot.move_to(ex.gripper_for(start, LIFT, offset))?;
-        if robot.press_on(-n, LIFT + 0.003)?.is_some() {
-            return Ok(Some(mn[0] * (target[0] - start[0]) + mn[1] * (target[1] - start[1])));
-        }
-        // Off the face (past a corner, or an edge further in than
-        // predicted): up, and toward where the face was met.
-        robot.move_by(n * 0.003)?;
-        let (dx, dy) = (home[0] - start[0], home[1] - start[1]);
-        let l = dx.hypot(dy).max(1e-9);
-        let step = STEP_IN.min(l);
-        start = [start[0] + dx / l * step, start[1] + dy / l * step];
-    }
-    Ok(None)
-}
-
-/// Lowers the hanging end, from [`POKE_LIFT`] above the face, onto plane
-/// point `q` (the gripper placed by the end's measured `shift` from its
-/// nominal offset, the face at `offset` along its normal): whether it met
-/// something within [`POKE_DEPTH`] below the face's height. The gripper
-/// goes back up to where it started.
-fn touches(
-    ex: &Explorer,
-    robot: &mut Robot<'_>,
-    q: [f64; 2],
-    offset: f64,
-    shift: Vector3<f64>,
-) -> Result<bool, ExploreError> {
-    let n = ex.face.plane.normal;
-    robot.move_to(ex.gripper_for(q, POKE_LIFT, offset) - shift)?;
-    let fine = GuardSettings { increment: POKE_INCREMENT, ..robot.guard };
-    let o = robot.guarded_with(&MotionPrimitive::guarded(-n, 0.0, POKE_LIFT + POKE_DEPTH), &fine)?;
-    robot.move_by(n * o.distance)?;
-    Ok(matches!(o.status, MoveStatus::SituationChanged | MoveStatus::WrenchLimit))
-}
-
-/// The edge crossed along the in-plane direction `mn` near plane point
-/// `guess`, by touches (a touch probe's search, as a coordinate measuring
-/// machine makes it): steps of [`POKE_STEP`], doubled, until one touch
-/// meets the face and one does not, then bisection to
-/// [`POKE_RESOLUTION`]. The midpoint of the last bracket: where the end's
-/// centre stops finding the face, about its radius past the edge. None
-/// when [`POKE_BUDGET`] touches do not bracket it; with the touches made.
-fn touch_edge(
-    ex: &Explorer,
-    robot: &mut Robot<'_>,
-    guess: [f64; 2],
-    mn: [f64; 2],
-    offset: f64,
-    shift: Vector3<f64>,
-) -> Result<Option<([f64; 2], usize)>, ExploreError> {
-    let at = |s: f64| [guess[0] + s * mn[0], guess[1] + s * mn[1]];
-    let mut on = touches(ex, robot, at(0.0), offset, shift)?;
-    let (mut inside, mut outside) = if on { (0.0, f64::NAN) } else { (f64::NAN, 0.0) };
-    let mut step = POKE_STEP;
-    let mut used = 1;
-    // Outward from a touch that met the face, inward from one that did not.
-    while inside.is_nan() || outside.is_nan() {
-        if used == POKE_BUDGET {
-            return Ok(None);
-        }
-        let s = if on { inside + step } else { outside - step };
-        let hit = touches(ex, robot, at(s), offset, shift)?;
-        used += 1;
-        if hit {
-            inside = s;
-        } else {
-            outside = s;
-        }
-        on = hit;
-        step *= 2.0;
-    }
-    while (outside - inside).abs() > POKE_RESOLUTION {
-        if used == POKE_BUDGET {
-            break;
-        }
-        let s = 0.5 * (inside + outside);
-        if touches(ex, robot, at(s), offset, shift)? {
-            inside = s;
-        } else {
-            outside = s;
-        }
-        used += 1;
-    }
-    Ok(Some((at(0.5 * (inside + outside)), used)))
-}
-
-/// Where a slide to an edge stopped.
-struct EdgeStop {
-    /// The slide's last guarded move.
-    outcome: crate::skills::MoveOutcome,
-    /// The gripper position at the stop, m.
-    gripper: Vector3<f64>,
-    /// Where the end touched the face last before it fell off, from the
-    /// wrench ([`Robot::sliding_contact`]), m.
-    contact: Option<Vector3<f64>>,
-}
-
-/// Slides the pressed end along `m` at most `max` (m) until it falls off
-/// the face: a stop is confirmed by pushing down along `-n`; an end still
-/// on the face (it stops within [`CONFIRM_DROP`]) was a lift-off or a
-/// brush, and the slide goes on pressed. The last slide's outcome and the
-/// gripper position where it stopped; None at the maximal distance.
-fn slide_to_edge(
-    robot: &mut Robot<'_>,
-    m: Vector3<f64>,
-    n: Vector3<f64>,
-    max: f64,
-    free: &Wrench,
-    height: f64,
-) -> Result<Option<EdgeStop>, ExploreError> {
-    let mut done = 0.0;
-    while done < max - 1e-9 {
-        let from = robot.position();
-        let o =
-            robot.guarded_with(&MotionPrimitive::guarded(m, 0.0, max - done), &slide_guard(&robot.guard))?;
-        done += o.distance;
-        if o.status != MoveStatus::SituationChanged {
-            return Ok(None);
-        }
-        let g = robot.position();
-        let down = robot.guarded(&MotionPrimitive::guarded(-n, 0.0, 2.0 * CONFIRM_DROP))?;
-        let on_face = matches!(down.status, MoveStatus::WrenchLimit | MoveStatus::SituationChanged)
-            && down.distance < CONFIRM_DROP;
-        if !on_face {
-            let contact = robot.sliding_contact(&from, &m, &o, free, &n, height);
-            robot.move_by(n * down.distance)?;
-            return Ok(Some(EdgeStop { outcome: o, gripper: g, contact }));
-        }
-        robot.move_by(n * (down.distance + super::robot::BACK_OFF))?;
-        let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
-        robot.guarded_with(&MotionPrimitive::press(-n, PRESS_FORCE, 3.0 * super::robot::BACK_OFF), &fine)?;
-        if o.distance < 1e-4 {
-            done += 1e-3;
-        }
-    }
-    Ok(None)
-}
-
 /// Brings the end over plane point `q` [`LIFT`] above the face and pushes
 /// it along `axis` (the hole's): whether it went in at least the goal's
 /// depth below the face. An end that landed on the face is left pressed
@@ -949,86 +781,4 @@ fn insert_at(
     let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
     robot.guarded_with(&MotionPrimitive::press(axis, PRESS_FORCE, 0.003), &fine)?;
     Ok(false)
-}
-
-/// A spiral of the end, pressed on the face, about where it is, out to
-/// `radius` (m): whether the end went in (see the module docs).
-fn spiral_in(
-    ex: &Explorer,
-    robot: &mut Robot<'_>,
-    axis: Vector3<f64>,
-    radius: f64,
-) -> Result<bool, ExploreError> {
-    let plane = ex.face.plane;
-    let centre = robot.position();
-    let points = spiral_points(ex.clearance_pitch, radius, SPIRAL_STEP);
-    for w in points.windows(2) {
-        let here = robot.position();
-        let to = centre + plane.vector(w[1]);
-        let d = to - here;
-        let d = d - plane.normal * plane.normal.dot(&d);
-        if d.norm() < 1e-6 {
-            continue;
-        }
-        let o = robot.guarded(&MotionPrimitive::guarded(d, 0.0, d.norm()))?;
-        if o.status == MoveStatus::SituationChanged || o.status == MoveStatus::WrenchLimit {
-            let depth = robot.push_in(axis, ex.push_depth())?;
-            if depth >= ex.min_depth + 0.001 {
-                return Ok(true);
-            }
-            // Not in: back to the face's height, pressed, and on.
-            robot.move_by(-axis * (depth + 0.001))?;
-            let fine = GuardSettings { increment: super::robot::PRESS_INCREMENT, ..robot.guard };
-            robot.guarded_with(&MotionPrimitive::press(axis, PRESS_FORCE, 0.003 + depth), &fine)?;
-        }
-    }
-    Ok(false)
-}
-
-/// The spiral baseline in `pw` from the task's start (see the module docs).
-pub fn spiral_search(
-    ex: &Explorer,
-    pw: &mut PerturbedWorld,
-    guard: &GuardSettings,
-    level: f64,
-) -> Exploration {
-    let mut robot = Robot::new(pw, *guard);
-    let mut out = Exploration::empty(
-        ex.failure.filter(|f| matches!(f, ExploreFailure::NoHoleGoal | ExploreFailure::FaceNotUpward)),
-    );
-    if out.failure.is_none() {
-        out.failure = cause_of(run_spiral(ex, &mut robot, level));
-    }
-    out.motion_m = robot.motion;
-    out.dwell_s = robot.dwell_s;
-    out.counts = robot.counts;
-    out
-}
-
-fn run_spiral(
-    ex: &Explorer,
-    robot: &mut Robot<'_>,
-    level: f64,
-) -> Result<Option<ExploreFailure>, ExploreError> {
-    let plane = ex.face.plane;
-    let n = plane.normal;
-    let axis = -n;
-    let margin = 3.0 * level * ex.sigma + 0.005;
-    let h = plane.coords(&ex.hole_centre);
-    robot.move_to(ex.gripper_for(h, ex.start_height(), 0.0))?;
-    let Some(_) = robot.press_on(axis, ex.start_height() + margin)? else {
-        // Nothing met: straight into the hole (or past everything).
-        return Ok(None);
-    };
-    let depth = robot.push_in(axis, ex.push_depth())?;
-    if depth >= ex.min_depth + 0.001 {
-        return Ok(None);
-    }
-    if depth > 0.0 {
-        robot.move_by(-axis * depth)?;
-    }
-    if spiral_in(ex, robot, axis, 3.0 * level * ex.sigma + ex.clearance_pitch)? {
-        return Ok(None);
-    }
-    Ok(Some(ExploreFailure::SpiralExhausted))
 }

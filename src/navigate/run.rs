@@ -261,7 +261,6 @@ impl<'a> Navigator<'a> {
     }
 }
 
-/// A standard normal by Box-Muller.
 /// A standard normal draw (Box-Muller).
 pub fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1 = 1.0 - rng.random::<f64>();
