@@ -25,7 +25,7 @@ pub const POKE_INCREMENT: f64 = 0.0002;
 /// The touch search stops when the edge is bracketed this closely, m.
 pub const POKE_RESOLUTION: f64 = 0.0004;
 /// The touch search's first step, m, doubled until the bracket closes.
-pub const POKE_STEP: f64 = 0.002;
+pub const POKE_STEP: f64 = 0.001;
 /// Touches a search makes at most.
 pub const POKE_BUDGET: usize = 12;
 
