@@ -24,9 +24,9 @@ fn main() -> Result<()> {
     let ex = Explorer::cached(&source, task)?;
     println!(
         "kappa {:.2} mm, by contact {:.2} mm, by touch {:.2} mm, sigma {:.2} mm",
-        ex.kappa * 1e3,
-        ex.kappa_contact * 1e3,
-        ex.kappa_touch * 1e3,
+        ex.calibration.kappa * 1e3,
+        ex.calibration.kappa_contact * 1e3,
+        ex.calibration.kappa_touch * 1e3,
         ex.sigma * 1e3
     );
     let guard = ex.guard(&source);

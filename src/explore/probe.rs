@@ -263,19 +263,11 @@ pub struct FitError {
     pub end_relative_mm: f64,
 }
 
-/// What an exploration of a scene's task needs, prepared once: the probed
-/// face, the nominal end offset and the calibration run in the nominal model.
-#[derive(Clone, Debug)]
-pub struct Explorer {
-    task: Task,
-    face: FaceModel,
-    min_depth: f64,
-    normal_sd: f64,
-    hole_centre: Point3<f64>,
-    seating_push: f64,
-    clearance_pitch: f64,
-    end_offset: Vector3<f64>,
-    radius: f64,
+/// The first probe run in the robot's nominal model, where the face and
+/// its edge are known: the references the probes in a world are read
+/// against.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Calibration {
     /// Gripper travel to the first contact in the nominal model, m.
     pub contact_distance: f64,
     /// The pressed gripper's height along the face normal in the nominal
@@ -290,6 +282,23 @@ pub struct Explorer {
     /// Probe point minus the boundary the touches found, along the
     /// slide in the nominal model, m: about the end's radius.
     pub kappa_touch: f64,
+}
+
+/// What an exploration of a scene's task needs, prepared once: the probed
+/// face, the nominal end offset and the calibration run in the nominal model.
+#[derive(Clone, Debug)]
+pub struct Explorer {
+    task: Task,
+    face: FaceModel,
+    min_depth: f64,
+    normal_sd: f64,
+    hole_centre: Point3<f64>,
+    seating_push: f64,
+    clearance_pitch: f64,
+    end_offset: Vector3<f64>,
+    radius: f64,
+    /// What the first probe in the nominal model measured.
+    pub calibration: Calibration,
     /// One standard deviation of the end's position in the face's plane
     /// per axis at level 1 (the environment's and the cable's), m.
     pub sigma: f64,
@@ -360,11 +369,7 @@ impl Explorer {
             clearance_pitch,
             end_offset,
             radius,
-            contact_distance: 0.0,
-            pressed_height: 0.0,
-            kappa: 0.0,
-            kappa_contact: 0.0,
-            kappa_touch: 0.0,
+            calibration: Calibration::default(),
             sigma,
             yaw_sd,
             failure: None,
@@ -380,8 +385,8 @@ impl Explorer {
             ex.failure = Some(ExploreFailure::FaceNotFound);
             return Ok(ex);
         };
-        ex.contact_distance = contact.distance;
-        ex.pressed_height = robot.position().dot(&ex.face.plane.normal);
+        ex.calibration.contact_distance = contact.distance;
+        ex.calibration.pressed_height = robot.position().dot(&ex.face.plane.normal);
         let Some(steps) = plan(&ex.face, c0, radius + 0.003) else {
             ex.failure = Some(ExploreFailure::NoProbePlan);
             return Ok(ex);
@@ -402,16 +407,16 @@ impl Explorer {
         let beyond =
             |q: [f64; 2]| border.normal[0] * (border.a[0] - q[0]) + border.normal[1] * (border.a[1] - q[1]);
         let hanging = coords(stop.gripper + end_offset);
-        ex.kappa = beyond(hanging);
-        ex.kappa_contact = stop.contact.map_or(ex.kappa, |c| beyond(coords(c)));
+        ex.calibration.kappa = beyond(hanging);
+        ex.calibration.kappa_contact = stop.contact.map_or(ex.calibration.kappa, |c| beyond(coords(c)));
         robot.move_by(plane.normal * LIFT)?;
         let mn = border.normal;
-        let coarse = [hanging[0] + ex.kappa * mn[0], hanging[1] + ex.kappa * mn[1]];
+        let coarse = along(hanging, mn, ex.calibration.kappa);
         let Some((boundary, _)) = touch_edge(&ex, &mut robot, coarse, mn, 0.0, Vector3::zeros())? else {
             ex.failure = Some(ExploreFailure::EdgeNotFound);
             return Ok(ex);
         };
-        ex.kappa_touch = beyond(boundary);
+        ex.calibration.kappa_touch = beyond(boundary);
         Ok(ex)
     }
 
@@ -433,11 +438,7 @@ impl Explorer {
             clearance_pitch: radius,
             end_offset,
             radius,
-            contact_distance: 0.0,
-            pressed_height: 0.0,
-            kappa: 0.0,
-            kappa_contact: 0.0,
-            kappa_touch: 0.0,
+            calibration: Calibration::default(),
             sigma: sd[0],
             yaw_sd: sd[1],
             failure: Some(failure),
@@ -551,6 +552,11 @@ impl Explorer {
     }
 }
 
+/// Plane point `p` moved `k` (m) along the in-plane direction `d`.
+fn along(p: [f64; 2], d: [f64; 2], k: f64) -> [f64; 2] {
+    [p[0] + k * d[0], p[1] + k * d[1]]
+}
+
 /// The probed pose so far, for the next probe's prediction: the least
 /// squares with the prior of the uncertainty model (`sigma` per axis, m;
 /// 5 degrees of yaw per level... scaled by `level`).
@@ -616,11 +622,11 @@ fn run_exploration(
     let mut c0 = ex.start_contact_point();
     let mut offset = None;
     for _ in 0..=RETRIES {
-        let contact = robot.press_on(-n, ex.contact_distance + FACE_WINDOW)?;
+        let contact = robot.press_on(-n, ex.calibration.contact_distance + FACE_WINDOW)?;
         match contact {
-            Some(c) if ex.contact_distance - c.distance <= face_tol => {
+            Some(c) if ex.calibration.contact_distance - c.distance <= face_tol => {
                 // The pressed height, found in the press's fine increments.
-                offset = Some(robot.position().dot(&n) - ex.pressed_height);
+                offset = Some(robot.position().dot(&n) - ex.calibration.pressed_height);
                 break;
             }
             Some(_) => return Ok(Some(ExploreFailure::FaceNotFound)),
@@ -707,12 +713,9 @@ fn run_exploration(
                 return Ok(Some(ExploreFailure::EdgeNotFound));
             };
             let (o, g) = (stop.outcome, stop.gripper);
-            let on_line = |at: Vector3<f64>, kappa: f64| {
-                let q = plane.coords(&Point3::from(at));
-                [q[0] + kappa * mn[0], q[1] + kappa * mn[1]]
-            };
-            let hanging = on_line(g + ex.end_offset + end_shift, ex.kappa);
-            let located = stop.contact.map(|c| on_line(c, ex.kappa_contact));
+            let on_line = |at: Vector3<f64>, kappa: f64| along(plane.coords(&Point3::from(at)), mn, kappa);
+            let hanging = on_line(g + ex.end_offset + end_shift, ex.calibration.kappa);
+            let located = stop.contact.map(|c| on_line(c, ex.calibration.kappa_contact));
             let w = o.wrench_trace.last().map(|w| robot.pw.world_wrench(&w.wrench)).unwrap_or_default();
             robot.move_by(n * LIFT)?;
             let coarse = located.unwrap_or(hanging);
@@ -723,14 +726,14 @@ fn run_exploration(
                 hanging,
                 located,
             };
-            ([coarse[0] - ex.kappa_touch * mn[0], coarse[1] - ex.kappa_touch * mn[1]], slide)
+            (along(coarse, mn, -ex.calibration.kappa_touch), slide)
         };
         // The slide's stop only brackets the edge (the dragged end sticks,
         // slips and hops); touches pin it down.
         let Some((boundary, touches)) = touch_edge(ex, robot, guess, mn, offset, end_shift)? else {
             return Ok(Some(ExploreFailure::EdgeNotFound));
         };
-        let point = [boundary[0] + ex.kappa_touch * mn[0], boundary[1] + ex.kappa_touch * mn[1]];
+        let point = along(boundary, mn, ex.calibration.kappa_touch);
         out.probes.push(ProbeRecord { border: step.border, point, touches, slide });
         probes.push(border.probe(point));
         measured_borders.push(step.border);
