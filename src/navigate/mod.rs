@@ -9,13 +9,16 @@
 //! - [`policy`]: value iteration on the net for the probability of reaching
 //!   a goal node within H steps (computed once per net), and QMDP over
 //!   links to act on the belief.
-//! - [`run`]: one trial: the world, the sensors, the loop, the retreat that
-//!   recovers when the world has left the net, the report; and the sweep's
+//! - [`run`]: one trial: the world, the sensors, the loop; and the sweep's
 //!   closed-loop entry point.
+//! - [`recover`]: what the loop does when the world has left the net.
+//! - [`report`]: what a trial reports, step by step.
 
 pub mod belief;
 pub mod expand;
 pub mod policy;
+pub mod recover;
+pub mod report;
 pub mod run;
 
 pub use belief::{Belief, NetIndex, Observation, SensorModel};

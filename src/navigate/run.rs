@@ -11,17 +11,10 @@
 //! - The observer reports the true situation (the guiding part of the
 //!   manipulated end, as node keys write it), and with probability 0.1 another
 //!   situation of the net, uniformly.
-//! - Recovery, when the world has left the net (the belief's outside mass
-//!   above 0.5, a motion lost to a risk such as the force limit, or no link
-//!   with a positive value): retreat straight up 30 mm, then to the task's
-//!   start pose in free space (the simulator moves in its own increments of
-//!   at most 1 mm), settle, and start again from the start node; at most
-//!   [`RunOptions::max_recoveries`] times. The link that led out is left
-//!   out of the policy for the rest of the trial (values recomputed): the
-//!   world is deterministic, and the same motion from the same start would
-//!   lead out again. A link lost to a risk takes its press variants (the
-//!   same step and aim from the same node) with it: they were lost before
-//!   their press would have begun.
+//! - Recovery, when the world has left the net: [`super::recover`] blames
+//!   the link that led out, leaves it out of the policy, retreats to the
+//!   start and relocalises there (or, with [`RunOptions::expand`], first
+//!   expands the net online where the robot is).
 //! - A push the force guard stopped is weighed as an outcome before it
 //!   counts as lost: the net counts such a stop a goal when the goal held
 //!   (`net::build`, the guard's last wrench and no distance), so the robot
@@ -42,10 +35,6 @@
 //!   side edge touches it at any depth: without the push, 17 of A's and 20
 //!   of B's 200 level-1 trials opened with the end short of the goal's
 //!   depth.
-//! - With [`RunOptions::expand`], the last recovery first expands the net
-//!   online where the robot is ([`super::expand`]): simulates candidates
-//!   from the particles that explain the surprise and runs the one that
-//!   leads back into the net with the most value; a retreat if none does.
 //! - The trial ends with success when, after a link, the belief puts more
 //!   than half its mass on goal nodes ([`RunOptions::goal_confidence`]), the robot opens the gripper and the
 //!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
@@ -58,14 +47,13 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
-use serde::Serialize;
 
 use super::belief::{Belief, NetIndex, Observation, SensorModel};
-use super::expand::{self, Surprise};
 use super::policy::{default_horizon, Policy};
+use super::recover::LastLink;
+pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
 use super::NavigateError;
 use crate::contact::StabilityParams;
 use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
@@ -82,8 +70,6 @@ use crate::sweep::{TrialError, TrialResult};
 pub const SENSOR_STREAM: u64 = 0x7365_6e73; // "sens"
 /// The ChaCha stream of the situation observer's errors.
 pub const OBSERVER_STREAM: u64 = 0x6f62_7376; // "obsv"
-/// The retreat's first move: straight up, m.
-pub const RETREAT_UP: f64 = 0.03;
 
 /// How a trial runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -132,94 +118,6 @@ impl Default for RunOptions {
     }
 }
 
-/// A node of a reported belief.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct BeliefEntry {
-    /// The node's index.
-    pub node: usize,
-    /// Its situation.
-    pub situation: String,
-    /// Its probability.
-    pub probability: f64,
-}
-
-/// One step of a trial: a link run, or a recovery.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct StepRecord {
-    /// Position in the trial.
-    pub index: usize,
-    /// `link` or `recovery`.
-    pub kind: &'static str,
-    /// The link run (None: a recovery).
-    pub link: Option<usize>,
-    /// The motion in words (command, direction, aim), or why it recovered.
-    pub motion: String,
-    /// The link's QMDP score.
-    pub score: f64,
-    /// Why the guarded move stopped, or the risk that lost it.
-    pub status: String,
-    /// Distance the guarded move travelled, m.
-    pub distance_m: f64,
-    /// Gripper travel of the step, m.
-    pub travel_m: f64,
-    /// The noisy wrench the robot read.
-    pub wrench: [f64; 6],
-    /// The observer's report (None: off).
-    pub observed_situation: Option<String>,
-    /// The true node (None: outside the net).
-    pub true_node: Option<usize>,
-    /// The true situation (guiding part, as node keys write it).
-    pub true_situation: String,
-    /// The most likely nodes after the step.
-    pub belief: Vec<BeliefEntry>,
-    /// The belief's outside mass.
-    pub outside: f64,
-    /// The belief's entropy, bits.
-    pub entropy_bits: f64,
-}
-
-/// A trial's report: the keys of DESIGN §12 for `run`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RunReport {
-    /// The scene's name.
-    pub scene: String,
-    /// The task's name.
-    pub task: String,
-    /// The uncertainty level.
-    pub level: f64,
-    /// The seed.
-    pub seed: u64,
-    /// Whether the observer was on.
-    pub observer: bool,
-    /// Whether the goal holds at the end.
-    pub success: bool,
-    /// Why not (snake_case, see the module docs).
-    pub failure: Option<String>,
-    /// The contact situation at the end, ASCII notation.
-    pub final_situation: String,
-    /// The true node at the end (None: outside the net).
-    pub final_node: Option<usize>,
-    /// The steps.
-    pub steps: Vec<StepRecord>,
-    /// Recoveries made.
-    pub recoveries: usize,
-    /// Gripper path length, m.
-    pub motion_length_m: f64,
-    /// Modelled robot time, s (path length / [`ROBOT_SPEED`]).
-    pub robot_time_s: f64,
-    /// The simulator's work.
-    #[serde(flatten)]
-    pub counts: SimCounts,
-    /// Wall time, s.
-    pub wall_seconds: f64,
-    /// The exploration, when the robot explored.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub exploration: Option<crate::explore::Exploration>,
-    /// Its pose fit's error against the sampled pose (reports only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub fit_error: Option<crate::sweep::FitErrorRecord>,
-}
-
 /// What a trial needs of a net, computed once per net: the policy, the
 /// twin index, the node keys.
 pub struct Navigator<'a> {
@@ -249,7 +147,7 @@ impl<'a> Navigator<'a> {
         Navigator { net, index: NetIndex::new(net), policy: Policy::new(net, horizon), keys, situations }
     }
 
-    fn belief_entries(&self, b: &Belief, k: usize) -> Vec<BeliefEntry> {
+    pub(super) fn belief_entries(&self, b: &Belief, k: usize) -> Vec<BeliefEntry> {
         b.top(k)
             .into_iter()
             .map(|(node, probability)| BeliefEntry {
@@ -268,12 +166,12 @@ pub fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-fn wrench_of(r: &StepReport) -> [f64; 6] {
+pub(super) fn wrench_of(r: &StepReport) -> [f64; 6] {
     let w = r.wrench;
     [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
 }
 
-fn risk_name(r: Risk) -> &'static str {
+pub(super) fn risk_name(r: Risk) -> &'static str {
     match r {
         Risk::ForceLimit => "force_limit",
         Risk::GripperCollision => "gripper_collision",
@@ -288,7 +186,7 @@ fn words(net: &Net, l: usize) -> String {
 }
 
 /// A link's motion in words (command, direction, aim, press).
-fn detour_words(link: &crate::net::Link) -> String {
+pub(super) fn detour_words(link: &crate::net::Link) -> String {
     let cmd = serde_json::to_value(link.step.command).ok().and_then(|v| v.as_str().map(str::to_string));
     let mut s = format!("{} {}", cmd.unwrap_or_default(), link.step.direction_words);
     if let Some(a) = &link.aim {
@@ -301,19 +199,19 @@ fn detour_words(link: &crate::net::Link) -> String {
 }
 
 /// One trial's running state.
-struct Trial<'n, 'a> {
-    source: &'n SceneSource,
-    nav: &'n Navigator<'a>,
+pub(super) struct Trial<'n, 'a> {
+    pub(super) source: &'n SceneSource,
+    pub(super) nav: &'n Navigator<'a>,
     explored: Option<(crate::explore::Exploration, Option<crate::sweep::FitErrorRecord>)>,
-    task: Task,
-    guard: GuardSettings,
-    opts: RunOptions,
-    pw: PerturbedWorld,
+    pub(super) task: Task,
+    pub(super) guard: GuardSettings,
+    pub(super) opts: RunOptions,
+    pub(super) pw: PerturbedWorld,
     noise: ChaCha8Rng,
     errors: ChaCha8Rng,
-    counts: SimCounts,
-    motion: f64,
-    steps: Vec<StepRecord>,
+    pub(super) counts: SimCounts,
+    pub(super) motion: f64,
+    pub(super) steps: Vec<StepRecord>,
     trace: Option<Vec<String>>,
 }
 
@@ -337,21 +235,21 @@ impl Trial<'_, '_> {
     }
 
     /// The true key's situation and node now, the world feeling `wrench`.
-    fn truth(&self, wrench: &[f64; 6]) -> (String, Option<usize>) {
+    pub(super) fn truth(&self, wrench: &[f64; 6]) -> (String, Option<usize>) {
         let s = observe(&self.pw, &self.guard);
         let key = key_of(&self.pw, &self.task, &s, wrench);
         let node = self.nav.keys.get(&key).copied();
         (key.0, node)
     }
 
-    fn noisy(&mut self, w: &[f64; 6]) -> [f64; 6] {
+    pub(super) fn noisy(&mut self, w: &[f64; 6]) -> [f64; 6] {
         let s = self.opts.sensors;
         std::array::from_fn(|i| {
             w[i] + standard_normal(&mut self.noise) * if i < 3 { s.force_sd } else { s.torque_sd }
         })
     }
 
-    fn report(&mut self, truth: &str) -> Option<String> {
+    pub(super) fn report(&mut self, truth: &str) -> Option<String> {
         if !self.opts.observer {
             return None;
         }
@@ -365,7 +263,7 @@ impl Trial<'_, '_> {
         Some(truth.to_string())
     }
 
-    fn record(&mut self, step: StepRecord, belief: &Belief, true_wrench: &[f64; 6]) {
+    pub(super) fn record(&mut self, step: StepRecord, belief: &Belief, true_wrench: &[f64; 6]) {
         if let Some(trace) = self.trace.as_mut() {
             let state = &self.pw.world.state;
             let nodes: Vec<[f64; 3]> = state.nodes.iter().map(|v| [v.x, v.y, v.z]).collect();
@@ -396,31 +294,6 @@ impl Trial<'_, '_> {
             trace.push(serde_json::to_string(&line).unwrap_or_default());
         }
         self.steps.push(step);
-    }
-
-    /// Retreat to the start (see the module docs); Err(cause) when it fails.
-    fn retreat(&mut self) -> Result<(), &'static str> {
-        let from = self.pw.gripper_pose();
-        let up = Isometry3::from_parts(
-            Translation3::from(from.translation.vector + Vector3::new(0.0, 0.0, RETREAT_UP)),
-            from.rotation,
-        );
-        let start = self.task.start;
-        for target in [up, start] {
-            let before = self.pw.gripper_pose();
-            let r = self.pw.move_gripper(&target).map_err(|_| "simulation_failed")?;
-            self.counts.add_report(&r);
-            self.motion += (target.translation.vector - before.translation.vector).norm();
-            if r.status != StepStatus::Converged {
-                return Err("retreat_failed");
-            }
-        }
-        let r = self.pw.settle().map_err(|_| "simulation_failed")?;
-        self.counts.add_report(&r);
-        if r.status != StepStatus::Converged {
-            return Err("retreat_failed");
-        }
-        Ok(())
     }
 }
 
@@ -504,14 +377,24 @@ pub fn run_trial(
     })
 }
 
-/// What the last link showed, for an expansion ([`expand::Surprise`]): the
-/// link, the belief it was taken on, and whether it was lost (risk, travel)
-/// or what the sensors read.
-struct LastLink {
-    link: usize,
-    before: Belief,
-    lost: Option<(Risk, f64)>,
-    obs: Option<Observation>,
+/// The loop's state between links.
+pub(super) struct Drive {
+    pub(super) belief: Belief,
+    links_run: usize,
+    pub(super) recoveries: usize,
+    /// Why the last motion calls for a recovery (a risk it was lost to).
+    pub(super) pending: Option<String>,
+    /// Links that led out of the net, or round a cycle, in this world.
+    pub(super) banned: Vec<bool>,
+    /// The links run since the last (re)start, each with the node the
+    /// belief put most mass on after it.
+    pub(super) chain: Vec<(usize, Option<usize>)>,
+    /// The policy without the banned links (None: none banned yet).
+    pub(super) replanned: Option<Policy>,
+    pub(super) last: Option<LastLink>,
+    /// (node the belief put most mass on, link chosen there) since the
+    /// last (re)start: a pair chosen again is a cycle in this world.
+    pub(super) tried: Vec<(usize, usize)>,
 }
 
 /// The loop: Ok(None) once the robot opened believing it is at the goal,
@@ -524,38 +407,35 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
     if r.status != StepStatus::Converged {
         return Ok(Some("start_failed".into()));
     }
-    let mut belief = Belief::at(net.nodes.len(), net.start);
-    let mut links_run = 0;
-    let mut recoveries = 0;
-    let mut pending: Option<String> = None;
-    // Links that led out of the net, and the policy without them.
-    let mut banned = vec![false; net.links.len()];
-    // The links run since the last (re)start, each with the node the
-    // belief put most mass on after it.
-    let mut chain: Vec<(usize, Option<usize>)> = Vec::new();
-    let mut replanned: Option<Policy> = None;
-    let mut last: Option<LastLink> = None;
-    // (node the belief put most mass on, link chosen there) since the
-    // last (re)start: a pair chosen again is a cycle in this world.
-    let mut tried: Vec<(usize, usize)> = Vec::new();
+    let mut s = Drive {
+        belief: Belief::at(net.nodes.len(), net.start),
+        links_run: 0,
+        recoveries: 0,
+        pending: None,
+        banned: vec![false; net.links.len()],
+        chain: Vec::new(),
+        replanned: None,
+        last: None,
+        tried: Vec::new(),
+    };
     loop {
-        let policy = replanned.as_ref().unwrap_or(&nav.policy);
-        let choice = policy.choose(&belief);
-        let here = belief.top(1).first().map(|(n, _)| *n);
+        let policy = s.replanned.as_ref().unwrap_or(&nav.policy);
+        let choice = policy.choose(&s.belief);
+        let here = s.belief.top(1).first().map(|(n, _)| *n);
         if let (Some((l, _)), Some(n)) = (choice, here) {
-            if tried.contains(&(n, l)) {
+            if s.tried.contains(&(n, l)) {
                 // In a fixed world the link does from here what it did the
                 // last time, which brought the robot back: the policy
                 // without it, from where the robot is.
-                banned[l] = true;
-                replanned = Some(Policy::without(net, nav.policy.horizon, &banned));
-                tried.clear();
+                s.banned[l] = true;
+                s.replanned = Some(Policy::without(net, nav.policy.horizon, &s.banned));
+                s.tried.clear();
                 continue;
             }
-            tried.push((n, l));
+            s.tried.push((n, l));
         }
-        let cause = pending.take().or_else(|| {
-            if belief.outside > 0.5 {
+        let cause = s.pending.take().or_else(|| {
+            if s.belief.outside > 0.5 {
                 Some("outside_mass".to_string())
             } else if choice.is_none() {
                 Some("no_positive_value".to_string())
@@ -564,8 +444,8 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             }
         });
         // Issue 14's hook: no usable route from a known start, explore.
-        let value = choice.map_or(0.0, |(_, s)| s);
-        if chain.is_empty() && t.opts.explore_below.is_some_and(|below| value < below) {
+        let value = choice.map_or(0.0, |(_, v)| v);
+        if s.chain.is_empty() && t.opts.explore_below.is_some_and(|below| value < below) {
             if let Some((e, fit)) =
                 crate::explore::probe::from_loop(t.source, &t.task.name, &mut t.pw, &t.guard)?
             {
@@ -576,108 +456,51 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 return Ok(failure);
             }
         }
-        if cause.is_some() && chain.is_empty() && last.is_none() {
+        if cause.is_some() && s.chain.is_empty() && s.last.is_none() {
             // Already at the start, and still nowhere to go.
             return Ok(Some("no_route".into()));
         }
         if let Some(cause) = cause {
-            if recoveries >= t.opts.max_recoveries {
-                return Ok(Some("recoveries_exhausted".into()));
+            if let Some(failure) = t.recover(&mut s, cause)? {
+                return Ok(Some(failure));
             }
-            recoveries += 1;
-            let lost_last = last.as_ref().filter(|x| x.lost.is_some()).map(|x| x.link);
-            // The last recovery expands the net where the robot is (a
-            // retreat would leave it one more attempt from the start).
-            let last_resort = recoveries == t.opts.max_recoveries;
-            if t.opts.expand
-                && last_resort
-                && t.detour(&mut belief, last.take(), policy, &cause, &mut pending)?
-            {
-                continue;
-            }
-            // Blame the first link that left its target's own way in
-            // (after it the cable was in a state the net never simulated
-            // from), else the last one.
-            let blame = chain
-                .iter()
-                .find(|(l, n)| n.is_some_and(|n| !net.nodes[n].goal && net.nodes[n].via != Some(*l)))
-                .or(chain.last())
-                .map(|(l, _)| *l);
-            chain.clear();
-            tried.clear();
-            if let Some(l) = blame {
-                banned[l] = true;
-                if lost_last == Some(l) {
-                    // Lost before its press: its press variants would be too.
-                    nav.index.same_approach(l).iter().for_each(|&a| banned[a] = true);
-                }
-                replanned = Some(Policy::without(net, nav.policy.horizon, &banned));
-            }
-            let before = t.motion;
-            if let Err(e) = t.retreat() {
-                return Ok(Some(e.into()));
-            }
-            belief = Belief::at(net.nodes.len(), net.start);
-            last = None;
-            let w = t.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
-            let (true_situation, true_node) = t.truth(&w);
-            let wrench = t.noisy(&w);
-            let observed_situation = t.report(&true_situation);
-            let step = StepRecord {
-                index: t.steps.len(),
-                kind: "recovery",
-                link: None,
-                motion: format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3),
-                score: 0.0,
-                status: cause,
-                distance_m: 0.0,
-                travel_m: t.motion - before,
-                wrench,
-                observed_situation,
-                true_node,
-                true_situation,
-                belief: nav.belief_entries(&belief, t.opts.top),
-                outside: belief.outside,
-                entropy_bits: belief.entropy(),
-            };
-            t.record(step, &belief, &w);
             continue;
         }
-        if links_run >= t.opts.max_steps {
+        if s.links_run >= t.opts.max_steps {
             return Ok(Some("step_budget".into()));
         }
         let Some((l, score)) = choice else { continue };
-        links_run += 1;
+        s.links_run += 1;
         let link = &net.links[l];
         let seen = t.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
         if seen.lost == Some(Risk::SimulationFailed) {
             // The state the simulator left is no equilibrium to go on from.
             return Ok(Some("simulation_failed".into()));
         }
-        let before = belief.clone();
+        let before = s.belief.clone();
         // The net counts a push the guard stopped once the goal held as
         // reaching the goal: the robot weighs that reading as an outcome.
         let by_guard = (seen.lost == Some(Risk::ForceLimit))
-            .then(|| belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors))
+            .then(|| s.belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors))
             .filter(|b| b.goal_mass(net) > t.opts.goal_confidence);
         let opened = by_guard.is_some();
         if let Some(b) = by_guard {
-            belief = b;
+            s.belief = b;
         } else if let Some(risk) = seen.lost {
-            pending = Some(risk_name(risk).to_string());
+            s.pending = Some(risk_name(risk).to_string());
         } else {
-            belief = belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors);
+            s.belief = s.belief.update(net, &nav.index, l, &seen.obs, &t.opts.sensors);
         }
-        last = Some(LastLink {
+        s.last = Some(LastLink {
             link: l,
             before,
             lost: seen.lost.map(|r| (r, seen.travel)),
             obs: seen.lost.is_none().then(|| seen.obs.clone()),
         });
-        let step = t.step_record("link", Some(l), words(net, l), score, &seen, &belief);
-        chain.push((l, belief.top(1).first().map(|(n, _)| *n)));
-        t.record(step, &belief, &seen.true_wrench);
-        if (seen.lost.is_none() || opened) && belief.goal_mass(net) > t.opts.goal_confidence {
+        let step = t.step_record("link", Some(l), words(net, l), score, &seen, &s.belief);
+        s.chain.push((l, s.belief.top(1).first().map(|(n, _)| *n)));
+        t.record(step, &s.belief, &seen.true_wrench);
+        if (seen.lost.is_none() || opened) && s.belief.goal_mass(net) > t.opts.goal_confidence {
             t.seat()?;
             // Open: the trial is judged by the goal.
             return Ok(None);
@@ -686,20 +509,20 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
 }
 
 /// What the robot saw of one motion, and the truth beside it.
-struct Seen {
+pub(super) struct Seen {
     status: String,
     distance: f64,
     travel: f64,
-    lost: Option<Risk>,
-    true_wrench: [f64; 6],
+    pub(super) lost: Option<Risk>,
+    pub(super) true_wrench: [f64; 6],
     true_situation: String,
     true_node: Option<usize>,
-    obs: Observation,
+    pub(super) obs: Observation,
 }
 
 impl Trial<'_, '_> {
     /// Runs a motion in the world and reads the sensors.
-    fn motion_of(
+    pub(super) fn motion_of(
         &mut self,
         step: &crate::pbd::ProgramStep,
         press: Option<&crate::pbd::ProgramStep>,
@@ -754,7 +577,7 @@ impl Trial<'_, '_> {
         })
     }
 
-    fn step_record(
+    pub(super) fn step_record(
         &self,
         kind: &'static str,
         link: Option<usize>,
@@ -780,59 +603,6 @@ impl Trial<'_, '_> {
             outside: belief.outside,
             entropy_bits: belief.entropy(),
         }
-    }
-
-    /// Recovery by online expansion ([`expand`]): finds a detour from the
-    /// particles that explain the surprise of `last` (or, stuck with no
-    /// valued link, from the belief's own particles), runs it and updates
-    /// `belief`. False when no detour was found (the caller retreats).
-    fn detour(
-        &mut self,
-        belief: &mut Belief,
-        last: Option<LastLink>,
-        policy: &Policy,
-        cause: &str,
-        pending: &mut Option<String>,
-    ) -> Result<bool, NavigateError> {
-        let nav = self.nav;
-        let (before, surprise) = match &last {
-            Some(LastLink { link, before, lost: Some((risk, travel)), .. }) => {
-                (before, Surprise::Lost { link: *link, risk: *risk, travel: *travel })
-            }
-            Some(LastLink { link, before, obs: Some(obs), .. }) if belief.outside > 0.5 => {
-                (before, Surprise::Unexplained { link: *link, obs })
-            }
-            _ if belief.outside <= 0.5 => (&*belief, Surprise::Stuck),
-            _ => return Ok(false),
-        };
-        let cx = expand::Context {
-            source: self.source,
-            net: nav.net,
-            keys: &nav.keys,
-            policy,
-            task: &self.task,
-            guard: &self.guard,
-            sensors: &self.opts.sensors,
-            pooled: &nav.index.pooled,
-        };
-        let Some(d) = expand::expand(&cx, before, &surprise)? else { return Ok(false) };
-        let seen = self.motion_of(&d.link.step, d.link.press.as_ref(), d.link.aim.as_deref())?;
-        if seen.lost == Some(Risk::SimulationFailed) {
-            *pending = Some("simulation_failed".into());
-            *belief = Belief { nodes: vec![0.0; nav.net.nodes.len()], outside: 1.0 };
-        } else if let Some(risk) = seen.lost {
-            *pending = Some(risk_name(risk).to_string());
-        } else {
-            *belief = Belief::after_detour(nav.net, &nav.index, &d.link, &seen.obs, &self.opts.sensors);
-        }
-        let mut words = detour_words(&d.link);
-        words.push_str(&format!(
-            " (expansion after {cause}: {} particles, {} motions, value {:.2})",
-            d.particles, d.motions, d.value
-        ));
-        let step = self.step_record("expansion", None, words, d.value, &seen, belief);
-        self.record(step, belief, &seen.true_wrench);
-        Ok(true)
     }
 }
 
@@ -886,16 +656,6 @@ fn trial_result(
         wall_s: r.wall_seconds,
         fit: r.fit_error,
         explored: opts.explore_below.map(|_| r.exploration.is_some()),
-    })
-}
-
-/// After how many of a trial's links the belief's most likely node was the
-/// true one.
-pub fn localisation(r: &RunReport) -> crate::sweep::Localisation {
-    let links = r.steps.iter().filter(|s| s.kind == "link");
-    links.fold(crate::sweep::Localisation::default(), |acc, s| crate::sweep::Localisation {
-        located: acc.located + usize::from(s.belief.first().map(|b| b.node) == s.true_node),
-        links: acc.links + 1,
     })
 }
 

@@ -1,0 +1,191 @@
+//! Recovery (DESIGN §10, issue 13), when the world has left the net: the
+//! belief's outside mass above 0.5, a motion lost to a risk such as the
+//! force limit, or no link with a positive value.
+//!
+//! - Blame: the first link since the last (re)start that left its target's
+//!   own way in (after it the cable was in a state the net never simulated
+//!   from), else the last one. It is left out of the policy for the rest of
+//!   the trial (values recomputed): the world is deterministic, and the
+//!   same motion from the same start would lead out again. A link lost to a
+//!   risk takes its press variants (the same step and aim from the same
+//!   node) with it: they were lost before their press would have begun.
+//! - Retreat: straight up [`RETREAT_UP`], then to the task's start pose in
+//!   free space (the simulator moves in its own increments of at most
+//!   1 mm), settle, and start again from the start node; at most
+//!   [`super::RunOptions::max_recoveries`] times.
+//! - With [`super::RunOptions::expand`], the last recovery first expands
+//!   the net online where the robot is ([`super::expand`]): simulates
+//!   candidates from the particles that explain the surprise and runs the
+//!   one that leads back into the net with the most value; a retreat if
+//!   none does.
+
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+use super::belief::{Belief, Observation};
+use super::expand::{self, Surprise};
+use super::policy::Policy;
+use super::report::StepRecord;
+use super::run::{detour_words, risk_name, wrench_of, Drive, Trial};
+use super::NavigateError;
+use crate::exec::motion::Risk;
+use crate::sim::StepStatus;
+
+/// The retreat's first move: straight up, m.
+pub const RETREAT_UP: f64 = 0.03;
+
+/// What the last link showed, for an expansion ([`expand::Surprise`]): the
+/// link, the belief it was taken on, and whether it was lost (risk, travel)
+/// or what the sensors read.
+pub(super) struct LastLink {
+    pub(super) link: usize,
+    pub(super) before: Belief,
+    pub(super) lost: Option<(Risk, f64)>,
+    pub(super) obs: Option<Observation>,
+}
+
+impl Trial<'_, '_> {
+    /// Recovers from `cause` (see the module docs): Ok(None) to go on from
+    /// the start (or from where an expansion's detour left the robot),
+    /// Ok(Some(failure)) when the trial ends.
+    pub(super) fn recover(&mut self, s: &mut Drive, cause: String) -> Result<Option<String>, NavigateError> {
+        let nav = self.nav;
+        let net = nav.net;
+        if s.recoveries >= self.opts.max_recoveries {
+            return Ok(Some("recoveries_exhausted".into()));
+        }
+        s.recoveries += 1;
+        let lost_last = s.last.as_ref().filter(|x| x.lost.is_some()).map(|x| x.link);
+        // The last recovery expands the net where the robot is (a retreat
+        // would leave it one more attempt from the start).
+        let last_resort = s.recoveries == self.opts.max_recoveries;
+        if self.opts.expand && last_resort {
+            let policy = s.replanned.as_ref().unwrap_or(&nav.policy);
+            if self.detour(&mut s.belief, s.last.take(), policy, &cause, &mut s.pending)? {
+                return Ok(None);
+            }
+        }
+        let blame = s
+            .chain
+            .iter()
+            .find(|(l, n)| n.is_some_and(|n| !net.nodes[n].goal && net.nodes[n].via != Some(*l)))
+            .or(s.chain.last())
+            .map(|(l, _)| *l);
+        s.chain.clear();
+        s.tried.clear();
+        if let Some(l) = blame {
+            s.banned[l] = true;
+            if lost_last == Some(l) {
+                // Lost before its press: its press variants would be too.
+                nav.index.same_approach(l).iter().for_each(|&a| s.banned[a] = true);
+            }
+            s.replanned = Some(Policy::without(net, nav.policy.horizon, &s.banned));
+        }
+        let before = self.motion;
+        if let Err(e) = self.retreat() {
+            return Ok(Some(e.into()));
+        }
+        s.belief = Belief::at(net.nodes.len(), net.start);
+        s.last = None;
+        let w = self.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
+        let (true_situation, true_node) = self.truth(&w);
+        let wrench = self.noisy(&w);
+        let observed_situation = self.report(&true_situation);
+        let step = StepRecord {
+            index: self.steps.len(),
+            kind: "recovery",
+            link: None,
+            motion: format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3),
+            score: 0.0,
+            status: cause,
+            distance_m: 0.0,
+            travel_m: self.motion - before,
+            wrench,
+            observed_situation,
+            true_node,
+            true_situation,
+            belief: nav.belief_entries(&s.belief, self.opts.top),
+            outside: s.belief.outside,
+            entropy_bits: s.belief.entropy(),
+        };
+        self.record(step, &s.belief, &w);
+        Ok(None)
+    }
+
+    /// Retreat to the start (see the module docs); Err(cause) when it fails.
+    fn retreat(&mut self) -> Result<(), &'static str> {
+        let from = self.pw.gripper_pose();
+        let up = Isometry3::from_parts(
+            Translation3::from(from.translation.vector + Vector3::new(0.0, 0.0, RETREAT_UP)),
+            from.rotation,
+        );
+        let start = self.task.start;
+        for target in [up, start] {
+            let before = self.pw.gripper_pose();
+            let r = self.pw.move_gripper(&target).map_err(|_| "simulation_failed")?;
+            self.counts.add_report(&r);
+            self.motion += (target.translation.vector - before.translation.vector).norm();
+            if r.status != StepStatus::Converged {
+                return Err("retreat_failed");
+            }
+        }
+        let r = self.pw.settle().map_err(|_| "simulation_failed")?;
+        self.counts.add_report(&r);
+        if r.status != StepStatus::Converged {
+            return Err("retreat_failed");
+        }
+        Ok(())
+    }
+
+    /// Recovery by online expansion ([`expand`]): finds a detour from the
+    /// particles that explain the surprise of `last` (or, stuck with no
+    /// valued link, from the belief's own particles), runs it and updates
+    /// `belief`. False when no detour was found (the caller retreats).
+    fn detour(
+        &mut self,
+        belief: &mut Belief,
+        last: Option<LastLink>,
+        policy: &Policy,
+        cause: &str,
+        pending: &mut Option<String>,
+    ) -> Result<bool, NavigateError> {
+        let nav = self.nav;
+        let (before, surprise) = match &last {
+            Some(LastLink { link, before, lost: Some((risk, travel)), .. }) => {
+                (before, Surprise::Lost { link: *link, risk: *risk, travel: *travel })
+            }
+            Some(LastLink { link, before, obs: Some(obs), .. }) if belief.outside > 0.5 => {
+                (before, Surprise::Unexplained { link: *link, obs })
+            }
+            _ if belief.outside <= 0.5 => (&*belief, Surprise::Stuck),
+            _ => return Ok(false),
+        };
+        let cx = expand::Context {
+            source: self.source,
+            net: nav.net,
+            keys: &nav.keys,
+            policy,
+            task: &self.task,
+            guard: &self.guard,
+            sensors: &self.opts.sensors,
+            pooled: &nav.index.pooled,
+        };
+        let Some(d) = expand::expand(&cx, before, &surprise)? else { return Ok(false) };
+        let seen = self.motion_of(&d.link.step, d.link.press.as_ref(), d.link.aim.as_deref())?;
+        if seen.lost == Some(Risk::SimulationFailed) {
+            *pending = Some("simulation_failed".into());
+            *belief = Belief { nodes: vec![0.0; nav.net.nodes.len()], outside: 1.0 };
+        } else if let Some(risk) = seen.lost {
+            *pending = Some(risk_name(risk).to_string());
+        } else {
+            *belief = Belief::after_detour(nav.net, &nav.index, &d.link, &seen.obs, &self.opts.sensors);
+        }
+        let mut words = detour_words(&d.link);
+        words.push_str(&format!(
+            " (expansion after {cause}: {} particles, {} motions, value {:.2})",
+            d.particles, d.motions, d.value
+        ));
+        let step = self.step_record("expansion", None, words, d.value, &seen, belief);
+        self.record(step, belief, &seen.true_wrench);
+        Ok(true)
+    }
+}
