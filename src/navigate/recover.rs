@@ -81,45 +81,49 @@ impl Trial<'_, '_> {
             s.replanned = Some(Policy::without(net, nav.policy.horizon, &s.banned));
         }
         let before = self.motion;
-        if let Err(e) = self.retreat() {
+        let start = self.task.start;
+        if let Err(e) = self.go_to(&start) {
             return Ok(Some(e.into()));
         }
         s.belief = Belief::at(net.nodes.len(), net.start);
         s.last = None;
-        let w = self.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
-        let (true_situation, true_node) = self.truth(&w);
-        let wrench = self.noisy(&w);
-        let observed_situation = self.report(&true_situation);
-        let step = StepRecord {
-            index: self.steps.len(),
-            kind: "recovery",
-            link: None,
-            motion: format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3),
-            score: 0.0,
-            status: cause,
-            distance_m: 0.0,
-            travel_m: self.motion - before,
-            wrench,
-            observed_situation,
-            true_node,
-            true_situation,
-            belief: nav.belief_entries(&s.belief, self.opts.top),
-            outside: s.belief.outside,
-            entropy_bits: s.belief.entropy(),
-        };
-        self.record(step, &s.belief, &w);
+        let motion = format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3);
+        self.record_still("recovery", motion, cause, self.motion - before, &s.belief);
         Ok(None)
     }
 
-    /// Retreat to the start (see the module docs); Err(cause) when it fails.
-    fn retreat(&mut self) -> Result<(), &'static str> {
+    /// In free space, back to where the net's particles of free node
+    /// `node` were (`home`, see [`super::run::Navigator`]) before running
+    /// one of its links: nothing guides a free cable, so a free node's
+    /// links are motions from its particles' gripper poses, and run from
+    /// elsewhere they would miss what they aim at (paper_block A, level 1:
+    /// after a motion that left the end free, +y toward F4 ran its whole
+    /// 41 mm past the face while the belief, fooled by a free cable's
+    /// wrench that looks like a light contact's, put the end on it).
+    /// Err(cause) when the move fails (the caller recovers).
+    pub(super) fn go_home(
+        &mut self,
+        node: usize,
+        home: &Isometry3<f64>,
+        belief: &Belief,
+    ) -> Result<(), &'static str> {
+        let before = self.motion;
+        let away = (self.pw.gripper_pose().translation.vector - home.translation.vector).norm();
+        self.go_to(home)?;
+        let motion = format!("return to n{node}'s pose in free space ({:.0} mm away)", away * 1e3);
+        self.record_still("return", motion, "returned".into(), self.motion - before, belief);
+        Ok(())
+    }
+
+    /// Up [`RETREAT_UP`], then to `target` in free space, and settle;
+    /// Err(cause) when it fails.
+    fn go_to(&mut self, target: &Isometry3<f64>) -> Result<(), &'static str> {
         let from = self.pw.gripper_pose();
         let up = Isometry3::from_parts(
             Translation3::from(from.translation.vector + Vector3::new(0.0, 0.0, RETREAT_UP)),
             from.rotation,
         );
-        let start = self.task.start;
-        for target in [up, start] {
+        for target in [up, *target] {
             let before = self.pw.gripper_pose();
             let r = self.pw.move_gripper(&target).map_err(|_| "simulation_failed")?;
             self.counts.add_report(&r);
@@ -134,6 +138,40 @@ impl Trial<'_, '_> {
             return Err("retreat_failed");
         }
         Ok(())
+    }
+
+    /// Records a step that ran no link (a recovery's retreat, a return):
+    /// the sensors read at rest, `belief` after it.
+    fn record_still(
+        &mut self,
+        kind: &'static str,
+        motion: String,
+        status: String,
+        travel: f64,
+        belief: &Belief,
+    ) {
+        let w = self.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
+        let (true_situation, true_node) = self.truth(&w);
+        let wrench = self.noisy(&w);
+        let observed_situation = self.report(&true_situation);
+        let step = StepRecord {
+            index: self.steps.len(),
+            kind,
+            link: None,
+            motion,
+            score: 0.0,
+            status,
+            distance_m: 0.0,
+            travel_m: travel,
+            wrench,
+            observed_situation,
+            true_node,
+            true_situation,
+            belief: self.nav.belief_entries(belief, self.opts.top),
+            outside: belief.outside,
+            entropy_bits: belief.entropy(),
+        };
+        self.record(step, belief, &w);
     }
 
     /// Recovery by online expansion ([`expand`]): finds a detour from the

@@ -11,6 +11,12 @@
 //! - The observer reports the true situation (the guiding part of the
 //!   manipulated end, as node keys write it), and with probability 0.1 another
 //!   situation of the net, uniformly.
+//! - Before a link from a free node (the manipulated part touches nothing
+//!   but the gripper) the robot moves in free space to where that node's
+//!   particles were, if it is farther from there than their spread
+//!   ([`Navigator::home`], `recover::go_home`): nothing guides a free
+//!   cable, so the link's outcomes hold only from there. A `return` step
+//!   in the trace; not a recovery.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first
@@ -47,15 +53,16 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
+use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
-use super::belief::{Belief, NetIndex, Observation, SensorModel};
+use super::belief::{Belief, NetIndex, Observation, SensorModel, DISTANCE_RESOLUTION};
 use super::policy::{default_horizon, Policy};
 use super::recover::LastLink;
 pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
 use super::NavigateError;
-use crate::contact::StabilityParams;
+use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams};
 use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
 use crate::exec::trace::{TraceBelief, TraceStep};
 use crate::exec::{PerturbedWorld, SceneSource, ROBOT_SPEED};
@@ -129,6 +136,26 @@ pub struct Navigator<'a> {
     pub policy: Policy,
     pub(super) keys: HashMap<NodeKey, usize>,
     situations: Vec<String>,
+    /// For each node where the manipulated part touches nothing but the
+    /// gripper: the gripper pose its links start from (its particles'
+    /// mean; their orientation is the task's) and how far from it the
+    /// robot may be, m (the particles' own spread plus a guarded move's
+    /// increment). None elsewhere.
+    pub(super) home: Vec<Option<(Isometry3<f64>, f64)>>,
+}
+
+/// Where the particles of a free node were (see [`Navigator::home`]).
+fn home_of(node: &crate::net::Node) -> Option<(Isometry3<f64>, f64)> {
+    let situation: ContactSituation = node.situation.parse().ok()?;
+    let free =
+        situation.states().iter().all(|s| matches!(s.env(), EnvPrimitive::Nothing | EnvPrimitive::Gripper));
+    let first = node.particles.first().filter(|_| free)?;
+    let n = node.particles.len() as f64;
+    let at = |p: &crate::net::Particle| Vector3::from(p.gripper.position);
+    let mean = node.particles.iter().map(at).sum::<Vector3<f64>>() / n;
+    let spread = node.particles.iter().map(|p| (at(p) - mean).norm()).fold(0.0, f64::max);
+    let pose = Isometry3::from_parts(Translation3::from(mean), first.gripper.to_isometry().rotation);
+    Some((pose, spread + DISTANCE_RESOLUTION))
 }
 
 impl<'a> Navigator<'a> {
@@ -144,7 +171,15 @@ impl<'a> Navigator<'a> {
         let mut situations: Vec<String> = net.nodes.iter().map(|n| n.situation.clone()).collect();
         situations.sort();
         situations.dedup();
-        Navigator { net, index: NetIndex::new(net), policy: Policy::new(net, horizon), keys, situations }
+        let home = net.nodes.iter().map(home_of).collect();
+        Navigator {
+            net,
+            index: NetIndex::new(net),
+            policy: Policy::new(net, horizon),
+            keys,
+            situations,
+            home,
+        }
     }
 
     pub(super) fn belief_entries(&self, b: &Belief, k: usize) -> Vec<BeliefEntry> {
@@ -470,6 +505,16 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             return Ok(Some("step_budget".into()));
         }
         let Some((l, score)) = choice else { continue };
+        let source = net.links[l].source;
+        if let Some((home, reach)) = &nav.home[source] {
+            let away = (t.pw.gripper_pose().translation.vector - home.translation.vector).norm();
+            if away > *reach {
+                if let Err(e) = t.go_home(source, home, &s.belief) {
+                    s.pending = Some(e.into());
+                    continue;
+                }
+            }
+        }
         s.links_run += 1;
         let link = &net.links[l];
         let seen = t.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
@@ -683,5 +728,42 @@ mod tests {
         for r in [Risk::ForceLimit, Risk::GripperCollision, Risk::CableLost, Risk::SimulationFailed] {
             assert!(risk_name(r).chars().all(|c| c.is_ascii_lowercase() || c == '_'));
         }
+    }
+
+    fn node(situation: &str, positions: &[[f64; 3]]) -> crate::net::Node {
+        // The gripper of the paper's task A start: pitched 45 degrees.
+        let (w, y) = (std::f64::consts::FRAC_PI_8.cos(), std::f64::consts::FRAC_PI_8.sin());
+        crate::net::Node {
+            situation: situation.into(),
+            region: crate::net::Region::Open,
+            pressed: false,
+            goal: false,
+            depth: 1,
+            via: Some(0),
+            particles: positions
+                .iter()
+                .map(|&position| crate::net::Particle {
+                    seed: 0,
+                    nodes: Vec::new(),
+                    gripper: crate::pbd::PoseRecord { position, quaternion: [w, 0.0, y, 0.0] },
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_free_node_is_at_home_where_its_particles_were() {
+        // Three particles 3-4-5 around their mean: home at the mean, the
+        // farthest 5 mm away, plus the 1 mm of a guarded move's increment.
+        let free = node("V_S/N ∧ E/N ∧ E/G", &[[0.103, 0.204, 0.3], [0.097, 0.196, 0.3], [0.1, 0.2, 0.3]]);
+        let (pose, reach) = home_of(&free).expect("a free node has a home");
+        assert!((pose.translation.vector - Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-12);
+        assert!((reach - 0.006).abs() < 1e-12, "{reach}");
+        let q = pose.rotation.quaternion();
+        assert!((q.j - std::f64::consts::FRAC_PI_8.sin()).abs() < 1e-12);
+        // An end on a face is guided by it: no home.
+        assert!(home_of(&node("V_S/F1 ∧ E/N ∧ E/G", &[[0.1, 0.2, 0.3]])).is_none());
+        // The body on a face and the end free: not free either.
+        assert!(home_of(&node("V_S/N ∧ E/F4 ∧ E/N ∧ E/G", &[[0.1, 0.2, 0.3]])).is_none());
     }
 }
