@@ -205,16 +205,16 @@ fn u_channel_features() {
     // wall's top, 2 at the back's foot, 8 on the table: 34.
     assert_eq!((s.faces().len(), s.edges().len(), s.vertices().len()), (20, 51, 34));
     // Areas: the floor 0.2 x 0.024 plus the bore's floor 0.03 x 0.012; the
-    // left wall 0.2 x 0.025 plus the bore's side 0.03 x 0.012; the end wall
+    // left wall 0.2 x 0.025 plus the bore's side 0.03 x 0.022; the end wall
     // the band above the channel walls (0.044 x 0.015) plus the channel's
-    // section (0.024 x 0.025) less the opening (0.012 x 0.012).
+    // section (0.024 x 0.025) less the opening (0.012 wide, 0.022 high).
     check_face(&s, "F1", [0.0, 0.0, 1.0], 0.2 * 0.024 + 0.03 * 0.012);
-    check_face(&s, "F2", [0.0, -1.0, 0.0], 0.2 * 0.025 + 0.03 * 0.012);
+    check_face(&s, "F2", [0.0, -1.0, 0.0], 0.2 * 0.025 + 0.03 * 0.022);
     check_face(&s, "F3", [0.0, 1.0, 0.0], 0.2 * 0.025);
-    check_face(&s, "F4", [-1.0, 0.0, 0.0], 0.044 * 0.015 + 0.024 * 0.025 - 0.012 * 0.012);
-    check_face(&s, "F5", [0.0, 1.0, 0.0], 0.03 * 0.012);
+    check_face(&s, "F4", [-1.0, 0.0, 0.0], 0.044 * 0.015 + 0.024 * 0.025 - 0.012 * 0.022);
+    check_face(&s, "F5", [0.0, 1.0, 0.0], 0.03 * 0.022);
     check_face(&s, "F6", [0.0, 0.0, -1.0], 0.03 * 0.012);
-    check_face(&s, "F7", [-1.0, 0.0, 0.0], 0.012 * 0.012);
+    check_face(&s, "F7", [-1.0, 0.0, 0.0], 0.012 * 0.022);
     check_face(&s, "F8", [0.0, 0.0, 1.0], 0.4 * 0.2 - 0.24 * 0.044);
     // No seam face: the table's box, plus F1..F7, the channel's front (U:
     // 0.044 x 0.01 + 2 x 0.01 x 0.025), back (0.044 x 0.05), outer sides
@@ -243,16 +243,21 @@ fn u_channel_features() {
     assert!(ends.contains(&"V127".to_string()), "E12 ends at the bore's end: {ends:?}");
     check_edge(&s, "E13", ["F1", "F3"], 90.0, 0.2);
     check_edge(&s, "E14", ["F1", "F4"], 90.0, 0.012);
-    check_edge(&s, "E24", ["F2", "F4"], 90.0, 0.035 - 0.022);
+    check_edge(&s, "E24", ["F2", "F4"], 90.0, 0.035 - 0.032);
     check_edge(&s, "E34", ["F3", "F4"], 90.0, 0.025);
-    check_edge(&s, "E45", ["F4", "F5"], 270.0, 0.012);
+    check_edge(&s, "E45", ["F4", "F5"], 270.0, 0.022);
     check_edge(&s, "E46", ["F4", "F6"], 270.0, 0.012);
     for (e, f) in [("E15", ["F1", "F5"]), ("E26", ["F2", "F6"]), ("E56", ["F5", "F6"])] {
         check_edge(&s, e, f, 90.0, 0.03);
     }
-    for (e, f) in [("E17", ["F1", "F7"]), ("E27", ["F2", "F7"]), ("E57", ["F5", "F7"]), ("E67", ["F6", "F7"])]
-    {
-        check_edge(&s, e, f, 90.0, 0.012);
+    // The bore's end: 12 mm across, 22 mm up.
+    for (e, f, length) in [
+        ("E17", ["F1", "F7"], 0.012),
+        ("E27", ["F2", "F7"], 0.022),
+        ("E57", ["F5", "F7"], 0.022),
+        ("E67", ["F6", "F7"], 0.012),
+    ] {
+        check_edge(&s, e, f, 90.0, length);
     }
     // Concave: the 12 inside the channel and bore (all but the rim E45,
     // E46), the wall tops against the end wall (2), the channel's foot on
@@ -266,11 +271,11 @@ fn u_channel_features() {
     for (v, p) in [
         ("V134", [0.2, -0.012, 0.01]),
         ("V145", [0.2, 0.0, 0.01]),
-        ("V456", [0.2, 0.0, 0.022]),
-        ("V246", [0.2, 0.012, 0.022]),
+        ("V456", [0.2, 0.0, 0.032]),
+        ("V246", [0.2, 0.012, 0.032]),
         ("V157", [0.23, 0.0, 0.01]),
-        ("V567", [0.23, 0.0, 0.022]),
-        ("V267", [0.23, 0.012, 0.022]),
+        ("V567", [0.23, 0.0, 0.032]),
+        ("V267", [0.23, 0.012, 0.032]),
         ("V127", [0.23, 0.012, 0.01]),
     ] {
         check_vertex(&s, v, p);

@@ -1,0 +1,86 @@
+//! How deep a push along a hole's axis takes the cable end before the
+//! force guard stops it, per perturbed world: the bound on what any plan
+//! that enters the hole this way can reach (BENCHMARKS.md, "u_channel's
+//! bore"). Each world runs a program's steps up to the push (stopping at
+//! the first failed step), then the gripper moves along the (nominal)
+//! hole's axis in 1 mm increments until the gripper force passes the guard
+//! (5 N), the simulator stops, or 200 mm.
+//!
+//! ```text
+//! dlonet net program nets/u_channel-insert.net.json -o /tmp/u.json
+//! cargo run --release --example insert_depth -- scenes/u_channel /tmp/u.json 3 40 1
+//! ```
+//!
+//! Arguments: the scene, the program, how many of its steps to run before
+//! the push, the number of worlds (seeds 1..=N) and the level.
+
+use anyhow::{bail, Context, Result};
+use dlonet::exec::{run_step, ExecOptions, SceneSource};
+use dlonet::pbd::Program;
+use dlonet::scene::{scene_file, Goal};
+use dlonet::sim::StepStatus;
+use nalgebra::{Isometry3, Translation3};
+use std::path::Path;
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [scene, program, steps, worlds, level] = args.as_slice() else {
+        bail!("usage: insert_depth SCENE PROGRAM STEPS WORLDS LEVEL");
+    };
+    let steps: usize = steps.parse().context("STEPS")?;
+    let worlds: u64 = worlds.parse().context("WORLDS")?;
+    let level: f64 = level.parse().context("LEVEL")?;
+    let source = SceneSource::load(&scene_file(Path::new(scene)))?;
+    let program = Program::load(Path::new(program))?;
+    let task =
+        source.nominal().task(&program.task).context("the program's task is not in the scene")?.clone();
+    let Goal::InHole { hole, min_depth, .. } = task.goal else {
+        bail!("task {} has no hole goal", task.name)
+    };
+    let axis = source.nominal().holes()[hole].axis.into_inner();
+    let guard = ExecOptions::default().guard.force_limit;
+    let (mut reached, mut pushed) = (0, 0);
+    let mut deepest_all = Vec::new();
+    'world: for seed in 1..=worlds {
+        let start = program.start.to_isometry();
+        let mut pw = source.perturbed_world(task.grip, &start, level, seed)?;
+        pw.move_gripper(&start)?;
+        for i in 0..steps.min(program.steps.len()) {
+            if run_step(&mut pw, &program, i, &args[1], &ExecOptions::default())?.1.is_some() {
+                println!("seed {seed}: step {i} failed");
+                continue 'world;
+            }
+        }
+        pushed += 1;
+        // The world's own hole: depth along its axis from its opening.
+        let h = &pw.world.env.holes()[hole];
+        let (centre, world_axis) = (h.center, h.axis.into_inner());
+        let g0 = pw.gripper_pose();
+        let mut deepest = f64::NEG_INFINITY;
+        let mut stop = "200 mm";
+        for k in 1..=200 {
+            let to = g0.translation.vector + axis * (k as f64 * 1e-3);
+            let r = pw.move_gripper(&Isometry3::from_parts(Translation3::from(to), g0.rotation))?;
+            if r.status != StepStatus::Converged {
+                stop = "simulator";
+                break;
+            }
+            if r.wrench.force.norm() > guard {
+                stop = "guard";
+                break;
+            }
+            let (end, _) = pw.end_point(task.grip.end);
+            deepest = deepest.max((end - centre).dot(&world_axis));
+        }
+        println!("seed {seed}: deepest {:.1} mm (stopped by the {stop})", deepest * 1e3);
+        reached += usize::from(deepest >= min_depth);
+        deepest_all.push(deepest);
+    }
+    deepest_all.sort_by(f64::total_cmp);
+    let median = deepest_all.get(deepest_all.len() / 2).map_or(f64::NAN, |d| d * 1e3);
+    println!(
+        "{pushed} of {worlds} worlds pushed: median deepest {median:.1} mm; at least the goal's {:.0} mm in {reached}",
+        min_depth * 1e3
+    );
+    Ok(())
+}
