@@ -70,6 +70,26 @@ fn runs_to_an_end_deterministically() {
             if let Some(f) = a["failure"].as_str() {
                 assert!(f.chars().all(|c| c.is_ascii_lowercase() || c == '_'), "{f}");
             }
+            let kinds: Vec<&str> = steps.iter().map(|st| st["kind"].as_str().expect("kind")).collect();
+            assert!(
+                kinds.iter().all(|k| ["link", "recovery", "return", "seat", "expansion"].contains(k)),
+                "{kinds:?}"
+            );
+            // A trial that opened seated the end first: a push along bore A's
+            // axis of at most min_depth + (depth - min_depth) / 2 = 10 + 15 mm.
+            if a["failure"].is_null() || a["failure"] == "goal_not_reached" {
+                let last = steps.last().expect("a step");
+                assert_eq!(last["kind"], "seat", "{last}");
+                assert!(
+                    last["distance_m"].as_f64().is_some_and(|d| (0.0..=0.025 + 1e-9).contains(&d)),
+                    "{last}"
+                );
+                assert!(last["link"].is_null(), "{last}");
+            }
+            assert_eq!(
+                kinds.iter().filter(|k| **k == "seat").count(),
+                usize::from(kinds.last() == Some(&"seat"))
+            );
         }
     }
 }

@@ -33,6 +33,16 @@ use crate::sim::StepStatus;
 /// The retreat's first move: straight up, m.
 pub const RETREAT_UP: f64 = 0.03;
 
+/// A step of the trace that ran no link of the net: what it was, why it
+/// stopped, how far its guarded move went (m) and the gripper's travel (m).
+pub(super) struct StillStep {
+    pub(super) kind: &'static str,
+    pub(super) motion: String,
+    pub(super) status: String,
+    pub(super) distance: f64,
+    pub(super) travel: f64,
+}
+
 /// What the last link showed, for an expansion ([`expand::Surprise`]): the
 /// link, the belief it was taken on, and whether it was lost (risk, travel)
 /// or what the sensors read.
@@ -88,7 +98,7 @@ impl Trial<'_, '_> {
         s.belief = Belief::at(net.nodes.len(), net.start);
         s.last = None;
         let motion = format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3);
-        self.record_still("recovery", motion, cause, self.motion - before, &s.belief);
+        self.record_at_rest("recovery", motion, cause, self.motion - before, &s.belief);
         Ok(None)
     }
 
@@ -111,7 +121,7 @@ impl Trial<'_, '_> {
         let away = (self.pw.gripper_pose().translation.vector - home.translation.vector).norm();
         self.go_to(home)?;
         let motion = format!("return to n{node}'s pose in free space ({:.0} mm away)", away * 1e3);
-        self.record_still("return", motion, "returned".into(), self.motion - before, belief);
+        self.record_at_rest("return", motion, "returned".into(), self.motion - before, belief);
         Ok(())
     }
 
@@ -142,7 +152,7 @@ impl Trial<'_, '_> {
 
     /// Records a step that ran no link (a recovery's retreat, a return):
     /// the sensors read at rest, `belief` after it.
-    fn record_still(
+    fn record_at_rest(
         &mut self,
         kind: &'static str,
         motion: String,
@@ -151,18 +161,24 @@ impl Trial<'_, '_> {
         belief: &Belief,
     ) {
         let w = self.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
-        let (true_situation, true_node) = self.truth(&w);
-        let wrench = self.noisy(&w);
+        self.record_still(StillStep { kind, motion, status, distance: 0.0, travel }, &w, belief);
+    }
+
+    /// Records a step that ran no link of the net, the gripper feeling
+    /// `true_wrench` after it (the sensors read it with their noise).
+    pub(super) fn record_still(&mut self, step: StillStep, true_wrench: &[f64; 6], belief: &Belief) {
+        let (true_situation, true_node) = self.truth(true_wrench);
+        let wrench = self.noisy(true_wrench);
         let observed_situation = self.report(&true_situation);
-        let step = StepRecord {
+        let record = StepRecord {
             index: self.steps.len(),
-            kind,
+            kind: step.kind,
             link: None,
-            motion,
+            motion: step.motion,
             score: 0.0,
-            status,
-            distance_m: 0.0,
-            travel_m: travel,
+            status: step.status,
+            distance_m: step.distance,
+            travel_m: step.travel,
             wrench,
             observed_situation,
             true_node,
@@ -171,7 +187,7 @@ impl Trial<'_, '_> {
             outside: belief.outside,
             entropy_bits: belief.entropy(),
         };
-        self.record(step, belief, &w);
+        self.record(record, belief, true_wrench);
     }
 
     /// Recovery by online expansion ([`expand`]): finds a detour from the

@@ -40,7 +40,7 @@
 //!   A net's goal nodes are contact situations, and an end at a bore's
 //!   side edge touches it at any depth: without the push, 17 of A's and 20
 //!   of B's 200 level-1 trials opened with the end short of the goal's
-//!   depth.
+//!   depth. The push is a `seat` step of the trace.
 //! - The trial ends with success when, after a link, the belief puts more
 //!   than half its mass on goal nodes ([`RunOptions::goal_confidence`]), the robot opens the gripper and the
 //!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
@@ -59,7 +59,7 @@ use rand::{RngExt, SeedableRng};
 
 use super::belief::{Belief, NetIndex, Observation, SensorModel, DISTANCE_RESOLUTION};
 use super::policy::{default_horizon, Policy};
-use super::recover::LastLink;
+use super::recover::{LastLink, StillStep};
 pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
 use super::NavigateError;
 use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams};
@@ -256,16 +256,30 @@ impl Trial<'_, '_> {
     /// seating push: an end that met the goal's contact at the hole's mouth
     /// goes in (the net's goal nodes are contact situations, and an end at
     /// a bore's side edge can touch it at any depth), one already deep
-    /// stops at the guard.
-    fn seat(&mut self) -> Result<(), NavigateError> {
+    /// stops at the guard. A `seat` step of the trace.
+    fn seat(&mut self, belief: &Belief) -> Result<(), NavigateError> {
         let crate::scene::Goal::InHole { hole, min_depth, .. } = self.task.goal else {
             return Ok(());
         };
         let h = &self.source.nominal().holes()[hole];
-        let push = MotionPrimitive::transfer(h.axis.into_inner(), h.seating_push(min_depth));
+        let distance = h.seating_push(min_depth);
+        let push = MotionPrimitive::transfer(h.axis.into_inner(), distance);
         let o = self.pw.guarded_move(&push, &self.guard)?;
         self.motion += o.distance;
         self.counts += o.counts;
+        let w = o.wrench_trace.last().map_or([0.0; 6], |s| {
+            let (f, t) = (s.wrench.force, s.wrench.torque);
+            [f.x, f.y, f.z, t.x, t.y, t.z]
+        });
+        let status = serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string));
+        let step = StillStep {
+            kind: "seat",
+            motion: format!("seat: push along hole {}'s axis, {:.0} mm at most", h.name, distance * 1e3),
+            status: status.unwrap_or_default(),
+            distance: o.distance,
+            travel: o.distance,
+        };
+        self.record_still(step, &w, belief);
         Ok(())
     }
 
@@ -546,7 +560,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         s.chain.push((l, s.belief.top(1).first().map(|(n, _)| *n)));
         t.record(step, &s.belief, &seen.true_wrench);
         if (seen.lost.is_none() || opened) && s.belief.goal_mass(net) > t.opts.goal_confidence {
-            t.seat()?;
+            t.seat(&s.belief)?;
             // Open: the trial is judged by the goal.
             return Ok(None);
         }
