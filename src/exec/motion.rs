@@ -91,7 +91,9 @@ pub fn touches(state: &ContactState, target: &str) -> bool {
     target.split('/').any(|t| t == name)
 }
 
-fn wrench_of(o: &MoveOutcome) -> [f64; 6] {
+/// The gripper wrench at a guarded move's last increment
+/// `[fx, fy, fz, tx, ty, tz]`, N and N m (gripper frame; zero without one).
+pub fn wrench_of(o: &MoveOutcome) -> [f64; 6] {
     let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
     [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
 }
@@ -177,30 +179,60 @@ pub fn run_motion(
     if last.status == MoveStatus::WrenchLimit && target.is_some() && !arrived {
         return Ok(MotionResult::Lost(Risk::ForceLimit));
     }
-    let mut travel = distance;
     let stop = last.status;
     let pressed_on = arrived && stop != MoveStatus::WrenchLimit;
-    if let (Some(press), true) = (press.and_then(ProgramStep::primitive), pressed_on) {
-        let from = pw.gripper_pose();
-        let o = pw.guarded_move(&press, guard)?;
-        log(&o, &from, &pw.gripper_pose());
-        if let Some(risk) = failed(&o) {
-            return Ok(MotionResult::Lost(risk));
-        }
-        travel += o.distance;
-        last = o;
+    match (press.and_then(ProgramStep::primitive), pressed_on) {
+        (Some(press), true) => press_on(pw, &press, distance, stop, guard, log),
+        _ => Ok(arrival(pw, last, distance, distance, stop, arrived)),
     }
+}
+
+/// The press of a motion that reached its aim after `distance` (m),
+/// stopped by `stop`, run from the state the motion left: what
+/// [`run_motion`] does after the motion (the net's build runs it apart,
+/// so that a motion and its pressed variants share one simulation of the
+/// motion).
+pub fn press_on(
+    pw: &mut PerturbedWorld,
+    press: &MotionPrimitive,
+    distance: f64,
+    stop: MoveStatus,
+    guard: &GuardSettings,
+    log: MoveLog,
+) -> Result<MotionResult, SkillError> {
+    let from = pw.gripper_pose();
+    let o = pw.guarded_move(press, guard)?;
+    log(&o, &from, &pw.gripper_pose());
+    if let Some(risk) = failed(&o) {
+        return Ok(MotionResult::Lost(risk));
+    }
+    let travel = distance + o.distance;
+    Ok(arrival(pw, o, distance, travel, stop, true))
+}
+
+/// Where a motion ended after its last guarded move `last`: lost when the
+/// end touches nothing and is farther than [`LOST_DISTANCE`] from the
+/// environment.
+fn arrival(
+    pw: &PerturbedWorld,
+    last: MoveOutcome,
+    distance: f64,
+    travel: f64,
+    stop: MoveStatus,
+    reached_aim: bool,
+) -> MotionResult {
+    let end = pw.world.model.grip.end;
     let (p, _) = pw.end_point(end);
     let touches_any = last.situation.end_state(end).is_some_and(|s| *s.env() != EnvPrimitive::Nothing);
     if !touches_any && pw.world.env.distance(&p) > LOST_DISTANCE {
-        return Ok(MotionResult::Lost(Risk::CableLost));
+        return MotionResult::Lost(Risk::CableLost);
     }
-    Ok(MotionResult::Arrived(Box::new(Arrival {
-        situation: last.situation.clone(),
+    MotionResult::Arrived(Box::new(Arrival {
         wrench: wrench_of(&last),
+        situation: last.situation,
         distance,
         travel,
         status: stop,
-        reached_aim: arrived,
-    })))
+        reached_aim,
+    }))
 }

@@ -267,10 +267,7 @@ impl Trial<'_, '_> {
         let o = self.pw.guarded_move(&push, &self.guard)?;
         self.motion += o.distance;
         self.counts += o.counts;
-        let w = o.wrench_trace.last().map_or([0.0; 6], |s| {
-            let (f, t) = (s.wrench.force, s.wrench.torque);
-            [f.x, f.y, f.z, t.x, t.y, t.z]
-        });
+        let w = crate::exec::motion::wrench_of(&o);
         let status = serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string));
         let step = StillStep {
             kind: "seat",

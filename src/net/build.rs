@@ -29,9 +29,8 @@ use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
 use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
-use crate::contact::EnvPrimitive;
 use crate::contact::{ContactSituation, StabilityParams, TransitionClass};
-use crate::exec::motion::{observe, run_motion, MotionResult, Risk, LOST_DISTANCE};
+use crate::exec::motion::{observe, press_on, run_motion, MotionResult, Risk};
 use crate::exec::{wilson_interval, PerturbError, PerturbedWorld, SceneSource};
 use crate::pbd::{Command, PoseRecord, ProgramStep};
 use crate::scene::Task;
@@ -190,6 +189,8 @@ enum JobOutcome {
         state: Box<RodState>,
         wrench: [f64; 6],
         distance: f64,
+        /// Why the motion's guarded move stopped.
+        status: MoveStatus,
         aimed: bool,
         /// Whether a press would follow the motion (`run_motion`: it
         /// reached its aim and the guard did not stop it).
@@ -225,6 +226,7 @@ fn apply(
                 state: Box::new(pw.world.state.clone()),
                 wrench: last_wrench,
                 distance: 0.0,
+                status: MoveStatus::WrenchLimit,
                 aimed: true,
                 pressable: false,
             }
@@ -235,6 +237,7 @@ fn apply(
             state: Box::new(pw.world.state.clone()),
             wrench: a.wrench,
             distance: a.distance,
+            status: a.status,
             aimed: a.reached_aim,
             pressable: a.reached_aim && a.status != MoveStatus::WrenchLimit,
         },
@@ -243,9 +246,9 @@ fn apply(
 }
 
 /// The press `press` after a motion that left the particle in `moved`
-/// (the motion's own outcome, `pressable`): what `run_motion` does after
-/// the motion, from the state the motion left, so that a candidate and
-/// its pressed variants share one simulation of the motion.
+/// (the motion's own outcome, `pressable`): [`press_on`] from the state
+/// the motion left, so that a candidate and its pressed variants share one
+/// simulation of the motion.
 fn press_after(
     pw: &mut PerturbedWorld,
     task: &Task,
@@ -253,34 +256,22 @@ fn press_after(
     press: &ProgramStep,
     guard: &GuardSettings,
 ) -> Result<JobOutcome, BuildError> {
-    let JobOutcome::Reached { state, distance, pressable: true, .. } = moved else {
+    let JobOutcome::Reached { state, distance, status, pressable: true, .. } = moved else {
         return Ok(moved.clone());
     };
     let Some(primitive) = press.primitive() else { return Ok(moved.clone()) };
     pw.world.state = (**state).clone();
-    let o = pw.guarded_move(&primitive, guard)?;
-    if o.status == MoveStatus::SimulationFailed {
-        return Ok(JobOutcome::Lost(if o.sim_status == StepStatus::GripperCollision {
-            Risk::GripperCollision
-        } else {
-            Risk::SimulationFailed
-        }));
-    }
-    let end = pw.world.model.grip.end;
-    let (p, _) = pw.end_point(end);
-    let touches_any = o.situation.end_state(end).is_some_and(|s| *s.env() != EnvPrimitive::Nothing);
-    if !touches_any && pw.world.env.distance(&p) > LOST_DISTANCE {
-        return Ok(JobOutcome::Lost(Risk::CableLost));
-    }
-    let w = o.wrench_trace.last().map(|w| w.wrench).unwrap_or_default();
-    let wrench = [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z];
-    Ok(JobOutcome::Reached {
-        key: key_of(pw, task, &o.situation, &wrench),
-        state: Box::new(pw.world.state.clone()),
-        wrench,
-        distance: *distance,
-        aimed: true,
-        pressable: false,
+    Ok(match press_on(pw, &primitive, *distance, *status, guard, &mut |_, _, _| {})? {
+        MotionResult::Lost(risk) => JobOutcome::Lost(risk),
+        MotionResult::Arrived(a) => JobOutcome::Reached {
+            key: key_of(pw, task, &a.situation, &a.wrench),
+            state: Box::new(pw.world.state.clone()),
+            wrench: a.wrench,
+            distance: a.distance,
+            status: a.status,
+            aimed: true,
+            pressable: false,
+        },
     })
 }
 
