@@ -30,7 +30,7 @@ use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
 use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
 use crate::contact::{ContactSituation, StabilityParams, TransitionClass};
-use crate::exec::motion::{observe, press_on, run_motion, MotionResult, Risk};
+use crate::exec::motion::{observe, press_on, run_motion, Arrival, MotionResult, Risk};
 use crate::exec::{wilson_interval, PerturbError, PerturbedWorld, SceneSource};
 use crate::pbd::{Command, PoseRecord, ProgramStep};
 use crate::scene::Task;
@@ -232,17 +232,27 @@ fn apply(
             }
         }
         MotionResult::Lost(risk) => JobOutcome::Lost(risk),
-        MotionResult::Arrived(a) => JobOutcome::Reached {
+        MotionResult::Arrived(a) => {
+            let pressable = a.reached_aim && a.status != MoveStatus::WrenchLimit;
+            JobOutcome::arrived(pw, task, &a, pressable)
+        }
+    };
+    Ok(r)
+}
+
+impl JobOutcome {
+    /// A motion's arrival in `pw`'s world, a press to follow if `pressable`.
+    fn arrived(pw: &PerturbedWorld, task: &Task, a: &Arrival, pressable: bool) -> Self {
+        JobOutcome::Reached {
             key: key_of(pw, task, &a.situation, &a.wrench),
             state: Box::new(pw.world.state.clone()),
             wrench: a.wrench,
             distance: a.distance,
             status: a.status,
             aimed: a.reached_aim,
-            pressable: a.reached_aim && a.status != MoveStatus::WrenchLimit,
-        },
-    };
-    Ok(r)
+            pressable,
+        }
+    }
 }
 
 /// The press `press` after a motion that left the particle in `moved`
@@ -263,15 +273,7 @@ fn press_after(
     pw.world.state = (**state).clone();
     Ok(match press_on(pw, &primitive, *distance, *status, guard, &mut |_, _, _| {})? {
         MotionResult::Lost(risk) => JobOutcome::Lost(risk),
-        MotionResult::Arrived(a) => JobOutcome::Reached {
-            key: key_of(pw, task, &a.situation, &a.wrench),
-            state: Box::new(pw.world.state.clone()),
-            wrench: a.wrench,
-            distance: a.distance,
-            status: a.status,
-            aimed: true,
-            pressable: false,
-        },
+        MotionResult::Arrived(a) => JobOutcome::arrived(pw, task, &a, false),
     })
 }
 
