@@ -1,5 +1,6 @@
-//! How deep a push along a hole's axis takes the cable end before the
-//! force guard stops it, per perturbed world: the bound on what any plan
+//! How deep a push along a hole's axis takes the cable end into the
+//! hole's bore before the gripper force passes the guard's 5 N, per
+//! perturbed world: the bound on what any plan
 //! that enters the hole this way can reach (BENCHMARKS.md, "u_channel's
 //! bore"). Each world runs a program's steps up to the push (stopping at
 //! the first failed step), then the gripper moves along the (nominal)
@@ -10,6 +11,11 @@
 //! dlonet net program nets/u_channel-insert.net.json -o /tmp/u.json
 //! cargo run --release --example insert_depth -- scenes/u_channel /tmp/u.json 3 40 1
 //! ```
+//!
+//! (the net's path is onto the floor, into the corner E12, then the slide
+//! into the bore: its first three steps, then the push). The push is
+//! `move_gripper` increments with the guard's force test, not a guarded
+//! move: it goes on past changes of situation.
 //!
 //! Arguments: the scene, the program, how many of its steps to run before
 //! the push, the number of worlds (seeds 1..=N) and the level.
@@ -52,11 +58,16 @@ fn main() -> Result<()> {
             }
         }
         pushed += 1;
-        // The world's own hole: depth along its axis from its opening.
-        let h = &pw.world.env.holes()[hole];
-        let (centre, world_axis) = (h.center, h.axis.into_inner());
+        // The world's own hole: the end's depth inside its bore, and
+        // outside it how far short of the opening it is (never a depth:
+        // an end beside the bore or over the wall is not in it).
+        let h = pw.world.env.holes()[hole].clone();
+        let depth = |pw: &dlonet::exec::PerturbedWorld| {
+            let (end, _) = pw.end_point(task.grip.end);
+            h.depth_of(&end).unwrap_or_else(|| (end - h.center).dot(&h.axis).min(0.0))
+        };
         let g0 = pw.gripper_pose();
-        let mut deepest = f64::NEG_INFINITY;
+        let mut deepest = depth(&pw);
         let mut stop = "200 mm";
         for k in 1..=200 {
             let to = g0.translation.vector + axis * (k as f64 * 1e-3);
@@ -69,8 +80,7 @@ fn main() -> Result<()> {
                 stop = "guard";
                 break;
             }
-            let (end, _) = pw.end_point(task.grip.end);
-            deepest = deepest.max((end - centre).dot(&world_axis));
+            deepest = deepest.max(depth(&pw));
         }
         println!("seed {seed}: deepest {:.1} mm (stopped by the {stop})", deepest * 1e3);
         reached += usize::from(deepest >= min_depth);

@@ -29,6 +29,7 @@ use super::run::{detour_words, risk_name, wrench_of, Drive, Trial};
 use super::NavigateError;
 use crate::exec::motion::Risk;
 use crate::sim::StepStatus;
+use crate::skills::{MotionPrimitive, MoveStatus};
 
 /// The retreat's first move: straight up, m.
 pub const RETREAT_UP: f64 = 0.03;
@@ -103,26 +104,64 @@ impl Trial<'_, '_> {
     }
 
     /// In free space, back to where the net's particles of free node
-    /// `node` were (`home`, see [`super::run::Navigator`]) before running
-    /// one of its links: nothing guides a free cable, so a free node's
-    /// links are motions from its particles' gripper poses, and run from
-    /// elsewhere they would miss what they aim at (paper_block A, level 1:
-    /// after a motion that left the end free, +y toward F4 ran its whole
-    /// 41 mm past the face while the belief, fooled by a free cable's
-    /// wrench that looks like a light contact's, put the end on it).
-    /// Err(cause) when the move fails (the caller recovers).
+    /// `node` were (`home`, see `Navigator::home`) before running one of
+    /// its links: nothing guides a free cable, so a free node's links are
+    /// motions from its particles' gripper poses, and run from elsewhere
+    /// they would miss what they aim at (paper_block A, level 1: after a
+    /// motion that left the end free, +y toward F4 ran its whole 41 mm past
+    /// the face while the belief, fooled by a free cable's wrench that
+    /// looks like a light contact's, put the end on it).
+    ///
+    /// Three guarded moves: up [`RETREAT_UP`] above the higher of the two
+    /// poses, across at that height, down onto `home`. Each stops at a
+    /// contact (a change of situation), as every guarded move does. When
+    /// none does, the cable is free where the node's particles were: the
+    /// belief becomes certain of `node`. Ok(Err(cause)) when one stopped
+    /// (`return_blocked`, or `simulation_failed`); the belief is kept.
     pub(super) fn go_home(
         &mut self,
+        s: &mut Drive,
         node: usize,
         home: &Isometry3<f64>,
-        belief: &Belief,
-    ) -> Result<(), &'static str> {
+    ) -> Result<Result<(), &'static str>, NavigateError> {
         let before = self.motion;
-        let away = (self.pw.gripper_pose().translation.vector - home.translation.vector).norm();
-        self.go_to(home)?;
-        let motion = format!("return to n{node}'s pose in free space ({:.0} mm away)", away * 1e3);
-        self.record_at_rest("return", motion, "returned".into(), self.motion - before, belief);
-        Ok(())
+        let from = self.pw.gripper_pose().translation.vector;
+        let to = home.translation.vector;
+        let height = from.z.max(to.z) + RETREAT_UP;
+        let legs = [
+            Vector3::new(0.0, 0.0, height - from.z),
+            Vector3::new(to.x - from.x, to.y - from.y, 0.0),
+            Vector3::new(0.0, 0.0, to.z - height),
+        ];
+        let mut stop = Ok(());
+        for leg in legs {
+            let length = leg.norm();
+            if length < 1e-9 {
+                continue;
+            }
+            let o =
+                self.pw.guarded_move(&MotionPrimitive::guarded(leg / length, 0.0, length), &self.guard)?;
+            self.motion += o.distance;
+            self.counts += o.counts;
+            stop = match o.status {
+                MoveStatus::MaxDistance => Ok(()),
+                MoveStatus::SimulationFailed if o.sim_status != StepStatus::GripperCollision => {
+                    Err("simulation_failed")
+                }
+                _ => Err("return_blocked"),
+            };
+            if stop.is_err() {
+                break;
+            }
+        }
+        if stop.is_ok() {
+            s.belief = Belief::at(self.nav.net.nodes.len(), node);
+        }
+        let motion =
+            format!("return to n{node}'s pose in free space ({:.0} mm away)", (to - from).norm() * 1e3);
+        let status = stop.err().unwrap_or("returned").to_string();
+        self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
+        Ok(stop)
     }
 
     /// Up [`RETREAT_UP`], then to `target` in free space, and settle;

@@ -21,11 +21,14 @@ pub struct BeliefEntry {
 pub struct StepRecord {
     /// Position in the trial.
     pub index: usize,
-    /// `link` or `recovery`.
+    /// `link`; `recovery` (a retreat to the start), `return` (to a free
+    /// node's pose before its link), `seat` (the push before opening) or
+    /// `expansion` (a detour found online).
     pub kind: &'static str,
-    /// The link run (None: a recovery).
+    /// The link run (None: every kind but `link`).
     pub link: Option<usize>,
-    /// The motion in words (command, direction, aim), or why it recovered.
+    /// The motion in words (command, direction, aim), or what the robot did
+    /// instead of a link and why.
     pub motion: String,
     /// The link's QMDP score.
     pub score: f64,

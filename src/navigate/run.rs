@@ -11,12 +11,12 @@
 //! - The observer reports the true situation (the guiding part of the
 //!   manipulated end, as node keys write it), and with probability 0.1 another
 //!   situation of the net, uniformly.
-//! - Before a link from a free node (the manipulated part touches nothing
-//!   but the gripper) the robot moves in free space to where that node's
-//!   particles were, if it is farther from there than their spread
-//!   ([`Navigator::home`], `recover::go_home`): nothing guides a free
-//!   cable, so the link's outcomes hold only from there. A `return` step
-//!   in the trace; not a recovery.
+//! - Before a link from a free node in open space (the manipulated part
+//!   touches nothing but the gripper) the robot moves in free space to
+//!   where that node's particles were, if it is farther from there than
+//!   their spread plus 1 mm (`Navigator::home`, `recover`): nothing guides
+//!   a free cable, so the link's outcomes hold only from there. A `return`
+//!   step in the trace; not a recovery unless something stops it.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first
@@ -98,7 +98,7 @@ pub struct RunOptions {
     /// 0.46; acting on from a likely goal moves the cable out of it).
     pub goal_confidence: f64,
     /// Whether the last recovery first expands the net online
-    /// ([`expand`]) before it retreats to the start. Off by default: on
+    /// ([`super::expand`]) before it retreats to the start. Off by default: on
     /// paper_block at level 1 (40 trials, the sweep's seeds) it changed A
     /// from 23 to 22 and B from 22 to 20 successes, at 2-6 times the
     /// wall time; as every recovery, it was the only one, 24 and 10.
@@ -136,26 +136,33 @@ pub struct Navigator<'a> {
     pub policy: Policy,
     pub(super) keys: HashMap<NodeKey, usize>,
     situations: Vec<String>,
-    /// For each node where the manipulated part touches nothing but the
-    /// gripper: the gripper pose its links start from (its particles'
-    /// mean; their orientation is the task's) and how far from it the
-    /// robot may be, m (the particles' own spread plus a guarded move's
-    /// increment). None elsewhere.
+    /// For each node in open space where the manipulated part touches
+    /// nothing but the gripper: the gripper pose its links start from (its
+    /// particles' mean position, and their one orientation) and how far
+    /// from it the robot may be, m (the particles' own spread plus a
+    /// guarded move's increment). None elsewhere, and where the particles'
+    /// orientations differ.
     pub(super) home: Vec<Option<(Isometry3<f64>, f64)>>,
 }
 
-/// Where the particles of a free node were (see [`Navigator::home`]).
+/// Where the particles of a free node in open space were (see
+/// [`Navigator::home`]). An end free inside a bore is held by the bore's
+/// walls around it: reached another way, it is not a motion in free space.
 fn home_of(node: &crate::net::Node) -> Option<(Isometry3<f64>, f64)> {
     let situation: ContactSituation = node.situation.parse().ok()?;
     let free =
         situation.states().iter().all(|s| matches!(s.env(), EnvPrimitive::Nothing | EnvPrimitive::Gripper));
-    let first = node.particles.first().filter(|_| free)?;
+    let first = node.particles.first().filter(|_| free && node.region == crate::net::Region::Open)?;
+    let rotation = first.gripper.to_isometry().rotation;
+    // One orientation (1e-6 rad): the return moves without turning.
+    if node.particles.iter().any(|p| p.gripper.to_isometry().rotation.angle_to(&rotation) > 1e-6) {
+        return None;
+    }
     let n = node.particles.len() as f64;
     let at = |p: &crate::net::Particle| Vector3::from(p.gripper.position);
     let mean = node.particles.iter().map(at).sum::<Vector3<f64>>() / n;
     let spread = node.particles.iter().map(|p| (at(p) - mean).norm()).fold(0.0, f64::max);
-    let pose = Isometry3::from_parts(Translation3::from(mean), first.gripper.to_isometry().rotation);
-    Some((pose, spread + DISTANCE_RESOLUTION))
+    Some((Isometry3::from_parts(Translation3::from(mean), rotation), spread + DISTANCE_RESOLUTION))
 }
 
 impl<'a> Navigator<'a> {
@@ -520,9 +527,16 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         if let Some((home, reach)) = &nav.home[source] {
             let away = (t.pw.gripper_pose().translation.vector - home.translation.vector).norm();
             if away > *reach {
-                if let Err(e) = t.go_home(source, home, &s.belief) {
-                    s.pending = Some(e.into());
-                    continue;
+                match t.go_home(&mut s, source, home)? {
+                    Ok(()) => {}
+                    Err("simulation_failed") => return Ok(Some("simulation_failed".into())),
+                    // Blocked: the world is not where the belief put it.
+                    Err(cause) => {
+                        if let Some(failure) = t.recover(&mut s, cause.into())? {
+                            return Ok(Some(failure));
+                        }
+                        continue;
+                    }
                 }
             }
         }
@@ -776,5 +790,13 @@ mod tests {
         assert!(home_of(&node("V_S/F1 ∧ E/N ∧ E/G", &[[0.1, 0.2, 0.3]])).is_none());
         // The body on a face and the end free: not free either.
         assert!(home_of(&node("V_S/N ∧ E/F4 ∧ E/N ∧ E/G", &[[0.1, 0.2, 0.3]])).is_none());
+        // Free inside a bore: the bore's walls hold it, no motion in free space.
+        let mut in_bore = free.clone();
+        in_bore.region = crate::net::Region::InHole("A".into());
+        assert!(home_of(&in_bore).is_none());
+        // Particles held at two orientations: no one pose to return to.
+        let mut turned = free.clone();
+        turned.particles[1].gripper.quaternion = [1.0, 0.0, 0.0, 0.0];
+        assert!(home_of(&turned).is_none());
     }
 }
