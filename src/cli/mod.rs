@@ -1,6 +1,6 @@
 //! The command line (DESIGN §12): argument definitions and the runner.
 //! Each subcommand lives in its own submodule; the binary only parses
-//! arguments and calls [`run`].
+//! arguments and calls [`run()`].
 
 use clap::{Parser, Subcommand};
 

@@ -42,7 +42,7 @@ pub enum NetCommand {
         /// The task.
         #[arg(long)]
         task: String,
-        /// Where to write the net (default: nets/<scene>-<task>.net.json).
+        /// Where to write the net (default: nets/SCENE-TASK.net.json).
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Particles per node (K).

@@ -46,7 +46,7 @@ pub struct SweepArgs {
     /// out of the trial seeds).
     #[arg(long)]
     pub net: Option<PathBuf>,
-    /// The open-loop program (default: program_<task>.json in the scene's folder).
+    /// The open-loop program (default: program_TASK.json in the scene's folder).
     #[arg(long)]
     pub program: Option<PathBuf>,
     /// The sweep seed (trial seeds derive from it).

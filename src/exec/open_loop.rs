@@ -334,7 +334,7 @@ fn presses(scene: &Scene, s: &ContactState, d: &Vector3<f64>) -> bool {
 /// The part of a manipulated part `part` the rest of a program relies on
 /// after a `nop`: the manipulated end's state, and the body's contact
 /// states the next move, along `next` (unit; None when no move follows),
-/// presses on ([`presses`]). Contacts of the body the next move leaves or
+/// presses on (`presses`). Contacts of the body the next move leaves or
 /// slides along are incidental: the program neither made them nor needs them.
 pub fn relied_on(
     scene: &Scene,

@@ -18,7 +18,7 @@
 //!   and the distance travelled, [`Risks`], and the success toward the
 //!   intended target with its Wilson interval.
 //!
-//! [`file`] writes and reads nets with their format version and the
+//! [`mod@file`] writes and reads nets with their format version and the
 //! fingerprints of the scene and cable they were built for.
 
 pub mod build;

@@ -2,7 +2,7 @@
 //! demonstrated gripper trajectory to a task program like Fig. 7.
 //!
 //! [`demo`] reads demonstrations and [`family`] generates them; teaching is
-//! a forward pipeline of stages, one module each ([`teach`] chains them):
+//! a forward pipeline of stages, one module each ([`teach()`] chains them):
 //! [`trace`] → [`runs`] → [`pieces`] → [`steps`] → [`sizing`] → [`replay`].
 //! [`program`] is what comes out, the file `dlonet exec` reads.
 

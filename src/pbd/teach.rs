@@ -8,9 +8,9 @@
 //!    [`ContactRuns`];
 //! 3. [`pieces`](super::pieces): the pieces of motion and the rests →
 //!    [`Pieces`];
-//! 4. [`steps`](super::steps): the rows of Fig. 7 → [`Steps`];
+//! 4. [`steps`](super::steps): the rows of Fig. 7 → [`Steps`](super::steps::Steps);
 //! 5. [`sizing`](super::sizing): the transfers after established contacts
-//!    sized in the nominal world → [`SizedProgram`];
+//!    sized in the nominal world → [`SizedProgram`](super::sizing::SizedProgram);
 //! 6. [`replay`](super::replay): the program run as `dlonet exec --level
 //!    0` runs it, wrenches recorded, outcomes checked → [`Replay`].
 //!
