@@ -4,8 +4,8 @@
 //! that enters the hole this way can reach (BENCHMARKS.md, "u_channel's
 //! bore"). Each world runs a program's steps up to the push (stopping at
 //! the first failed step), then the gripper moves along the (nominal)
-//! hole's axis in 1 mm increments until the gripper force passes the guard
-//! (5 N), the simulator stops, or 200 mm.
+//! hole's axis in 1 mm increments until the gripper force passes the limit
+//! (the guard's 5 N), the simulator stops, or 200 mm.
 //!
 //! ```text
 //! dlonet net program nets/u_channel-insert.net.json -o /tmp/u.json
@@ -18,7 +18,9 @@
 //! move: it goes on past changes of situation.
 //!
 //! Arguments: the scene, the program, how many of its steps to run before
-//! the push, the number of worlds (seeds 1..=N) and the level.
+//! the push, the number of worlds (seeds 1..=N), the level, and optionally
+//! the force limit (N; default the guard's 5 N). With one world it prints
+//! every millimetre of the push.
 
 use anyhow::{bail, Context, Result};
 use dlonet::exec::{run_step, ExecOptions, SceneSource};
@@ -30,8 +32,10 @@ use std::path::Path;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [scene, program, steps, worlds, level] = args.as_slice() else {
-        bail!("usage: insert_depth SCENE PROGRAM STEPS WORLDS LEVEL");
+    let (scene, program, steps, worlds, level, limit) = match args.as_slice() {
+        [a, b, c, d, e] => (a, b, c, d, e, None),
+        [a, b, c, d, e, f] => (a, b, c, d, e, Some(f)),
+        _ => bail!("usage: insert_depth SCENE PROGRAM STEPS WORLDS LEVEL [FORCE_LIMIT_N]"),
     };
     let steps: usize = steps.parse().context("STEPS")?;
     let worlds: u64 = worlds.parse().context("WORLDS")?;
@@ -44,7 +48,12 @@ fn main() -> Result<()> {
         bail!("task {} has no hole goal", task.name)
     };
     let axis = source.nominal().holes()[hole].axis.into_inner();
-    let guard = ExecOptions::default().guard.force_limit;
+    let guard = match limit {
+        Some(f) => f.parse::<f64>().context("FORCE_LIMIT_N")?,
+        None => ExecOptions::default().guard.force_limit,
+    };
+    // One world: every millimetre of the push, depth and force.
+    let verbose = worlds == 1;
     let (mut reached, mut pushed) = (0, 0);
     let mut deepest_all = Vec::new();
     'world: for seed in 1..=worlds {
@@ -76,8 +85,15 @@ fn main() -> Result<()> {
                 stop = "simulator";
                 break;
             }
+            if verbose {
+                println!(
+                    "  push {k:3} mm: end {:+.1} mm deep, gripper force {:.2} N",
+                    depth(&pw) * 1e3,
+                    r.wrench.force.norm()
+                );
+            }
             if r.wrench.force.norm() > guard {
-                stop = "guard";
+                stop = "force limit";
                 break;
             }
             deepest = deepest.max(depth(&pw));
