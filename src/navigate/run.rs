@@ -53,16 +53,16 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::Isometry3;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
-use super::belief::{Belief, NetIndex, Observation, SensorModel, DISTANCE_RESOLUTION};
+use super::belief::{Belief, NetIndex, Observation, SensorModel};
 use super::policy::{default_horizon, Policy};
-use super::recover::{LastLink, StillStep};
+use super::recover::{home_of, LastLink, StillStep};
 pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
 use super::NavigateError;
-use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams};
+use crate::contact::StabilityParams;
 use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
 use crate::exec::trace::{TraceBelief, TraceStep};
 use crate::exec::{PerturbedWorld, SceneSource, ROBOT_SPEED};
@@ -143,26 +143,6 @@ pub struct Navigator<'a> {
     /// guarded move's increment). None elsewhere, and where the particles'
     /// orientations differ.
     pub(super) home: Vec<Option<(Isometry3<f64>, f64)>>,
-}
-
-/// Where the particles of a free node in open space were (see
-/// [`Navigator::home`]). An end free inside a bore is held by the bore's
-/// walls around it: reached another way, it is not a motion in free space.
-fn home_of(node: &crate::net::Node) -> Option<(Isometry3<f64>, f64)> {
-    let situation: ContactSituation = node.situation.parse().ok()?;
-    let free =
-        situation.states().iter().all(|s| matches!(s.env(), EnvPrimitive::Nothing | EnvPrimitive::Gripper));
-    let first = node.particles.first().filter(|_| free && node.region == crate::net::Region::Open)?;
-    let rotation = first.gripper.to_isometry().rotation;
-    // One orientation (1e-6 rad): the return moves without turning.
-    if node.particles.iter().any(|p| p.gripper.to_isometry().rotation.angle_to(&rotation) > 1e-6) {
-        return None;
-    }
-    let n = node.particles.len() as f64;
-    let at = |p: &crate::net::Particle| Vector3::from(p.gripper.position);
-    let mean = node.particles.iter().map(at).sum::<Vector3<f64>>() / n;
-    let spread = node.particles.iter().map(|p| (at(p) - mean).norm()).fold(0.0, f64::max);
-    Some((Isometry3::from_parts(Translation3::from(mean), rotation), spread + DISTANCE_RESOLUTION))
 }
 
 impl<'a> Navigator<'a> {
@@ -753,50 +733,5 @@ mod tests {
         for r in [Risk::ForceLimit, Risk::GripperCollision, Risk::CableLost, Risk::SimulationFailed] {
             assert!(risk_name(r).chars().all(|c| c.is_ascii_lowercase() || c == '_'));
         }
-    }
-
-    fn node(situation: &str, positions: &[[f64; 3]]) -> crate::net::Node {
-        // The gripper of the paper's task A start: pitched 45 degrees.
-        let (w, y) = (std::f64::consts::FRAC_PI_8.cos(), std::f64::consts::FRAC_PI_8.sin());
-        crate::net::Node {
-            situation: situation.into(),
-            region: crate::net::Region::Open,
-            pressed: false,
-            goal: false,
-            depth: 1,
-            via: Some(0),
-            particles: positions
-                .iter()
-                .map(|&position| crate::net::Particle {
-                    seed: 0,
-                    nodes: Vec::new(),
-                    gripper: crate::pbd::PoseRecord { position, quaternion: [w, 0.0, y, 0.0] },
-                })
-                .collect(),
-        }
-    }
-
-    #[test]
-    fn a_free_node_is_at_home_where_its_particles_were() {
-        // Three particles 3-4-5 around their mean: home at the mean, the
-        // farthest 5 mm away, plus the 1 mm of a guarded move's increment.
-        let free = node("V_S/N ∧ E/N ∧ E/G", &[[0.103, 0.204, 0.3], [0.097, 0.196, 0.3], [0.1, 0.2, 0.3]]);
-        let (pose, reach) = home_of(&free).expect("a free node has a home");
-        assert!((pose.translation.vector - Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-12);
-        assert!((reach - 0.006).abs() < 1e-12, "{reach}");
-        let q = pose.rotation.quaternion();
-        assert!((q.j - std::f64::consts::FRAC_PI_8.sin()).abs() < 1e-12);
-        // An end on a face is guided by it: no home.
-        assert!(home_of(&node("V_S/F1 ∧ E/N ∧ E/G", &[[0.1, 0.2, 0.3]])).is_none());
-        // The body on a face and the end free: not free either.
-        assert!(home_of(&node("V_S/N ∧ E/F4 ∧ E/N ∧ E/G", &[[0.1, 0.2, 0.3]])).is_none());
-        // Free inside a bore: the bore's walls hold it, no motion in free space.
-        let mut in_bore = free.clone();
-        in_bore.region = crate::net::Region::InHole("A".into());
-        assert!(home_of(&in_bore).is_none());
-        // Particles held at two orientations: no one pose to return to.
-        let mut turned = free.clone();
-        turned.particles[1].gripper.quaternion = [1.0, 0.0, 0.0, 0.0];
-        assert!(home_of(&turned).is_none());
     }
 }
