@@ -12,6 +12,8 @@
 //! - [`run`]: one trial: the world, the sensors, the loop; and the sweep's
 //!   closed-loop entry point.
 //! - [`recover`]: what the loop does when the world has left the net.
+//! - [`search`]: a touch-down search when an approach from a free node
+//!   met nothing.
 //! - [`report`]: what a trial reports, step by step.
 
 pub mod belief;
@@ -20,6 +22,7 @@ pub mod policy;
 pub mod recover;
 pub mod report;
 pub mod run;
+pub mod search;
 
 pub use belief::{Belief, NetIndex, Observation, SensorModel};
 pub use policy::{default_horizon, Policy};

@@ -144,6 +144,7 @@ impl Trial<'_, '_> {
         s: &mut Drive,
         node: usize,
         home: &Isometry3<f64>,
+        note: &str,
     ) -> Result<Result<(), &'static str>, NavigateError> {
         let before = self.motion;
         let from = self.pw.gripper_pose().translation.vector;
@@ -179,7 +180,7 @@ impl Trial<'_, '_> {
             s.belief = Belief::at(self.nav.net.nodes.len(), node);
         }
         let motion =
-            format!("return to n{node}'s pose in free space ({:.0} mm away)", (to - from).norm() * 1e3);
+            format!("return to n{node}'s pose in free space ({:.0} mm away){note}", (to - from).norm() * 1e3);
         let status = stop.err().unwrap_or("returned").to_string();
         self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
         Ok(stop)
@@ -193,9 +194,15 @@ impl Trial<'_, '_> {
             Translation3::from(from.translation.vector + Vector3::new(0.0, 0.0, RETREAT_UP)),
             from.rotation,
         );
-        for target in [up, *target] {
+        self.go_via(&[up, *target])
+    }
+
+    /// Through `poses` in straight lines, unguarded, and settle; Err(cause)
+    /// when it fails.
+    pub(super) fn go_via(&mut self, poses: &[Isometry3<f64>]) -> Result<(), &'static str> {
+        for target in poses {
             let before = self.pw.gripper_pose();
-            let r = self.pw.move_gripper(&target).map_err(|_| "simulation_failed")?;
+            let r = self.pw.move_gripper(target).map_err(|_| "simulation_failed")?;
             self.counts.add_report(&r);
             self.motion += (target.translation.vector - before.translation.vector).norm();
             if r.status != StepStatus::Converged {
@@ -212,7 +219,7 @@ impl Trial<'_, '_> {
 
     /// Records a step that ran no link (a recovery's retreat, a return):
     /// the sensors read at rest, `belief` after it.
-    fn record_at_rest(
+    pub(super) fn record_at_rest(
         &mut self,
         kind: &'static str,
         motion: String,

@@ -62,7 +62,7 @@ use super::policy::{default_horizon, Policy};
 use super::recover::{home_of, LastLink, StillStep};
 pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
 use super::NavigateError;
-use crate::contact::StabilityParams;
+use crate::contact::{StabilityParams, TransitionClass};
 use crate::exec::motion::{observe, run_motion, MotionResult, Risk};
 use crate::exec::trace::{TraceBelief, TraceStep};
 use crate::exec::{PerturbedWorld, SceneSource, ROBOT_SPEED};
@@ -70,7 +70,7 @@ use crate::net::key::{key_of, NodeKey};
 use crate::net::Net;
 use crate::scene::Task;
 use crate::sim::{StepReport, StepStatus};
-use crate::skills::{GuardSettings, MotionPrimitive, SimCounts};
+use crate::skills::{GuardSettings, MotionPrimitive, MoveStatus, SimCounts};
 use crate::sweep::{TrialError, TrialResult};
 
 /// The ChaCha stream of the wrench sensor's noise.
@@ -203,7 +203,7 @@ pub(super) fn risk_name(r: Risk) -> &'static str {
 }
 
 /// The motion of link `l` in words.
-fn words(net: &Net, l: usize) -> String {
+pub(super) fn words(net: &Net, l: usize) -> String {
     detour_words(&net.links[l])
 }
 
@@ -226,6 +226,8 @@ pub(super) struct Trial<'n, 'a> {
     pub(super) nav: &'n Navigator<'a>,
     explored: Option<(crate::explore::Exploration, Option<crate::sweep::FitErrorRecord>)>,
     pub(super) task: Task,
+    /// The uncertainty level X of the trial's world.
+    pub(super) level: f64,
     pub(super) guard: GuardSettings,
     pub(super) opts: RunOptions,
     pub(super) pw: PerturbedWorld,
@@ -362,6 +364,7 @@ pub fn run_trial(
         nav,
         explored: None,
         task,
+        level,
         guard,
         opts,
         pw,
@@ -413,7 +416,7 @@ pub fn run_trial(
 /// The loop's state between links.
 pub(super) struct Drive {
     pub(super) belief: Belief,
-    links_run: usize,
+    pub(super) links_run: usize,
     pub(super) recoveries: usize,
     /// Why the last motion calls for a recovery (a risk it was lost to).
     pub(super) pending: Option<String>,
@@ -507,7 +510,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         if let Some((home, reach)) = &nav.home[source] {
             let away = (t.pw.gripper_pose().translation.vector - home.translation.vector).norm();
             if away > *reach {
-                match t.go_home(&mut s, source, home)? {
+                match t.go_home(&mut s, source, home, "")? {
                     Ok(()) => {}
                     Err("simulation_failed") => return Ok(Some("simulation_failed".into())),
                     // Blocked: the world is not where the belief put it.
@@ -522,7 +525,26 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         }
         s.links_run += 1;
         let link = &net.links[l];
+        let began = t.pw.gripper_pose();
         let seen = t.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
+        let seen = match (&nav.home[source], link.class) {
+            (Some((home, _)), Some(TransitionClass::Establishing)) => {
+                match t.touch_down_search(&mut s, l, score, home, &began, seen)? {
+                    Ok(last) => last,
+                    Err("simulation_failed") => return Ok(Some("simulation_failed".into())),
+                    Err(cause) => {
+                        // The link missed and its search was stopped: it
+                        // is the one to blame.
+                        s.chain.push((l, None));
+                        if let Some(failure) = t.recover(&mut s, cause.into())? {
+                            return Ok(Some(failure));
+                        }
+                        continue;
+                    }
+                }
+            }
+            _ => seen,
+        };
         if seen.lost == Some(Risk::SimulationFailed) {
             // The state the simulator left is no equilibrium to go on from.
             return Ok(Some("simulation_failed".into()));
@@ -564,6 +586,9 @@ pub(super) struct Seen {
     distance: f64,
     travel: f64,
     pub(super) lost: Option<Risk>,
+    /// Whether the guarded move met nothing new: it ran its whole reach,
+    /// or the gripper met the environment first.
+    pub(super) missed: bool,
     pub(super) true_wrench: [f64; 6],
     true_situation: String,
     true_node: Option<usize>,
@@ -612,6 +637,10 @@ impl Trial<'_, '_> {
             }
             MotionResult::Lost(risk) => (risk_name(*risk).to_string(), travel, [0.0; 6], Some(*risk)),
         };
+        let missed = match &result {
+            MotionResult::Arrived(a) => a.status == MoveStatus::MaxDistance,
+            MotionResult::Lost(risk) => *risk == Risk::GripperCollision,
+        };
         let (true_situation, true_node) = self.truth(&true_wrench);
         let wrench = self.noisy(&true_wrench);
         let situation = self.report(&true_situation);
@@ -620,6 +649,7 @@ impl Trial<'_, '_> {
             distance,
             travel,
             lost,
+            missed,
             true_wrench,
             true_situation,
             true_node,
