@@ -72,7 +72,9 @@ fn runs_to_an_end_deterministically() {
             }
             let kinds: Vec<&str> = steps.iter().map(|st| st["kind"].as_str().expect("kind")).collect();
             assert!(
-                kinds.iter().all(|k| ["link", "recovery", "return", "seat", "expansion"].contains(k)),
+                kinds
+                    .iter()
+                    .all(|k| ["link", "search", "recovery", "return", "seat", "expansion"].contains(k)),
                 "{kinds:?}"
             );
             // A trial that opened seated the end first: a push along bore A's

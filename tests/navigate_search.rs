@@ -1,70 +1,118 @@
 //! The touch-down search of `navigate::search` (issue 13) on the shipped
-//! u_channel net, read from `dlonet run --trace`: after an approach from
-//! the start that met nothing, the robot goes back the way it came, then
-//! to the start pose shifted across the approach by the length the step
-//! names, then runs the same link again; the two shifts of a search are
-//! opposite (twice that length apart, square to the approach's line). In
-//! the worlds of seeds 13 and 16 approaches from the start miss (found by
-//! running seeds 1 to 30): 13's +x toward the end wall, 16's -z onto the
-//! floor.
+//! u_channel net, read from `dlonet run --trace` over seeds 1 to 16 (six
+//! of whose worlds miss the floor on the first approach; in seed 1 the
+//! search runs out still missing):
+//! - a missed approach (a `search` step) is followed by a return back along
+//!   it to where that attempt began, a return to the node's pose shifted
+//!   across, and the same link again;
+//! - the shift for -z onto the floor F1 is the stretch of floor the
+//!   cable's centre has between where the end would land (the node's
+//!   particles' mean end, straight down) and a wall, each way along y: the
+//!   walls' inner faces at y = +-0.012 less the cable's 2.5 mm radius,
+//!   nearer wall first (hand-derived from the scene, with the particles
+//!   read from the net file);
+//! - after a search runs out still missed, neither the link nor its press
+//!   variants (same source, direction and aim) run again in the trial.
 
 use serde_json::Value;
 
 mod binary;
 use binary::{dlonet, ok, s};
 
-fn position(line: &Value) -> [f64; 3] {
-    let p = line["gripper"]["position"].as_array().expect("gripper position");
+fn vector(v: &Value) -> [f64; 3] {
+    let p = v.as_array().expect("a vector");
     std::array::from_fn(|i| p[i].as_f64().expect("a number"))
+}
+
+fn position(line: &Value) -> [f64; 3] {
+    vector(&line["gripper"]["position"])
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
 #[test]
 fn a_missed_approach_is_tried_again_beside_it() {
-    for seed in ["13", "16"] {
-        let dir = binary::temp("search", seed);
-        let trace = dir.join("t.jsonl");
-        let net = "nets/u_channel-insert.net.json";
-        ok(&dlonet(&["run", "scenes/u_channel", net, "--seed", seed, "--trace", s(&trace)], None));
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let net_file = "nets/u_channel-insert.net.json";
+    let net: Value = serde_json::from_str(&std::fs::read_to_string(root.join(net_file)).unwrap()).unwrap();
+    let links = net["links"].as_array().unwrap();
+    let same_approach = |a: &Value, b: &Value| {
+        a["source"] == b["source"] && a["step"]["direction"] == b["step"]["direction"] && a["aim"] == b["aim"]
+    };
+    let dir = binary::temp("search", "trials");
+    let (mut searches, mut ran_out) = (0, 0);
+    for seed in 1..=16 {
+        let trace = dir.join(format!("{seed}.jsonl"));
+        ok(&dlonet(
+            &["run", "scenes/u_channel", net_file, "--seed", &seed.to_string(), "--trace", s(&trace)],
+            None,
+        ));
         let text = std::fs::read_to_string(&trace).expect("trace");
         let lines: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
+        // The task's start (scene.toml), where the trial's first link begins.
+        let start = [0.05, -0.01, 0.09];
         let steps: Vec<&Value> = lines.iter().filter(|l| l["step"].is_u64()).collect();
-        let mut searches = Vec::new();
         for (i, st) in steps.iter().enumerate() {
             let motion = st["motion"].as_str().unwrap_or_default();
-            let Some(k) = motion.find("touch-down search ") else { continue };
+            if !motion.contains("touch-down search") {
+                continue;
+            }
+            searches += 1;
             let (missed, back, next) = (steps[i - 2], steps[i - 1], steps[i + 1]);
-            assert_eq!(missed["kind"], "link", "{missed}");
+            assert_eq!(missed["kind"], "search", "seed {seed}: {missed}");
             assert!(
                 ["gripper_collision", "max_distance"].contains(&missed["status"].as_str().unwrap()),
                 "{missed}"
             );
             assert_eq!(back["motion"], "back along the approach to where it began", "{back}");
-            assert_eq!(next["kind"], "link", "{next}");
+            let began = if i >= 3 { position(steps[i - 3]) } else { start };
+            assert!(sub(position(back), began).iter().all(|d| d.abs() < 1e-9), "seed {seed}: {back}");
+            assert!(["link", "search"].contains(&next["kind"].as_str().unwrap()), "{next}");
             assert_eq!(next["link"], missed["link"], "the same approach again: {next}");
-            let said: f64 =
-                motion[motion.find("shifted ").unwrap() + 8..].split(' ').next().unwrap().parse().unwrap();
-            // The approach's own line: from where it began to where it stopped.
-            let (from, to) = (position(back), position(missed));
-            let along = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
-            searches.push((motion[k..].to_string(), position(st), said, along));
+
+            let link = &links[missed["link"].as_u64().unwrap() as usize];
+            if link["aim"] != "F1" || vector(&link["step"]["direction"]) != [0.0, 0.0, -1.0] {
+                continue;
+            }
+            let particles =
+                net["nodes"][link["source"].as_u64().unwrap() as usize]["particles"].as_array().unwrap();
+            let n = particles.len() as f64;
+            let mean = |f: &dyn Fn(&Value) -> f64| particles.iter().map(f).sum::<f64>() / n;
+            let end_y = mean(&|p| p["nodes"][0][1].as_f64().unwrap());
+            let home = [0, 1, 2].map(|k| mean(&|p| p["gripper"]["position"][k].as_f64().unwrap()));
+            let (to_left, to_right) = (0.012 - 0.0025 - end_y, 0.012 - 0.0025 + end_y);
+            let shift = sub(position(st), home);
+            let first = motion.contains("search 1 of");
+            let expected = match (first, to_left <= to_right) {
+                (true, true) | (false, false) => -to_left,
+                _ => to_right,
+            };
+            // Across the approach, mostly along y (the cable's and the
+            // channel's spread tilt the axis a few degrees); whatever the
+            // tilt, the stretch ends at the wall, so its y part is exact.
+            assert!(shift[2].abs() < 1e-9 && shift[0].abs() < 0.2 * shift[1].abs(), "seed {seed}: {shift:?}");
+            assert!((shift[1] - expected).abs() < 5e-4, "seed {seed}: {shift:?} against {expected}");
         }
-        assert!(!searches.is_empty(), "seed {seed}: no touch-down search");
-        // Shifted either way from the same pose: the two ends of a search
-        // are twice the shift apart, square to the approach.
-        let mut pairs = 0;
-        for w in searches.windows(2) {
-            if w[0].0.starts_with("touch-down search 1") && w[1].0.starts_with("touch-down search 2") {
-                let (p, q) = (w[0].1, w[1].1);
-                let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-                let a = w[0].3;
-                let dot = (0..3).map(|i| d[i] * a[i]).sum::<f64>();
-                let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                assert!(dot.abs() < 1e-9 * norm(&a), "across the approach {a:?}: {d:?}");
-                let length = norm(&d) * 1e3;
-                assert!((length - 2.0 * w[0].2).abs() <= 1.0 + 1e-9, "{length} mm apart, each {} mm", w[0].2);
-                pairs += 1;
+        // A search that ran out still missed leaves its approach out.
+        for (i, st) in steps.iter().enumerate() {
+            let last_try = st["kind"] == "link"
+                && i >= 1
+                && steps[i - 1]["motion"].as_str().is_some_and(|m| m.contains("search 2 of 2"))
+                && ["gripper_collision", "max_distance"].contains(&st["status"].as_str().unwrap());
+            if !last_try {
+                continue;
+            }
+            ran_out += 1;
+            let banned = &links[st["link"].as_u64().unwrap() as usize];
+            for later in &steps[i + 1..] {
+                if later["kind"] == "link" || later["kind"] == "search" {
+                    let l = &links[later["link"].as_u64().unwrap() as usize];
+                    assert!(!same_approach(l, banned), "seed {seed}: {later} after a search ran out");
+                }
             }
         }
-        assert!(pairs > 0, "seed {seed}: no search went both ways");
     }
+    assert!(searches >= 2 && ran_out >= 1, "{searches} touch-down searches, {ran_out} ran out");
 }

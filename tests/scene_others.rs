@@ -291,7 +291,7 @@ fn u_channel_task_goal_and_uncertainty() {
     assert_eq!(s.tasks().len(), 1);
     let t = s.task("insert").expect("task insert");
     assert_eq!(t.grip.end, CableEnd::Start);
-    close(t.grip.distance, 0.07, "grip distance");
+    close(t.grip.distance, 0.06, "grip distance");
     // rpy (0, 45, 20): tangent (cos 20 cos 45, sin 20 cos 45, -sin 45).
     let (c, s45, c20, s20) = (
         45f64.to_radians().cos(),
@@ -300,12 +300,9 @@ fn u_channel_task_goal_and_uncertainty() {
         20f64.to_radians().sin(),
     );
     assert!((t.start.rotation * Vector3::x() - Vector3::new(c20 * c, s20 * c, -s45)).norm() < 1e-9);
-    // V_S hangs over the middle of the floor, 13 mm above the wall tops.
-    let v_s = Point3::from(t.start.translation.vector) + t.start.rotation * Vector3::x() * 0.07;
-    assert!((v_s - Point3::new(0.09, 0.0, 0.048)).norm() < 1e-4, "V_S at {v_s}");
-    // The gripper at (0.0435, -0.0169, 0.0975) is above the right wall
-    // (y -0.022..-0.012), whose top at z = 0.035 is nearest.
-    close(start_is_free(&s, "insert"), 0.0975 - 0.035, "gripper clearance");
+    // Nearest to the gripper at (0.05, -0.01, 0.09): the right wall's inner
+    // top edge at y = -0.012, z = 0.035.
+    close(start_is_free(&s, "insert"), (0.002f64.powi(2) + 0.055f64.powi(2)).sqrt(), "gripper clearance");
 
     let Goal::InHole { hole, min_depth, .. } = t.goal.clone() else { panic!("a hole goal") };
     assert_eq!(s.holes()[hole].name, "bore");

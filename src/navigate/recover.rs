@@ -139,6 +139,8 @@ impl Trial<'_, '_> {
     /// none does, the cable is free where the node's particles were: the
     /// belief becomes certain of `node`. Ok(Err(cause)) when one stopped
     /// (`return_blocked`, or `simulation_failed`); the belief is kept.
+    /// A touch-down search ([`super::search`]) returns the same way to a
+    /// pose beside `home`; `note` ends the trace step's words.
     pub(super) fn go_home(
         &mut self,
         s: &mut Drive,

@@ -17,6 +17,9 @@
 //!   their spread plus 1 mm (`Navigator::home`, `recover`): nothing guides
 //!   a free cable, so the link's outcomes hold only from there. A `return`
 //!   step in the trace; not a recovery unless something stops it.
+//! - An approach from such a node that met nothing and so left the net is
+//!   tried again shifted to either side ([`super::search`], a touch-down
+//!   search); not a recovery either.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first
@@ -83,7 +86,8 @@ pub const OBSERVER_STREAM: u64 = 0x6f62_7376; // "obsv"
 pub struct RunOptions {
     /// Whether the situation observer is on.
     pub observer: bool,
-    /// Links run at most (recoveries not counted).
+    /// Links run at most (recoveries not counted; a touch-down search's
+    /// retries count).
     pub max_steps: usize,
     /// Recoveries at most.
     pub max_recoveries: usize,
@@ -533,9 +537,7 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                     Ok(last) => last,
                     Err("simulation_failed") => return Ok(Some("simulation_failed".into())),
                     Err(cause) => {
-                        // The link missed and its search was stopped: it
-                        // is the one to blame.
-                        s.chain.push((l, None));
+                        // The search left the link out of the policy.
                         if let Some(failure) = t.recover(&mut s, cause.into())? {
                             return Ok(Some(failure));
                         }

@@ -1,62 +1,100 @@
 //! Touch-down search (issue 13): an approach from a free node that met
-//! nothing where its face should be is tried again from beside the node's
-//! pose, once on either side.
+//! nothing where its face should be, and left the net doing so, is tried
+//! again from beside the node's pose, once on either side.
 //!
 //! A free cable is guided by nothing, so where its end comes down depends
 //! on where it hangs from the gripper and where the environment is. Both
-//! are uncertain. An approach that ran its whole reach (`max_distance`),
-//! or whose gripper met the environment first (`gripper_collision`),
-//! passed beside the face it aimed at. In a fixed world it would do the
-//! same again from the same pose. A robot integrator's answer is a search:
-//! come down again a little to one side, then to the other.
+//! are uncertain. An approach whose gripper met the environment before the
+//! end met anything (`gripper_collision`), or that ran its whole reach
+//! (`max_distance`) where the net has no such outcome, passed beside the
+//! face it aimed at in a way the net does not know. In a fixed world it
+//! would do the same again from the same pose. A robot integrator's answer
+//! is a search: come down again a little to one side, then to the other.
+//! (A miss the net has among the link's outcomes is the policy's to weigh,
+//! and it was planned for.)
 //!
-//! The shifts are across the approach, along the axis on which the end's
-//! place relative to the environment spreads most. That spread is the
-//! node's particles' hang from the gripper plus the environment's pose
-//! noise at the trial's level. A retry goes [`SHIFT_SD`] standard
-//! deviations to each side, in that order.
+//! The side-to-side axis is the one across the approach on which the end's
+//! place relative to the environment spreads most: the node's particles'
+//! hang from the gripper plus the environment's pose noise, at the trial's
+//! level. Along it, the aimed face leaves the end's centre a free stretch
+//! on either side of where the end would land in the model (to the face's
+//! border, less the cable's radius). An end that missed past one border by
+//! less than the other stretch lands when shifted back by the first, so
+//! the first retry assumes the nearer border was passed and the second the
+//! farther one.
 
-use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, Vector3};
 
 use super::belief::DISTANCE_RESOLUTION;
+use super::policy::Policy;
 use super::run::{words, Drive, Seen, Trial};
 use super::NavigateError;
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
-use crate::scene::PoseNoise;
-
-/// How far a retry shifts the approach, in standard deviations of the
-/// end's place across it. A world that missed has its end beyond the
-/// approach's tolerance, about one to two sd to one side (the shipped
-/// approaches land in 70-100 % of their build worlds). Two sd brings such
-/// an end back near the middle, and one that missed by up to 3 sd still
-/// lands within 1 sd of it.
-pub const SHIFT_SD: f64 = 2.0;
+use crate::scene::{Face, PoseNoise};
+use crate::skills::Slope;
 
 impl Trial<'_, '_> {
-    /// The retries' shifts across `d` (a unit direction) for an approach
-    /// from free node `node` at this trial's level ([`shifts_across`]).
-    pub(super) fn search_shifts(&self, node: usize, d: &Vector3<f64>) -> Vec<Vector3<f64>> {
+    /// Whether approach link `l`, having seen `seen`, left the net by
+    /// meeting nothing (see the module docs).
+    fn missed_out_of_net(&self, l: usize, seen: &Seen) -> bool {
+        let link = &self.nav.net.links[l];
+        match seen.lost {
+            Some(Risk::GripperCollision) => true,
+            None => seen.missed && link.outcomes.iter().all(|o| o.target != link.source),
+            Some(_) => false,
+        }
+    }
+
+    /// The retries' shifts for approach link `l` from a free node, in the
+    /// order to try them (module docs): empty where the link's motion is
+    /// tilted, it aims at no face, or the face leaves no stretch.
+    pub(super) fn search_shifts(&self, l: usize) -> Vec<Vector3<f64>> {
+        let net = self.nav.net;
+        let link = &net.links[l];
+        let scene = self.source.nominal();
+        let face = link.aim.as_deref().and_then(|a| scene.faces().iter().find(|f| f.name == a));
+        let (Some(face), Slope::None) = (face, link.step.slope) else { return Vec::new() };
+        let d = Vector3::from(link.step.direction).normalize();
         let end_of = |p: &crate::net::Particle| match self.task.grip.end {
             CableEnd::Start => p.nodes.first().copied(),
             CableEnd::End => p.nodes.last().copied(),
         };
-        let hangs: Vec<(Vector3<f64>, Vector3<f64>)> = self.nav.net.nodes[node]
+        let hangs: Vec<(Vector3<f64>, Vector3<f64>)> = net.nodes[link.source]
             .particles
             .iter()
             .filter_map(|p| end_of(p).map(|e| (Vector3::from(e), Vector3::from(p.gripper.position))))
             .collect();
-        let noise = &self.source.nominal().uncertainty().environment;
-        shifts_across(&hangs, noise, self.level, d)
+        let noise = &scene.uncertainty().environment;
+        let Some(axis) = spread_axis(&hangs, noise, self.level, net.header.build.level, &d) else {
+            return Vec::new();
+        };
+        let mean_end = hangs.iter().map(|(e, _)| e).sum::<Vector3<f64>>() / hangs.len() as f64;
+        let radius = scene.cable().radius;
+        let stretch = |u: Vector3<f64>| {
+            landing_stretch(face, &Point3::from(mean_end), &d, &u)
+                .map(|s| s - radius)
+                .filter(|s| *s >= DISTANCE_RESOLUTION)
+        };
+        // Passed the border along +axis: shift back along -axis, and so on.
+        let mut shifts: Vec<(f64, Vector3<f64>)> =
+            [axis, -axis].into_iter().filter_map(|u| stretch(u).map(|s| (s, -u * s))).collect();
+        shifts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        shifts.into_iter().map(|(_, v)| v).collect()
     }
 
     /// Runs the search after approach link `l` from free node `source`
-    /// (whose links start from `home`), begun at gripper pose `started`,
-    /// saw `first`: while the last attempt missed, back to `started`
-    /// (unguarded, the way it came), to `home` shifted by the next of
-    /// [`Trial::search_shifts`] (guarded, as every return), and the
-    /// approach again. Each missed attempt is a `link` step of the trace,
-    /// each way back and shifted return a `return` step. Ok(Ok(seen)): what the last attempt saw;
+    /// (whose links start from `home`), begun at gripper pose `began`, saw
+    /// `first`: while the last attempt left the net by meeting nothing,
+    /// back the way it came (unguarded) to where it began, to `home`
+    /// shifted by the next of [`Trial::search_shifts`] (guarded, as every
+    /// return), and the approach again from there.
+    ///
+    /// In the trace each such attempt is a `search` step, each way back
+    /// and shifted return a `return` step. When the search runs out with
+    /// the last attempt still missed, or a shifted return stops, the link
+    /// and its press variants are left out of the policy (they never got
+    /// to their press). Ok(Ok(seen)): what the last attempt saw;
     /// Ok(Err(cause)) when a shifted return stopped (`return_blocked`,
     /// `simulation_failed`).
     pub(super) fn touch_down_search(
@@ -65,72 +103,89 @@ impl Trial<'_, '_> {
         l: usize,
         score: f64,
         home: &Isometry3<f64>,
-        started: &Isometry3<f64>,
+        began: &Isometry3<f64>,
         first: Seen,
     ) -> Result<Result<Seen, &'static str>, NavigateError> {
+        if !self.missed_out_of_net(l, &first) {
+            return Ok(Ok(first));
+        }
         let net = self.nav.net;
         let link = &net.links[l];
-        let mut seen = first;
-        let shifts = self.search_shifts(link.source, &Vector3::from(link.step.direction));
+        let shifts = self.search_shifts(l);
+        let (mut seen, mut began, mut tried) = (first, *began, 0);
         for (k, shift) in shifts.iter().enumerate() {
-            let missed = seen.missed && seen.lost != Some(Risk::SimulationFailed);
-            if !missed || s.links_run >= self.opts.max_steps {
+            if !self.missed_out_of_net(l, &seen) || s.links_run >= self.opts.max_steps {
                 break;
             }
-            let step = self.step_record("link", Some(l), words(net, l), score, &seen, &s.belief);
+            tried += 1;
+            let step = self.step_record("search", Some(l), words(net, l), score, &seen, &s.belief);
             self.record(step, &s.belief, &seen.true_wrench);
-            // Back the way the approach came (whatever the end touches
-            // now, it came there along this line), then across.
             let before = self.motion;
-            let back = self.go_via(&[*started]);
+            let back = self.go_via(&[began]);
             let status = back.err().unwrap_or("returned").to_string();
             let motion = "back along the approach to where it began".to_string();
             self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
-            if let Err(cause) = back {
-                return Ok(Err(cause));
-            }
             let to =
                 Isometry3::from_parts(Translation3::from(home.translation.vector + shift), home.rotation);
             let note = format!(
-                ", shifted {:.0} mm across: touch-down search {} of {}",
+                ", shifted {:.1} mm across: touch-down search {} of {}",
                 shift.norm() * 1e3,
                 k + 1,
                 shifts.len()
             );
-            if let Err(cause) = self.go_home(s, link.source, &to, &note)? {
+            let returned = match back {
+                Ok(()) => self.go_home(s, link.source, &to, &note)?,
+                Err(cause) => Err(cause),
+            };
+            if let Err(cause) = returned {
+                self.ban_approach(s, l);
                 return Ok(Err(cause));
             }
+            began = to;
             s.links_run += 1;
             seen = self.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
         }
+        if tried > 0 && self.missed_out_of_net(l, &seen) {
+            self.ban_approach(s, l);
+        }
         Ok(Ok(seen))
+    }
+
+    /// Leaves link `l` and its press variants out of the policy.
+    fn ban_approach(&self, s: &mut Drive, l: usize) {
+        let nav = self.nav;
+        s.banned[l] = true;
+        nav.index.same_approach(l).iter().for_each(|&a| s.banned[a] = true);
+        s.replanned = Some(Policy::without(nav.net, nav.policy.horizon, &s.banned));
     }
 }
 
-/// The shifts of a touch-down search across unit direction `d`, m: plus
-/// and minus [`SHIFT_SD`] sd along the axis of the largest spread of the
-/// end's place relative to the environment (its sign fixed so that its
-/// largest component is positive), or none when that spread is below a
-/// guarded move's resolution. `hangs` are the particles' (end, gripper)
-/// positions (world, m); their spread is the cable's. The environment's
-/// rigid motion at level `x` adds its translation, and its rotation
-/// (about the scene's origin) times the end's mean lever arm.
-pub fn shifts_across(
+/// The unit axis across unit direction `d` on which the end's place
+/// relative to the environment spreads most, its sign fixed so that its
+/// largest component is positive; None when that spread is below a
+/// guarded move's resolution. `hangs` are a node's particles' (end,
+/// gripper) positions (world, m), from worlds of level `built`; their
+/// spread is the cable's, scaled to level `x`. The environment's rigid
+/// motion at level `x` adds its translation, and its rotation (about the
+/// scene's origin) times the end's mean lever arm.
+pub fn spread_axis(
     hangs: &[(Vector3<f64>, Vector3<f64>)],
     noise: &PoseNoise,
     x: f64,
+    built: f64,
     d: &Vector3<f64>,
-) -> Vec<Vector3<f64>> {
+) -> Option<Vector3<f64>> {
     if hangs.is_empty() {
-        return Vec::new();
+        return None;
     }
     let n = hangs.len() as f64;
     let mean_end = hangs.iter().map(|(e, _)| e).sum::<Vector3<f64>>() / n;
     let mean_hang = hangs.iter().map(|(e, g)| e - g).sum::<Vector3<f64>>() / n;
+    let scale = if built > 0.0 { (x / built).powi(2) } else { 1.0 };
     let mut cov = Matrix3::zeros();
     for (e, g) in hangs {
         let v = (e - g) - mean_hang;
-        cov += v * v.transpose() / (n - 1.0).max(1.0);
+        cov += v * v.transpose() * (scale / (n - 1.0).max(1.0));
     }
     let translation = Vector3::from(noise.translation_sd) * x;
     let rotation = Vector3::from(noise.rotation_sd_deg).map(f64::to_radians) * x;
@@ -140,15 +195,47 @@ pub fn shifts_across(
     let across = Matrix3::identity() - d * d.transpose();
     let eigen = SymmetricEigen::new(across * cov * across);
     let k = eigen.eigenvalues.imax();
-    let sd = eigen.eigenvalues[k].max(0.0).sqrt();
-    if sd * SHIFT_SD < DISTANCE_RESOLUTION {
-        return Vec::new();
+    if eigen.eigenvalues[k].max(0.0).sqrt() < DISTANCE_RESOLUTION {
+        return None;
     }
     let mut axis: Vector3<f64> = eigen.eigenvectors.column(k).into();
     if axis[axis.iamax()] < 0.0 {
         axis = -axis;
     }
-    vec![axis * (SHIFT_SD * sd), -axis * (SHIFT_SD * sd)]
+    Some(axis)
+}
+
+/// How far along unit direction `u` (in `face`'s plane) from where a point
+/// at `end` moving along `d` meets that plane the face's outer border is,
+/// m; None when `d` runs along the plane, the point lands outside the
+/// face, or no border lies that way.
+pub fn landing_stretch(face: &Face, end: &Point3<f64>, d: &Vector3<f64>, u: &Vector3<f64>) -> Option<f64> {
+    let ring = face.outline.first()?;
+    let n = face.normal;
+    let along = d.dot(&n);
+    if along.abs() < 1e-9 {
+        return None;
+    }
+    let q = end + d * ((ring[0] - end).dot(&n) / along);
+    // In the plane: a 2-D frame (u, n x u).
+    let v = n.cross(u);
+    let flat = |p: &Point3<f64>| ((p - q).dot(u), (p - q).dot(&v));
+    let mut nearest = f64::INFINITY;
+    let mut crossings = 0;
+    for (i, a) in ring.iter().enumerate() {
+        let ((ax, ay), (bx, by)) = (flat(a), flat(&ring[(i + 1) % ring.len()]));
+        // Where the segment crosses the u axis (y = 0), if it does.
+        if (ay > 0.0) == (by > 0.0) {
+            continue;
+        }
+        let x = ax + (bx - ax) * ay / (ay - by);
+        if x > 0.0 {
+            crossings += 1;
+            nearest = nearest.min(x);
+        }
+    }
+    // Inside the face: an odd number of crossings ahead.
+    (crossings % 2 == 1).then_some(nearest)
 }
 
 #[cfg(test)]
@@ -164,32 +251,56 @@ mod tests {
     }
 
     #[test]
-    fn the_cable_spread_sets_the_axis_and_the_length() {
-        // Ends 4 mm either side of the mean in y (and 1 mm in z, along the
-        // approach): sample sd 4 sqrt(2) mm over two particles across -z.
+    fn the_cable_spread_sets_the_axis() {
+        // Ends 4 mm either side in y (and 3 mm in z, along the approach).
         let g = Vector3::new(0.0, 0.0, 0.1);
-        let hangs = [(Vector3::new(0.05, 0.004, 0.051), g), (Vector3::new(0.05, -0.004, 0.049), g)];
-        let s = shifts_across(&hangs, &quiet(), 1.0, &-Vector3::z());
-        let sd = 0.004 * 2f64.sqrt();
-        assert_eq!(s.len(), 2);
-        close(&s[0], &Vector3::new(0.0, SHIFT_SD * sd, 0.0));
-        close(&s[1], &-s[0]);
+        let hangs = [(Vector3::new(0.05, 0.004, 0.053), g), (Vector3::new(0.05, -0.004, 0.047), g)];
+        close(&spread_axis(&hangs, &quiet(), 1.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::y());
+        // Across +y only x and z remain: z.
+        close(&spread_axis(&hangs, &quiet(), 1.0, 1.0, &Vector3::y()).unwrap(), &Vector3::z());
+        // Across a slanted approach in the y-z plane, (0, 1, 1) / sqrt 2,
+        // the spread (0, 8, 6) mm keeps (0, 1, -1) / sqrt 2 times 1.4 mm.
+        let d = Vector3::new(0.0, 1.0, 1.0).normalize();
+        close(
+            &spread_axis(&hangs, &quiet(), 1.0, 1.0, &d).unwrap(),
+            &Vector3::new(0.0, 1.0, -1.0).normalize(),
+        );
     }
 
     #[test]
-    fn the_environment_adds_its_translation_and_its_rotation() {
+    fn the_environment_adds_its_translation_and_rotation() {
         let g = Vector3::new(0.0, 0.0, 0.1);
-        let hangs = [(Vector3::new(0.1, 0.0, 0.05), g)];
-        // Translation sd 3 mm in x, 2 in y, at level 2: x wins, 12 mm.
-        let noise = PoseNoise { translation_sd: [0.003, 0.002, 0.001], rotation_sd_deg: [0.0; 3] };
-        close(&shifts_across(&hangs, &noise, 2.0, &-Vector3::z())[0], &Vector3::new(0.012, 0.0, 0.0));
-        // A 2 degree sd about z moves an end 0.1 m out in x by 0.1 x 2 deg
-        // in y; across -z that is the only spread.
-        let noise = PoseNoise { translation_sd: [0.0; 3], rotation_sd_deg: [0.0, 0.0, 2.0] };
-        let sd = 0.1 * 2f64.to_radians();
-        close(&shifts_across(&hangs, &noise, 1.0, &-Vector3::z())[0], &Vector3::new(0.0, SHIFT_SD * sd, 0.0));
+        // The cable's 1 mm in y, built at level 1, is 2 mm at level 2,
+        // less than the translation's 3 x 2 mm in x.
+        let hangs = [(Vector3::new(0.1, 0.0005, 0.05), g), (Vector3::new(0.1, -0.0005, 0.05), g)];
+        let noise = PoseNoise { translation_sd: [0.003, 0.0, 0.001], rotation_sd_deg: [0.0; 3] };
+        close(&spread_axis(&hangs, &noise, 2.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::x());
+        // 2 degrees about z move an end 0.1 m out in x by 3.5 mm in y,
+        // more than the translation's 3 mm in x.
+        let one = [(Vector3::new(0.1, 0.0, 0.05), g)];
+        let noise = PoseNoise { translation_sd: [0.003, 0.0, 0.0], rotation_sd_deg: [0.0, 0.0, 2.0] };
+        close(&spread_axis(&one, &noise, 1.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::y());
         // Along the approach the spread does not count.
         let noise = PoseNoise { translation_sd: [0.0, 0.0, 0.003], rotation_sd_deg: [0.0; 3] };
-        assert!(shifts_across(&hangs, &noise, 1.0, &-Vector3::z()).is_empty());
+        assert!(spread_axis(&one, &noise, 1.0, 1.0, &-Vector3::z()).is_none());
+    }
+
+    #[test]
+    fn the_stretch_runs_to_the_face_border() {
+        // u_channel's floor F1 between its walls: y -0.012..0.012, x 0..0.24
+        // (the bore's floor included), at z = 0.01.
+        let scene = crate::scene::Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/u_channel/scene.toml"),
+        )
+        .expect("u_channel");
+        let f1 = scene.faces().iter().find(|f| f.name == "F1").expect("F1");
+        let end = Point3::new(0.09, 0.003, 0.048);
+        let down = -Vector3::z();
+        let s = |u: Vector3<f64>| landing_stretch(f1, &end, &down, &u).expect("inside");
+        assert!((s(Vector3::y()) - 0.009).abs() < 1e-9);
+        assert!((s(-Vector3::y()) - 0.015).abs() < 1e-9);
+        assert!((s(-Vector3::x()) - 0.09).abs() < 1e-9, "{}", s(-Vector3::x()));
+        // Landing beside the channel, on no part of F1.
+        assert!(landing_stretch(f1, &Point3::new(0.09, 0.03, 0.048), &down, &Vector3::y()).is_none());
     }
 }
