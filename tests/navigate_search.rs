@@ -32,6 +32,13 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
+/// Whether a return's words say it is the last shift of its search ("k of k").
+fn last_of_a_search(motion: &str) -> bool {
+    let Some(at) = motion.find("touch-down search ") else { return false };
+    let words: Vec<&str> = motion[at..].split_whitespace().collect();
+    words.len() >= 5 && words[2] == words[4]
+}
+
 #[test]
 fn a_missed_approach_is_tried_again_beside_it() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -99,7 +106,7 @@ fn a_missed_approach_is_tried_again_beside_it() {
         for (i, st) in steps.iter().enumerate() {
             let last_try = st["kind"] == "link"
                 && i >= 1
-                && steps[i - 1]["motion"].as_str().is_some_and(|m| m.contains("search 2 of 2"))
+                && steps[i - 1]["motion"].as_str().is_some_and(last_of_a_search)
                 && ["gripper_collision", "max_distance"].contains(&st["status"].as_str().unwrap());
             if !last_try {
                 continue;

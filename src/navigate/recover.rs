@@ -36,9 +36,7 @@ use crate::skills::{MotionPrimitive, MoveStatus};
 /// `Navigator::home`). An end free inside a bore is held by the bore's
 /// walls around it: reached another way, it is not a motion in free space.
 pub(super) fn home_of(node: &crate::net::Node) -> Option<(Isometry3<f64>, f64)> {
-    let situation: ContactSituation = node.situation.parse().ok()?;
-    let free =
-        situation.states().iter().all(|s| matches!(s.env(), EnvPrimitive::Nothing | EnvPrimitive::Gripper));
+    let free = end_free(node);
     let first = node.particles.first().filter(|_| free && node.region == crate::net::Region::Open)?;
     let rotation = first.gripper.to_isometry().rotation;
     // One orientation (1e-6 rad): the return moves without turning.
@@ -50,6 +48,13 @@ pub(super) fn home_of(node: &crate::net::Node) -> Option<(Isometry3<f64>, f64)> 
     let mean = node.particles.iter().map(at).sum::<Vector3<f64>>() / n;
     let spread = node.particles.iter().map(|p| (at(p) - mean).norm()).fold(0.0, f64::max);
     Some((Isometry3::from_parts(Translation3::from(mean), rotation), spread + DISTANCE_RESOLUTION))
+}
+
+/// Whether `node`'s manipulated part touches nothing but the gripper.
+pub(super) fn end_free(node: &crate::net::Node) -> bool {
+    node.situation.parse::<ContactSituation>().is_ok_and(|situation| {
+        situation.states().iter().all(|s| matches!(s.env(), EnvPrimitive::Nothing | EnvPrimitive::Gripper))
+    })
 }
 
 /// The retreat's first move: straight up, m.

@@ -21,11 +21,13 @@ pub struct BeliefEntry {
 pub struct StepRecord {
     /// Position in the trial.
     pub index: usize,
-    /// `link`; `recovery` (a retreat to the start), `return` (to a free
-    /// node's pose before its link), `seat` (the push before opening) or
-    /// `expansion` (a detour found online).
+    /// `link`; `search` (an approach that missed, tried again after it:
+    /// [`super::search`]); `recovery` (a retreat to the start), `return`
+    /// (to a free node's pose before its link, or beside it for a
+    /// search), `seat` (the push before opening) or `expansion` (a detour
+    /// found online).
     pub kind: &'static str,
-    /// The link run (None: every kind but `link`).
+    /// The link run (None: every kind but `link` and `search`).
     pub link: Option<usize>,
     /// The motion in words (command, direction, aim), or what the robot did
     /// instead of a link and why.

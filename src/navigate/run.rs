@@ -537,7 +537,10 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                     Ok(last) => last,
                     Err("simulation_failed") => return Ok(Some("simulation_failed".into())),
                     Err(cause) => {
-                        // The search left the link out of the policy.
+                        // The search has left the link out of the policy;
+                        // in the chain it is the recovery's blame of last
+                        // resort, in place of the innocent link before it.
+                        s.chain.push((l, None));
                         if let Some(failure) = t.recover(&mut s, cause.into())? {
                             return Ok(Some(failure));
                         }

@@ -18,15 +18,17 @@
 //! hang from the gripper plus the environment's pose noise, at the trial's
 //! level. Along it, the aimed face leaves the end's centre a free stretch
 //! on either side of where the end would land in the model (to the face's
-//! border, less the cable's radius). An end that missed past one border by
-//! less than the other stretch lands when shifted back by the first, so
-//! the first retry assumes the nearer border was passed and the second the
-//! farther one.
+//! border, holes included, less the cable's radius). An end that passed
+//! one border lands when shifted back by that border's stretch, as long as
+//! it passed it by less than the stretch. The first retry assumes the
+//! nearer border was passed, the second the farther one. A border more
+//! than [`PASSED_SD`] sd away was not passed: that side is not tried.
 
 use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, Vector3};
 
 use super::belief::DISTANCE_RESOLUTION;
 use super::policy::Policy;
+use super::recover::end_free;
 use super::run::{words, Drive, Seen, Trial};
 use super::NavigateError;
 use crate::dlo::CableEnd;
@@ -34,14 +36,19 @@ use crate::exec::motion::Risk;
 use crate::scene::{Face, PoseNoise};
 use crate::skills::Slope;
 
+/// How far out, in sd of the end's spread along the search's axis, an end
+/// may have landed: a border farther than this from the model's landing
+/// point was not passed (3 sd: 0.3 % of normal draws lie beyond).
+pub const PASSED_SD: f64 = 3.0;
+
 impl Trial<'_, '_> {
     /// Whether approach link `l`, having seen `seen`, left the net by
     /// meeting nothing (see the module docs).
     fn missed_out_of_net(&self, l: usize, seen: &Seen) -> bool {
-        let link = &self.nav.net.links[l];
+        let net = self.nav.net;
         match seen.lost {
             Some(Risk::GripperCollision) => true,
-            None => seen.missed && link.outcomes.iter().all(|o| o.target != link.source),
+            None => seen.missed && net.links[l].outcomes.iter().all(|o| !end_free(&net.nodes[o.target])),
             Some(_) => false,
         }
     }
@@ -66,15 +73,17 @@ impl Trial<'_, '_> {
             .filter_map(|p| end_of(p).map(|e| (Vector3::from(e), Vector3::from(p.gripper.position))))
             .collect();
         let noise = &scene.uncertainty().environment;
-        let Some(axis) = spread_axis(&hangs, noise, self.level, net.header.build.level, &d) else {
+        let Some((axis, sd)) = spread_axis(&hangs, noise, self.level, net.header.build.level, &d) else {
             return Vec::new();
         };
         let mean_end = hangs.iter().map(|(e, _)| e).sum::<Vector3<f64>>() / hangs.len() as f64;
         let radius = scene.cable().radius;
+        // The centre's stretch to the border along u, at least a guarded
+        // move's resolution (a landing at the border still has a side to
+        // go back to); None past PASSED_SD.
         let stretch = |u: Vector3<f64>| {
-            landing_stretch(face, &Point3::from(mean_end), &d, &u)
-                .map(|s| s - radius)
-                .filter(|s| *s >= DISTANCE_RESOLUTION)
+            let s = landing_stretch(face, &Point3::from(mean_end), &d, &u)? - radius;
+            (s <= PASSED_SD * sd).then_some(s.max(DISTANCE_RESOLUTION))
         };
         // Passed the border along +axis: shift back along -axis, and so on.
         let mut shifts: Vec<(f64, Vector3<f64>)> =
@@ -90,12 +99,13 @@ impl Trial<'_, '_> {
     /// shifted by the next of [`Trial::search_shifts`] (guarded, as every
     /// return), and the approach again from there.
     ///
-    /// In the trace each such attempt is a `search` step, each way back
-    /// and shifted return a `return` step. When the search runs out with
-    /// the last attempt still missed, or a shifted return stops, the link
-    /// and its press variants are left out of the policy (they never got
-    /// to their press). Ok(Ok(seen)): what the last attempt saw;
-    /// Ok(Err(cause)) when a shifted return stopped (`return_blocked`,
+    /// In the trace each attempt that is tried again is a `search` step
+    /// (the last one is the caller's `link` step), each way back and
+    /// shifted return a `return` step. When the last attempt still left
+    /// the net, or a shifted return stops, the link and its press variants
+    /// are left out of the policy (they never got to their press).
+    /// Ok(Ok(seen)): what the last attempt saw; Ok(Err(cause)) when a way
+    /// back or shifted return stopped (`retreat_failed`, `return_blocked`,
     /// `simulation_failed`).
     pub(super) fn touch_down_search(
         &mut self,
@@ -112,12 +122,11 @@ impl Trial<'_, '_> {
         let net = self.nav.net;
         let link = &net.links[l];
         let shifts = self.search_shifts(l);
-        let (mut seen, mut began, mut tried) = (first, *began, 0);
+        let (mut seen, mut began) = (first, *began);
         for (k, shift) in shifts.iter().enumerate() {
             if !self.missed_out_of_net(l, &seen) || s.links_run >= self.opts.max_steps {
                 break;
             }
-            tried += 1;
             let step = self.step_record("search", Some(l), words(net, l), score, &seen, &s.belief);
             self.record(step, &s.belief, &seen.true_wrench);
             let before = self.motion;
@@ -141,11 +150,11 @@ impl Trial<'_, '_> {
                 self.ban_approach(s, l);
                 return Ok(Err(cause));
             }
-            began = to;
+            began = self.pw.gripper_pose();
             s.links_run += 1;
             seen = self.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
         }
-        if tried > 0 && self.missed_out_of_net(l, &seen) {
+        if self.missed_out_of_net(l, &seen) {
             self.ban_approach(s, l);
         }
         Ok(Ok(seen))
@@ -162,8 +171,8 @@ impl Trial<'_, '_> {
 
 /// The unit axis across unit direction `d` on which the end's place
 /// relative to the environment spreads most, its sign fixed so that its
-/// largest component is positive; None when that spread is below a
-/// guarded move's resolution. `hangs` are a node's particles' (end,
+/// largest component is positive, and the spread's sd along it, m; None
+/// when that sd is below a guarded move's resolution. `hangs` are a node's particles' (end,
 /// gripper) positions (world, m), from worlds of level `built`; their
 /// spread is the cable's, scaled to level `x`. The environment's rigid
 /// motion at level `x` adds its translation, and its rotation (about the
@@ -174,7 +183,7 @@ pub fn spread_axis(
     x: f64,
     built: f64,
     d: &Vector3<f64>,
-) -> Option<Vector3<f64>> {
+) -> Option<(Vector3<f64>, f64)> {
     if hangs.is_empty() {
         return None;
     }
@@ -195,43 +204,48 @@ pub fn spread_axis(
     let across = Matrix3::identity() - d * d.transpose();
     let eigen = SymmetricEigen::new(across * cov * across);
     let k = eigen.eigenvalues.imax();
-    if eigen.eigenvalues[k].max(0.0).sqrt() < DISTANCE_RESOLUTION {
+    let sd = eigen.eigenvalues[k].max(0.0).sqrt();
+    if sd < DISTANCE_RESOLUTION {
         return None;
     }
     let mut axis: Vector3<f64> = eigen.eigenvectors.column(k).into();
     if axis[axis.iamax()] < 0.0 {
         axis = -axis;
     }
-    Some(axis)
+    Some((axis, sd))
 }
 
-/// How far along unit direction `u` (in `face`'s plane) from where a point
-/// at `end` moving along `d` meets that plane the face's outer border is,
-/// m; None when `d` runs along the plane, the point lands outside the
-/// face, or no border lies that way.
+/// How far along unit direction `u` (across `face`'s normal) from where a
+/// point at `end` moving along `d` meets the face's plane the face's
+/// border (its outline or one of its holes) is, m; None when `d` runs
+/// along the plane, the point lands outside the face or in a hole, or no
+/// border lies that way. (Along an oblique `u` the distance is the
+/// gripper's shift that moves the landing point to the border.)
 pub fn landing_stretch(face: &Face, end: &Point3<f64>, d: &Vector3<f64>, u: &Vector3<f64>) -> Option<f64> {
-    let ring = face.outline.first()?;
+    let first = face.outline.first()?.first()?;
     let n = face.normal;
     let along = d.dot(&n);
     if along.abs() < 1e-9 {
         return None;
     }
-    let q = end + d * ((ring[0] - end).dot(&n) / along);
+    let q = end + d * ((first - end).dot(&n) / along);
     // In the plane: a 2-D frame (u, n x u).
     let v = n.cross(u);
     let flat = |p: &Point3<f64>| ((p - q).dot(u), (p - q).dot(&v));
     let mut nearest = f64::INFINITY;
     let mut crossings = 0;
-    for (i, a) in ring.iter().enumerate() {
-        let ((ax, ay), (bx, by)) = (flat(a), flat(&ring[(i + 1) % ring.len()]));
-        // Where the segment crosses the u axis (y = 0), if it does.
-        if (ay > 0.0) == (by > 0.0) {
-            continue;
-        }
-        let x = ax + (bx - ax) * ay / (ay - by);
-        if x > 0.0 {
-            crossings += 1;
-            nearest = nearest.min(x);
+    for ring in &face.outline {
+        for (i, a) in ring.iter().enumerate() {
+            let ((ax, ay), (bx, by)) = (flat(a), flat(&ring[(i + 1) % ring.len()]));
+            // Where the segment crosses the u axis (y = 0), if it does.
+            if (ay > 0.0) == (by > 0.0) {
+                continue;
+            }
+            let x = ax + (bx - ax) * ay / (ay - by);
+            if x > 0.0 {
+                crossings += 1;
+                nearest = nearest.min(x);
+            }
         }
     }
     // Inside the face: an odd number of crossings ahead.
@@ -246,6 +260,16 @@ mod tests {
         PoseNoise { translation_sd: [0.0; 3], rotation_sd_deg: [0.0; 3] }
     }
 
+    fn axis_of(
+        hangs: &[(Vector3<f64>, Vector3<f64>)],
+        noise: &PoseNoise,
+        x: f64,
+        built: f64,
+        d: &Vector3<f64>,
+    ) -> Option<Vector3<f64>> {
+        spread_axis(hangs, noise, x, built, d).map(|(axis, _)| axis)
+    }
+
     fn close(a: &Vector3<f64>, b: &Vector3<f64>) {
         assert!((a - b).norm() < 1e-9, "{a} against {b}");
     }
@@ -255,16 +279,17 @@ mod tests {
         // Ends 4 mm either side in y (and 3 mm in z, along the approach).
         let g = Vector3::new(0.0, 0.0, 0.1);
         let hangs = [(Vector3::new(0.05, 0.004, 0.053), g), (Vector3::new(0.05, -0.004, 0.047), g)];
-        close(&spread_axis(&hangs, &quiet(), 1.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::y());
+        close(&axis_of(&hangs, &quiet(), 1.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::y());
+        // Its sd: the sample sd of +-4 mm over two particles, 4 sqrt 2 mm;
+        // at level 2 of worlds built at level 1, twice that.
+        let sd = |x: f64| spread_axis(&hangs, &quiet(), x, 1.0, &-Vector3::z()).unwrap().1;
+        assert!((sd(1.0) - 0.004 * 2f64.sqrt()).abs() < 1e-12 && (sd(2.0) - 2.0 * sd(1.0)).abs() < 1e-12);
         // Across +y only x and z remain: z.
-        close(&spread_axis(&hangs, &quiet(), 1.0, 1.0, &Vector3::y()).unwrap(), &Vector3::z());
+        close(&axis_of(&hangs, &quiet(), 1.0, 1.0, &Vector3::y()).unwrap(), &Vector3::z());
         // Across a slanted approach in the y-z plane, (0, 1, 1) / sqrt 2,
         // the spread (0, 8, 6) mm keeps (0, 1, -1) / sqrt 2 times 1.4 mm.
         let d = Vector3::new(0.0, 1.0, 1.0).normalize();
-        close(
-            &spread_axis(&hangs, &quiet(), 1.0, 1.0, &d).unwrap(),
-            &Vector3::new(0.0, 1.0, -1.0).normalize(),
-        );
+        close(&axis_of(&hangs, &quiet(), 1.0, 1.0, &d).unwrap(), &Vector3::new(0.0, 1.0, -1.0).normalize());
     }
 
     #[test]
@@ -274,15 +299,15 @@ mod tests {
         // less than the translation's 3 x 2 mm in x.
         let hangs = [(Vector3::new(0.1, 0.0005, 0.05), g), (Vector3::new(0.1, -0.0005, 0.05), g)];
         let noise = PoseNoise { translation_sd: [0.003, 0.0, 0.001], rotation_sd_deg: [0.0; 3] };
-        close(&spread_axis(&hangs, &noise, 2.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::x());
+        close(&axis_of(&hangs, &noise, 2.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::x());
         // 2 degrees about z move an end 0.1 m out in x by 3.5 mm in y,
         // more than the translation's 3 mm in x.
         let one = [(Vector3::new(0.1, 0.0, 0.05), g)];
         let noise = PoseNoise { translation_sd: [0.003, 0.0, 0.0], rotation_sd_deg: [0.0, 0.0, 2.0] };
-        close(&spread_axis(&one, &noise, 1.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::y());
+        close(&axis_of(&one, &noise, 1.0, 1.0, &-Vector3::z()).unwrap(), &Vector3::y());
         // Along the approach the spread does not count.
         let noise = PoseNoise { translation_sd: [0.0, 0.0, 0.003], rotation_sd_deg: [0.0; 3] };
-        assert!(spread_axis(&one, &noise, 1.0, 1.0, &-Vector3::z()).is_none());
+        assert!(axis_of(&one, &noise, 1.0, 1.0, &-Vector3::z()).is_none());
     }
 
     #[test]
@@ -302,5 +327,21 @@ mod tests {
         assert!((s(-Vector3::x()) - 0.09).abs() < 1e-9, "{}", s(-Vector3::x()));
         // Landing beside the channel, on no part of F1.
         assert!(landing_stretch(f1, &Point3::new(0.09, 0.03, 0.048), &down, &Vector3::y()).is_none());
+    }
+
+    #[test]
+    fn a_hole_in_the_face_is_a_border() {
+        // unguided_hole's block top F1: x, y -0.04..0.04 at z = 0.04, with
+        // the 10 mm square hole H in its middle.
+        let scene = crate::scene::Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/unguided_hole/scene.toml"),
+        )
+        .expect("unguided_hole");
+        let f1 = scene.faces().iter().find(|f| f.name == "F1").expect("F1");
+        let down = -Vector3::z();
+        let end = Point3::new(0.02, 0.0, 0.07);
+        assert!((landing_stretch(f1, &end, &down, &-Vector3::x()).unwrap() - 0.015).abs() < 1e-9);
+        assert!((landing_stretch(f1, &end, &down, &Vector3::x()).unwrap() - 0.02).abs() < 1e-9);
+        assert!(landing_stretch(f1, &Point3::new(0.001, 0.0, 0.07), &down, &Vector3::x()).is_none(), "in H");
     }
 }
