@@ -270,6 +270,15 @@ mod tests {
         spread_axis(hangs, noise, x, built, d).map(|(axis, _)| axis)
     }
 
+    fn shipped(name: &str) -> crate::scene::Scene {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        crate::scene::Scene::load(&root.join(format!("scenes/{name}/scene.toml"))).expect("a shipped scene")
+    }
+
+    fn face<'a>(scene: &'a crate::scene::Scene, name: &str) -> &'a Face {
+        scene.faces().iter().find(|f| f.name == name).expect("the face")
+    }
+
     fn close(a: &Vector3<f64>, b: &Vector3<f64>) {
         assert!((a - b).norm() < 1e-9, "{a} against {b}");
     }
@@ -314,11 +323,8 @@ mod tests {
     fn the_stretch_runs_to_the_face_border() {
         // u_channel's floor F1 between its walls: y -0.012..0.012, x 0..0.24
         // (the bore's floor included), at z = 0.01.
-        let scene = crate::scene::Scene::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/u_channel/scene.toml"),
-        )
-        .expect("u_channel");
-        let f1 = scene.faces().iter().find(|f| f.name == "F1").expect("F1");
+        let scene = shipped("u_channel");
+        let f1 = face(&scene, "F1");
         let end = Point3::new(0.09, 0.003, 0.048);
         let down = -Vector3::z();
         let s = |u: Vector3<f64>| landing_stretch(f1, &end, &down, &u).expect("inside");
@@ -333,11 +339,8 @@ mod tests {
     fn a_hole_in_the_face_is_a_border() {
         // unguided_hole's block top F1: x, y -0.04..0.04 at z = 0.04, with
         // the 10 mm square hole H in its middle.
-        let scene = crate::scene::Scene::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/unguided_hole/scene.toml"),
-        )
-        .expect("unguided_hole");
-        let f1 = scene.faces().iter().find(|f| f.name == "F1").expect("F1");
+        let scene = shipped("unguided_hole");
+        let f1 = face(&scene, "F1");
         let down = -Vector3::z();
         let end = Point3::new(0.02, 0.0, 0.07);
         assert!((landing_stretch(f1, &end, &down, &-Vector3::x()).unwrap() - 0.015).abs() < 1e-9);
