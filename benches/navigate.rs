@@ -24,6 +24,7 @@ fn synthetic() -> Net {
             region: Region::Open,
             pressed: false,
             goal: i >= NODES - 100,
+            turn_deg: [0; 3],
             depth: 0,
             via: (i > 0).then(|| 3 * (i - 1)),
             particles: Vec::new(),

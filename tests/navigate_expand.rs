@@ -47,11 +47,14 @@ fn restored_particles_are_in_their_node() {
             ];
             let key = key_of(&pw, &task, &observe(&pw, &guard), &w);
             all += 1;
-            assert_eq!((key.0.as_str(), &key.1, key.3), (node.situation.as_str(), &node.region, node.goal));
+            assert_eq!(
+                (key.situation.as_str(), &key.region, key.goal),
+                (node.situation.as_str(), &node.region, node.goal)
+            );
             if node.pressed {
                 pressed += 1;
             } else {
-                same += usize::from(!key.2);
+                same += usize::from(!key.pressed);
             }
         }
     }

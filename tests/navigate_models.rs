@@ -14,6 +14,7 @@ fn node(situation: &str, goal: bool, via: Option<usize>) -> Node {
         region: Region::Open,
         pressed: false,
         goal,
+        turn_deg: [0; 3],
         depth: 0,
         via,
         particles: Vec::new(),

@@ -12,8 +12,11 @@
 //!   nearer wall first (hand-derived from the scene, with the particles
 //!   read from the net file);
 //! - after a search runs out still missed, neither the link nor its press
-//!   variants (same source, direction and aim) run again in the trial.
+//!   variants (same source, direction, orientation and aim) run again in
+//!   the trial (on the net without its turned approaches, where seed 1's
+//!   search runs out).
 
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde_json::Value;
 
 mod binary;
@@ -39,16 +42,20 @@ fn last_of_a_search(motion: &str) -> bool {
     words.len() >= 5 && words[2] == words[4]
 }
 
-#[test]
-fn a_missed_approach_is_tried_again_beside_it() {
+/// Runs seeds 1 to 16 on `net_file` and checks every touch-down search
+/// in their traces; returns how many searches ran, and how many ran out
+/// still missing.
+fn check_searches(net_file: &str, tag: &str) -> (usize, usize) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let net_file = "nets/u_channel-insert.net.json";
     let net: Value = serde_json::from_str(&std::fs::read_to_string(root.join(net_file)).unwrap()).unwrap();
     let links = net["links"].as_array().unwrap();
     let same_approach = |a: &Value, b: &Value| {
-        a["source"] == b["source"] && a["step"]["direction"] == b["step"]["direction"] && a["aim"] == b["aim"]
+        a["source"] == b["source"]
+            && a["step"]["direction"] == b["step"]["direction"]
+            && a["step"]["orientation"] == b["step"]["orientation"]
+            && a["aim"] == b["aim"]
     };
-    let dir = binary::temp("search", "trials");
+    let dir = binary::temp("search", tag);
     let (mut searches, mut ran_out) = (0, 0);
     for seed in 1..=16 {
         let trace = dir.join(format!("{seed}.jsonl"));
@@ -87,7 +94,24 @@ fn a_missed_approach_is_tried_again_beside_it() {
                 net["nodes"][link["source"].as_u64().unwrap() as usize]["particles"].as_array().unwrap();
             let n = particles.len() as f64;
             let mean = |f: &dyn Fn(&Value) -> f64| particles.iter().map(f).sum::<f64>() / n;
-            let end_y = mean(&|p| p["nodes"][0][1].as_f64().unwrap());
+            // A turned approach turns each end about its gripper.
+            let quat = |v: &Value| {
+                let q = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+                UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]))
+            };
+            let end = |p: &Value| {
+                let g = Vector3::from(vector(&p["gripper"]["position"]));
+                let e = Vector3::from(vector(&p["nodes"][0]));
+                match link["step"]["orientation"].is_array() {
+                    true => {
+                        g + quat(&link["step"]["orientation"])
+                            * quat(&p["gripper"]["quaternion"]).inverse()
+                            * (e - g)
+                    }
+                    false => e,
+                }
+            };
+            let end_y = mean(&|p| end(p).y);
             let home = [0, 1, 2].map(|k| mean(&|p| p["gripper"]["position"][k].as_f64().unwrap()));
             let (to_left, to_right) = (0.012 - 0.0025 - end_y, 0.012 - 0.0025 + end_y);
             let shift = sub(position(st), home);
@@ -121,5 +145,38 @@ fn a_missed_approach_is_tried_again_beside_it() {
             }
         }
     }
+    (searches, ran_out)
+}
+
+#[test]
+fn a_missed_approach_is_tried_again_beside_it() {
+    let (searches, _) = check_searches("nets/u_channel-insert.net.json", "shipped");
+    assert!(searches >= 2, "{searches} touch-down searches");
+}
+
+/// With its turned approaches out of reach (every particle of theirs
+/// counted lost to the gripper, so that the policy never takes them), the shipped net's plain approach
+/// misses more often, and in seed 1 its search runs out.
+#[test]
+fn a_search_that_runs_out_leaves_its_approach_out() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut net: Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("nets/u_channel-insert.net.json")).unwrap())
+            .unwrap();
+    let mut turned = 0;
+    for l in net["links"].as_array_mut().unwrap() {
+        if l["step"]["orientation"].is_array() {
+            let arrived: u64 =
+                l["outcomes"].as_array().unwrap().iter().map(|o| o["count"].as_u64().unwrap()).sum();
+            let lost = l["risks"]["gripper_collision"].as_u64().unwrap();
+            l["risks"]["gripper_collision"] = Value::from(lost + arrived);
+            l["outcomes"] = Value::Array(Vec::new());
+            turned += 1;
+        }
+    }
+    assert!(turned >= 1, "the shipped net has turned approaches");
+    let file = binary::temp("search", "plain").join("plain.net.json");
+    std::fs::write(&file, serde_json::to_string(&net).unwrap()).unwrap();
+    let (searches, ran_out) = check_searches(s(&file), "plain-trials");
     assert!(searches >= 2 && ran_out >= 1, "{searches} touch-down searches, {ran_out} ran out");
 }

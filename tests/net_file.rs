@@ -38,6 +38,8 @@ fn net(scene: &Scene) -> Net {
         pressed: false,
         via: None,
         goal: false,
+        // Deeper nodes held turned: the turn goes through the file too.
+        turn_deg: if depth > 0 { [0, 7, -2] } else { [0; 3] },
         depth,
         particles,
     };

@@ -170,10 +170,8 @@ impl Perturbation {
         let rest_curvature_offset = [kappa * phi.cos(), kappa * phi.sin()];
         let bending_stiffness_factor =
             (x * model.bending_stiffness_log_sigma * standard_normal(&mut rng)).exp();
-        let [lo, hi] = model.friction_range;
         let u = rng.random::<f64>();
-        let (lo, hi) =
-            (nominal_friction + x * (lo - nominal_friction), nominal_friction + x * (hi - nominal_friction));
+        let [lo, hi] = friction_range(model, nominal_friction, x);
         let friction = (lo + u * (hi - lo)).max(0.0);
         let grip_distance_offset = x * model.grip_distance_sd * standard_normal(&mut rng);
         let tilt = x * model.grip_angle_sd_deg.to_radians() * standard_normal(&mut rng);
@@ -301,6 +299,12 @@ impl SceneSource {
         let world = World::new(env, model, &(start * hold))?;
         Ok(PerturbedWorld { world, perturbation, hold })
     }
+}
+
+/// The range mu is drawn from at `level`: the scene's range scaled about
+/// the cable's nominal mu (the largest is where a pushed end may jam).
+pub fn friction_range(model: &Uncertainty, nominal_friction: f64, level: f64) -> [f64; 2] {
+    model.friction_range.map(|b| nominal_friction + level * (b - nominal_friction))
 }
 
 /// A perturbed world as the robot drives it: it commands gripper poses in

@@ -268,7 +268,7 @@ pub fn expand(
     let here = key_of(&best.pw, cx.task, &situation, &[0.0; 6]);
     let cands: Vec<Candidate> = candidates(cx.source.nominal(), &end_state, &p, cx.task.grip.distance)
         .into_iter()
-        .filter(|c| c.step.command != Command::Open || here.3)
+        .filter(|c| c.step.command != Command::Open || here.goal)
         .collect();
     if cands.is_empty() {
         return Ok(None);

@@ -330,6 +330,7 @@ mod tests {
             region: crate::net::Region::Open,
             pressed: false,
             goal: false,
+            turn_deg: [0; 3],
             depth: 1,
             via: Some(0),
             particles: positions

@@ -26,7 +26,7 @@
 //!   expands the net online where the robot is).
 //! - A push the force guard stopped is weighed as an outcome before it
 //!   counts as lost: the net counts such a stop a goal when the goal held
-//!   (`net::build`, the guard's last wrench and no distance), so the robot
+//!   (`net::build`, the guard's last wrench and the travel to it), so the robot
 //!   reads it the same way, and opens if the belief then puts more than
 //!   [`RunOptions::goal_confidence`] on goal nodes (on the shipped nets,
 //!   200 trials at level 1: A 142 to 144, B 133 to 143, u_channel 0 to 28
@@ -153,12 +153,7 @@ impl<'a> Navigator<'a> {
     /// Prepares `net` (value iteration over `horizon` steps, None: the default).
     pub fn new(net: &'a Net, horizon: Option<usize>) -> Self {
         let horizon = horizon.unwrap_or_else(|| default_horizon(net));
-        let keys = net
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(i, n)| ((n.situation.clone(), n.region.clone(), n.pressed, n.goal), i))
-            .collect();
+        let keys = net.nodes.iter().enumerate().map(|(i, n)| (n.key(), i)).collect();
         let mut situations: Vec<String> = net.nodes.iter().map(|n| n.situation.clone()).collect();
         situations.sort();
         situations.dedup();
@@ -278,7 +273,7 @@ impl Trial<'_, '_> {
         let s = observe(&self.pw, &self.guard);
         let key = key_of(&self.pw, &self.task, &s, wrench);
         let node = self.nav.keys.get(&key).copied();
-        (key.0, node)
+        (key.situation, node)
     }
 
     pub(super) fn noisy(&mut self, w: &[f64; 6]) -> [f64; 6] {
@@ -636,9 +631,10 @@ impl Trial<'_, '_> {
                 None,
             ),
             // The guard's stop is read as the net recorded it when it
-            // counted one a goal (`net::build`): its last wrench, no distance.
+            // counted one a goal (`net::build`): its last wrench and the
+            // gripper's travel up to it.
             MotionResult::Lost(Risk::ForceLimit) => {
-                (risk_name(Risk::ForceLimit).to_string(), 0.0, guard_wrench, Some(Risk::ForceLimit))
+                (risk_name(Risk::ForceLimit).to_string(), travel, guard_wrench, Some(Risk::ForceLimit))
             }
             MotionResult::Lost(risk) => (risk_name(*risk).to_string(), travel, [0.0; 6], Some(*risk)),
         };

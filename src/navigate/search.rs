@@ -24,7 +24,7 @@
 //! nearer border was passed, the second the farther one. A border more
 //! than [`PASSED_SD`] sd away was not passed: that side is not tried.
 
-use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
 
 use super::belief::DISTANCE_RESOLUTION;
 use super::policy::Policy;
@@ -33,6 +33,7 @@ use super::run::{words, Drive, Seen, Trial};
 use super::NavigateError;
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
+use crate::net::approach::end_spread;
 use crate::scene::{Face, PoseNoise};
 use crate::skills::Slope;
 
@@ -67,10 +68,18 @@ impl Trial<'_, '_> {
             CableEnd::Start => p.nodes.first().copied(),
             CableEnd::End => p.nodes.last().copied(),
         };
+        // A link that turns the gripper turns each hang with it (the
+        // cable's held stretch as a rigid body: the turn is a few degrees).
+        let target = link.step.primitive().and_then(|m| m.orientation);
         let hangs: Vec<(Vector3<f64>, Vector3<f64>)> = net.nodes[link.source]
             .particles
             .iter()
-            .filter_map(|p| end_of(p).map(|e| (Vector3::from(e), Vector3::from(p.gripper.position))))
+            .filter_map(|p| {
+                let grip = p.gripper.to_isometry();
+                let turn = target.map_or(UnitQuaternion::identity(), |q| q * grip.rotation.inverse());
+                let g = grip.translation.vector;
+                end_of(p).map(|e| (g + turn * (Vector3::from(e) - g), g))
+            })
             .collect();
         let noise = &scene.uncertainty().environment;
         let Some((axis, sd)) = spread_axis(&hangs, noise, self.level, net.header.build.level, &d) else {
@@ -187,20 +196,7 @@ pub fn spread_axis(
     if hangs.is_empty() {
         return None;
     }
-    let n = hangs.len() as f64;
-    let mean_end = hangs.iter().map(|(e, _)| e).sum::<Vector3<f64>>() / n;
-    let mean_hang = hangs.iter().map(|(e, g)| e - g).sum::<Vector3<f64>>() / n;
-    let scale = if built > 0.0 { (x / built).powi(2) } else { 1.0 };
-    let mut cov = Matrix3::zeros();
-    for (e, g) in hangs {
-        let v = (e - g) - mean_hang;
-        cov += v * v.transpose() * (scale / (n - 1.0).max(1.0));
-    }
-    let translation = Vector3::from(noise.translation_sd) * x;
-    let rotation = Vector3::from(noise.rotation_sd_deg).map(f64::to_radians) * x;
-    cov += Matrix3::from_diagonal(&translation.component_mul(&translation));
-    let arm = mean_end.cross_matrix();
-    cov += arm * Matrix3::from_diagonal(&rotation.component_mul(&rotation)) * arm.transpose();
+    let cov = end_spread(hangs, noise, x, built);
     let across = Matrix3::identity() - d * d.transpose();
     let eigen = SymmetricEigen::new(across * cov * across);
     let k = eigen.eigenvalues.imax();

@@ -22,15 +22,18 @@
 
 use std::collections::BTreeMap;
 
+use nalgebra::{Isometry3, Point3};
 use rayon::prelude::*;
 
+use super::approach::{steepened, Held};
 use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
 use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
-use crate::contact::{ContactSituation, StabilityParams, TransitionClass};
+use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams, TransitionClass};
 use crate::exec::motion::{observe, press_on, run_motion, Arrival, MotionResult, Risk};
+use crate::exec::perturb::friction_range;
 use crate::exec::{wilson_interval, PerturbError, PerturbedWorld, SceneSource};
 use crate::pbd::{Command, PoseRecord, ProgramStep};
 use crate::scene::Task;
@@ -209,23 +212,27 @@ fn apply(
 ) -> Result<JobOutcome, BuildError> {
     pw.world.state = live.state.clone();
     let mut last_wrench = [0.0; 6];
+    let mut travel = 0.0;
     let result = run_motion(pw, &c.step, c.press.as_ref(), c.target.as_deref(), guard, &mut |o, _, _| {
         if let Some(w) = o.wrench_trace.last() {
             let (f, t) = (w.wrench.force, w.wrench.torque);
             last_wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
         }
+        travel += o.distance;
     })?;
     let r = match result {
         // The guard stopped a push that had already done the task (the end
         // deep enough in its hole): the robot stops there, and `exec`
-        // counts the goal as reached, so the net does too.
+        // counts the goal as reached, so the net does too, with the
+        // gripper's travel up to the stop (which tells it from a push
+        // stopped short).
         MotionResult::Lost(Risk::ForceLimit) if pw.goal_holds(&task.name) == Some(true) => {
             let situation = observe(pw, guard);
             JobOutcome::Reached {
                 key: key_of(pw, task, &situation, &last_wrench),
                 state: Box::new(pw.world.state.clone()),
                 wrench: last_wrench,
-                distance: 0.0,
+                distance: travel,
                 status: MoveStatus::WrenchLimit,
                 aimed: true,
                 pressable: false,
@@ -373,10 +380,11 @@ pub fn build_with(
         *keys.entry(key.clone()).or_insert_with(|| {
             nodes.push(Growing {
                 node: Node {
-                    situation: key.0,
-                    region: key.1,
-                    pressed: key.2,
-                    goal: key.3,
+                    situation: key.situation,
+                    region: key.region,
+                    pressed: key.pressed,
+                    goal: key.goal,
+                    turn_deg: key.turn,
                     depth: 0,
                     via: None,
                     particles: Vec::new(),
@@ -451,19 +459,35 @@ pub fn build_with(
         let end = rep_world.world.model.grip.end;
         let s = observe(rep_world, &guard);
         let Some(end_state) = s.end_state(end).cloned() else { continue };
-        // Where every particle's end is, the representative's first.
-        let points: Vec<_> = lives
+        // Where every particle's end and gripper are, the representative's
+        // first.
+        let held: Vec<(Point3<f64>, Isometry3<f64>)> = lives
             .iter()
             .map(|l| {
                 let pw = &mut worlds[l.world];
                 pw.world.state = l.state.clone();
-                pw.end_point(end).0
+                (pw.end_point(end).0, pw.gripper_pose())
             })
             .collect();
-        let cands: Vec<Candidate> = candidates_for(scene, &end_state, &points, task.grip.distance)
+        let points: Vec<Point3<f64>> = held.iter().map(|(e, _)| *e).collect();
+        let mut cands: Vec<Candidate> = candidates_for(scene, &end_state, &points, task.grip.distance)
             .into_iter()
             .filter(|c| c.step.command != Command::Open || nodes[src].node.goal)
             .collect();
+        if matches!(end_state.env(), EnvPrimitive::Nothing) {
+            let hangs: Vec<_> = held.iter().map(|(e, g)| (e.coords, g.translation.vector)).collect();
+            let u = scene.uncertainty();
+            let held = Held {
+                hangs: &hangs,
+                rotation: held[0].1.rotation,
+                noise: &u.environment,
+                level: settings.level,
+                mu_max: friction_range(u, scene.cable().friction, settings.level)[1],
+                increment: guard.increment,
+            };
+            let turned: Vec<Candidate> = cands.iter().flat_map(|c| steepened(scene, c, &held)).collect();
+            cands.extend(turned);
+        }
         // Every (candidate, particle) at once, in parallel: candidate i runs
         // particle k in replica i of world k (identical copies of one
         // perturbed world; a job sets the whole cable state first, so which

@@ -144,7 +144,7 @@ fn fixed(d: Vector3<f64>, distance: f64) -> Candidate {
 
 /// The presses that may follow a motion along `d`: the paper's fixed
 /// distance and the force target.
-fn presses(d: Vector3<f64>) -> [ProgramStep; 2] {
+pub(crate) fn presses(d: Vector3<f64>) -> [ProgramStep; 2] {
     let transfer =
         |distance: f64| step(Command::Move, Some(TransitionClass::Transfer), d, distance, Some(distance));
     let mut force = transfer(PRESS_REACH);
@@ -174,7 +174,7 @@ fn nearest_on_segment(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> Poin
 }
 
 /// Whether `p` projects into face `f` (its outer loop, holes ignored).
-fn in_front_of(scene: &Scene, f: usize, p: &Point3<f64>) -> Option<f64> {
+pub(crate) fn in_front_of(scene: &Scene, f: usize, p: &Point3<f64>) -> Option<f64> {
     let face = &scene.faces()[f];
     let ring = face.outline.first()?;
     let n = face.normal;

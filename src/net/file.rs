@@ -17,7 +17,7 @@ use crate::dlo::Dlo;
 use crate::scene::Scene;
 
 /// The format version written into and required of net files.
-pub const NET_FORMAT: &str = "dlonet-net/2";
+pub const NET_FORMAT: &str = "dlonet-net/3";
 
 /// Why a net file cannot be used.
 #[derive(Debug, thiserror::Error)]

@@ -2,10 +2,10 @@
 //! [`super::Node`]): the guiding part of the contact situation, the
 //! region, the preload, the goal.
 
-use nalgebra::Point3;
+use nalgebra::{Point3, UnitQuaternion};
 
 use super::candidates::PRESS_FORCE;
-use super::{Region, Risks};
+use super::{Node, Region, Risks};
 use crate::contact::{guiding, ContactSituation, ContactState};
 use crate::exec::motion::Risk;
 use crate::exec::PerturbedWorld;
@@ -40,9 +40,46 @@ pub fn paper(states: &[ContactState]) -> String {
 }
 
 /// What identifies a node: the manipulated part's guiding states
-/// ([`guiding`]), its region, whether the
-/// cable is pressed into its contacts, whether the goal holds.
-pub type NodeKey = (String, Region, bool, bool);
+/// ([`guiding`]), its region, whether the cable is pressed into its
+/// contacts, whether the goal holds, and how the gripper is turned from
+/// the task's start orientation.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct NodeKey {
+    /// The guiding states in the paper's notation.
+    pub situation: String,
+    /// Where the end is.
+    pub region: Region,
+    /// Whether the cable is pressed into its contacts ([`pressed`]).
+    pub pressed: bool,
+    /// Whether the goal holds.
+    pub goal: bool,
+    /// The gripper's turn from the task's start orientation ([`turn_of`]).
+    pub turn: [i32; 3],
+}
+
+impl Node {
+    /// The node's key.
+    pub fn key(&self) -> NodeKey {
+        NodeKey {
+            situation: self.situation.clone(),
+            region: self.region.clone(),
+            pressed: self.pressed,
+            goal: self.goal,
+            turn: self.turn_deg,
+        }
+    }
+}
+
+/// The gripper's turn from orientation `start` to `now` as a rotation
+/// vector (world frame) in whole degrees. The same situation held at
+/// another orientation is another node: the cable meets the next feature
+/// at another angle, and the motions from there fare otherwise (a steeper
+/// end jams at a bore's rim). The commanded orientations are exact, so
+/// whole degrees only round away arithmetic.
+pub fn turn_of(start: &UnitQuaternion<f64>, now: &UnitQuaternion<f64>) -> [i32; 3] {
+    let v = (now * start.inverse()).scaled_axis();
+    v.map(|a| a.to_degrees().round() as i32).into()
+}
 
 /// Whether a gripper wrench says the cable is pressed into its contacts:
 /// the force is above the whole weight of the (nominal) cable by half a
@@ -61,7 +98,12 @@ pub fn pressed(scene: &Scene, wrench: &[f64; 6]) -> bool {
 pub fn key_of(pw: &PerturbedWorld, task: &Task, situation: &ContactSituation, wrench: &[f64; 6]) -> NodeKey {
     let end = pw.world.model.grip.end;
     let (p, _) = pw.end_point(end);
-    let goal = pw.goal_holds(&task.name).unwrap_or(false);
     let env = &pw.world.env;
-    (paper(&guiding(situation.manipulated_part(end))), region(env, &p), pressed(env, wrench), goal)
+    NodeKey {
+        situation: paper(&guiding(situation.manipulated_part(end))),
+        region: region(env, &p),
+        pressed: pressed(env, wrench),
+        goal: pw.goal_holds(&task.name).unwrap_or(false),
+        turn: turn_of(&task.start.rotation, &pw.gripper_pose().rotation),
+    }
 }

@@ -21,6 +21,7 @@
 //! [`mod@file`] writes and reads nets with their format version and the
 //! fingerprints of the scene and cable they were built for.
 
+pub mod approach;
 pub mod build;
 pub mod candidates;
 pub mod file;
@@ -70,6 +71,12 @@ pub struct Node {
     pub pressed: bool,
     /// Whether the task's goal holds here (for every particle).
     pub goal: bool,
+    /// The gripper's turn from the task's start orientation, a rotation
+    /// vector in whole degrees ([`key::turn_of`]; zero when it holds the
+    /// start orientation): the same situation at another orientation is
+    /// another node.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub turn_deg: [i32; 3],
     /// Links from the start to here on the way in its particles came.
     pub depth: usize,
     /// The link whose particles the node holds: its most probable way in
@@ -77,6 +84,10 @@ pub struct Node {
     pub via: Option<usize>,
     /// The particles that reached it.
     pub particles: Vec<Particle>,
+}
+
+fn is_zero(v: &[i32; 3]) -> bool {
+    *v == [0; 3]
 }
 
 /// What one outcome of a link looked like to the sensors.
