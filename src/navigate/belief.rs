@@ -38,8 +38,12 @@
 //!   first version had, called a stiff contact's 4.9 N reading on
 //!   paper_block B "outside" at the node the world was in, and the robot
 //!   retreated from there);
+//!   In a trial at another uncertainty level than the net's build, the
+//!   particles' part (before the sensor noise) is scaled by the square of
+//!   the levels' ratio ([`SensorModel::spread_scale`]): a world perturbed
+//!   twice as much spreads its wrench and distance about twice as far.
 //! - distance: the same t with the outcome's mean and variance
-//!   `var + r^2`, `var` shrunk as the wrench's, `r` = 1 mm, the resolution
+//!   `var + r^2`, `var` shrunk (and scaled) as the wrench's, `r` = 1 mm, the resolution
 //!   of a guarded move's increments;
 //! - the situation observer, when on: `1 - e` when it reports the
 //!   hypothesis's situation, `e / (M - 1)` otherwise (`M` the net's
@@ -80,6 +84,11 @@ pub struct SensorModel {
     pub observer_error: f64,
     /// The force guard's limit, N (the outside range).
     pub force_limit: f64,
+    /// The trial's uncertainty level over the net's build level: the
+    /// outcomes' spreads of wrench and distance, from the build's worlds,
+    /// scale with it (linearly in sd, as a response to perturbations of
+    /// that size; the sensor's own noise does not).
+    pub spread_scale: f64,
 }
 
 impl Default for SensorModel {
@@ -90,6 +99,7 @@ impl Default for SensorModel {
             floor_factor: 2.0,
             observer_error: 0.1,
             force_limit: 5.0,
+            spread_scale: 1.0,
         }
     }
 }
@@ -293,6 +303,9 @@ pub fn log_likelihood_outcome(
         distance_var = (distance_var * k + p.distance_var * PRIOR_DOF) * widen;
         dof = k + PRIOR_DOF;
     }
+    let scale = sensors.spread_scale.powi(2);
+    cov *= scale;
+    distance_var *= scale;
     for i in 0..6 {
         let sd = if i < 3 { sensors.force_sd } else { sensors.torque_sd };
         cov[(i, i)] += sd * sd;
@@ -574,6 +587,32 @@ mod tests {
         assert!(near > far);
         assert!(near > log_likelihood_outside(&s, 0.05));
         assert!(far < log_likelihood_outside(&s, 0.05));
+    }
+
+    #[test]
+    fn a_trial_at_twice_the_level_spreads_the_outcome_twice_as_far() {
+        // Two particles of variance 0.04 N^2 on each force axis (torques
+        // 1e-6 N^2 m^2), distance sd 2 mm; no prior: a normal. The sensor
+        // noise (0.05 N, 0.002 N m) adds to the scaled spread and the
+        // floors (twice the sensor sd) bound it below.
+        let mut o = with_cov(2, 0.04, 0.002);
+        o.distance_mean = 0.01;
+        for i in 3..6 {
+            o.wrench_covariance[7 * i] = 1e-6;
+        }
+        let obs = Observation { wrench: [0.3, 0.0, 0.0, 0.0, 0.0, 0.0], distance: 0.013, situation: None };
+        let normal = |x: f64| {
+            let (f, t) =
+                (x * x * 0.04 + 0.05f64.powi(2), (x * x * 1e-6 + 0.002f64.powi(2)).max(0.004f64.powi(2)));
+            let d = x * x * 0.002f64.powi(2) + 1e-6;
+            let n = |r: f64, v: f64| -0.5 * (r * r / v + (std::f64::consts::TAU * v).ln());
+            n(0.3, f) + 2.0 * n(0.0, f) + 3.0 * n(0.0, t) + n(0.003, d)
+        };
+        for x in [1.0, 2.0] {
+            let s = SensorModel { spread_scale: x, ..SensorModel::default() };
+            let got = log_likelihood_outcome(&o, None, &obs, &s);
+            assert!((got - normal(x)).abs() < 1e-9, "level ratio {x}: {got} against {}", normal(x));
+        }
     }
 
     fn with_cov(count: usize, var: f64, dsd: f64) -> Outcome {

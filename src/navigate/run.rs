@@ -352,6 +352,8 @@ pub fn run_trial(
     };
     let mut sensors = opts.sensors;
     sensors.force_limit = guard.force_limit;
+    let built = net.header.build.level;
+    sensors.spread_scale = if built > 0.0 { level / built } else { 1.0 };
     let opts = RunOptions { sensors, ..*opts };
     let pw = source.perturbed_world(task.grip, &task.start, level, seed)?;
     let mut noise = ChaCha8Rng::seed_from_u64(seed);
