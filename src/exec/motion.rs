@@ -153,6 +153,7 @@ pub fn run_motion(
             direction,
             slope: Slope::None,
             min_distance: (primitive.min_distance - distance).max(0.0),
+            turn_distance: primitive.turn_distance.map(|t| (t - distance).max(0.0)),
             max_distance: primitive.max_distance - distance,
             ..primitive.clone()
         };

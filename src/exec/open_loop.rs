@@ -477,6 +477,7 @@ fn run_move(
             direction,
             slope: Slope::None,
             orientation: primitive.orientation,
+            turn_distance: primitive.turn_distance.map(|t| (t - run.distance).max(0.0)),
             min_distance: (primitive.min_distance - run.distance).max(0.0),
             max_distance: rest,
             fixed_distance: None,

@@ -143,6 +143,8 @@ impl Trial<'_, '_> {
             let status = back.err().unwrap_or("returned").to_string();
             let motion = "back along the approach to where it began".to_string();
             self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
+            // The return translates only (`go_home`); the way back along
+            // the approach has already restored the orientation it began at.
             let to =
                 Isometry3::from_parts(Translation3::from(home.translation.vector + shift), home.rotation);
             let note = format!(

@@ -7,48 +7,50 @@
 //! below the plane across the approach. Where the end lands on a face
 //! sunk between walls (a channel's floor), the gripper sphere is then only
 //! a few millimetres above the walls' tops in the model. In the worlds
-//! whose end hangs higher (rest curvature, a tilted grip, a lower face) the
-//! gripper meets the wall before the end meets the face, and no shift
-//! across the approach helps: the face's stretch is the same few
-//! millimetres.
+//! whose end hangs higher (rest curvature, a tilted grip) the gripper meets
+//! the wall before the end meets the face, and no shift across the
+//! approach helps: the face's stretch is the same few millimetres.
 //!
 //! Turning the gripper so that the hang turns toward the approach by
-//! `theta` brings the end `L (sin(alpha + theta) - sin(alpha))` further
-//! ahead. The turn asked for is the one that leaves the gripper
-//! [`SPREAD_SD`] sd of the end's spread along the approach (the particles'
-//! hang plus the environment's pose noise) clear of the environment where
-//! the representative end lands. Its limit is the friction cone: an end
-//! pushed along the cable onto a face slides aside, rather than jamming,
-//! while the cable is more than `atan(mu)` from the face's normal, `mu` the
-//! largest friction coefficient the level samples.
+//! `theta` brings the end further ahead (the hang as a rigid body: the
+//! turns are a few degrees). The turn asked for leaves the gripper
+//! [`SPREAD_SD`] sd of the clearance's spread clear of the environment
+//! where the representative end lands. That spread is the particles' hang
+//! along the approach plus the environment's tilt times the hang: a rigid
+//! shift of the environment moves the face under the end and the walls
+//! under the gripper alike. Turns come in steps of the grip's own angular
+//! sd at the level (finer ones the worlds' grips blur anyway), so that
+//! turned nodes from different sources can merge. The limit is the
+//! friction cone: an end pushed along the cable onto a face slides aside,
+//! rather than jamming, while its tangent is more than `atan(mu)` from the
+//! face's normal, `mu` the largest friction coefficient the level samples.
 //!
 //! The turn is made during the first part of the approach, while every
-//! particle's end is still clear of the face, at most a cable radius of the
-//! end's swing per guarded-move increment.
+//! particle's end is still clear of the face's plane, at most a cable
+//! radius of the end's swing per guarded-move increment; the guard watches
+//! for transitions throughout ([`crate::skills::MotionPrimitive::turn_distance`]).
+//! Online expansion (`navigate::expand`) does not turn: its particles are
+//! a node's few explaining ones.
 
-use nalgebra::{Matrix3, Point3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Point3, Unit, UnitQuaternion, Vector3};
 
-use super::candidates::{presses, Candidate};
+use super::candidates::{in_front_of, presses, Candidate};
 use crate::contact::TransitionClass;
 use crate::scene::{PoseNoise, Scene, GRIPPER_RADIUS};
 
-/// The gripper's clearance asked for, in sd of the end's spread along the
-/// approach (3 sd: 0.1 % of normal draws hang further up).
+/// The gripper's clearance asked for, in sd of its spread (3 sd: 0.1 % of
+/// normal draws hang further up).
 pub const SPREAD_SD: f64 = 3.0;
 
-/// The covariance of where a held end is relative to the environment, m²:
-/// the particles' hang from the gripper (`hangs`: (end, gripper), world
-/// frame), built at level `built` and scaled to level `x` (linearly in sd),
-/// plus the environment's translation and its rotation times the end's
-/// lever arm from the scene's origin, at level `x`.
-pub fn end_spread(
+/// The sample covariance of the particles' hangs (`hangs`: (end, gripper),
+/// world frame, m), built at level `built`, scaled to level `x` (linearly
+/// in sd), m², and the mean hang, m.
+fn hang_covariance(
     hangs: &[(Vector3<f64>, Vector3<f64>)],
-    noise: &PoseNoise,
     x: f64,
     built: f64,
-) -> Matrix3<f64> {
+) -> (Matrix3<f64>, Vector3<f64>) {
     let n = hangs.len().max(1) as f64;
-    let mean_end = hangs.iter().map(|(e, _)| e).sum::<Vector3<f64>>() / n;
     let mean_hang = hangs.iter().map(|(e, g)| e - g).sum::<Vector3<f64>>() / n;
     let scale = if built > 0.0 { (x / built).powi(2) } else { 1.0 };
     let mut cov = Matrix3::zeros();
@@ -56,11 +58,48 @@ pub fn end_spread(
         let v = (e - g) - mean_hang;
         cov += v * v.transpose() * (scale / (n - 1.0).max(1.0));
     }
-    let translation = Vector3::from(noise.translation_sd) * x;
+    (cov, mean_hang)
+}
+
+/// The covariance of a rotation of sd `noise.rotation_sd_deg` times `x`
+/// about the world axes, seen at lever arm `arm`, m².
+fn rotation_covariance(noise: &PoseNoise, x: f64, arm: &Vector3<f64>) -> Matrix3<f64> {
     let rotation = Vector3::from(noise.rotation_sd_deg).map(f64::to_radians) * x;
-    cov += Matrix3::from_diagonal(&translation.component_mul(&translation));
-    let arm = mean_end.cross_matrix();
-    cov + arm * Matrix3::from_diagonal(&rotation.component_mul(&rotation)) * arm.transpose()
+    let arm = arm.cross_matrix();
+    arm * Matrix3::from_diagonal(&rotation.component_mul(&rotation)) * arm.transpose()
+}
+
+/// The covariance of where a held end is relative to the environment, m²:
+/// the particles' hang from the gripper (`hangs`: (end, gripper), world
+/// frame), built at level `built` and scaled to level `x` (linearly in
+/// sd), plus the environment's translation and its rotation times the
+/// end's lever arm from the scene's origin, at level `x`.
+pub fn end_spread(
+    hangs: &[(Vector3<f64>, Vector3<f64>)],
+    noise: &PoseNoise,
+    x: f64,
+    built: f64,
+) -> Matrix3<f64> {
+    let (cov, _) = hang_covariance(hangs, x, built);
+    let n = hangs.len().max(1) as f64;
+    let mean_end = hangs.iter().map(|(e, _)| e).sum::<Vector3<f64>>() / n;
+    let translation = Vector3::from(noise.translation_sd) * x;
+    cov + Matrix3::from_diagonal(&translation.component_mul(&translation))
+        + rotation_covariance(noise, x, &mean_end)
+}
+
+/// The covariance of where a held end is relative to where its gripper
+/// meets the environment, m²: the hangs' (as [`end_spread`]) plus the
+/// environment's rotation at level `x` times the mean hang (its
+/// translation moves both alike).
+pub fn clearance_spread(
+    hangs: &[(Vector3<f64>, Vector3<f64>)],
+    noise: &PoseNoise,
+    x: f64,
+    built: f64,
+) -> Matrix3<f64> {
+    let (cov, mean_hang) = hang_covariance(hangs, x, built);
+    cov + rotation_covariance(noise, x, &mean_hang)
 }
 
 /// How far the gripper sphere centred at `g` travels along unit `d` before
@@ -87,14 +126,18 @@ pub struct Held<'a> {
     /// Each particle's (end, gripper position), world frame, m; the
     /// representative first.
     pub hangs: &'a [(Vector3<f64>, Vector3<f64>)],
+    /// The particles' mean outward unit tangent at the held end.
+    pub tangent: Vector3<f64>,
     /// The representative's gripper orientation.
     pub rotation: UnitQuaternion<f64>,
-    /// The environment's pose noise at level 1, the level the particles
-    /// were drawn at, and the largest friction coefficient it samples.
+    /// The environment's pose noise at level 1.
     pub noise: &'a PoseNoise,
-    /// The level.
+    /// The level the particles were drawn at.
     pub level: f64,
-    /// The largest mu the level samples.
+    /// The sd of the grip's angle at that level, degrees: the step of the
+    /// turns.
+    pub grip_angle_sd_deg: f64,
+    /// The largest friction coefficient the level samples.
     pub mu_max: f64,
     /// The guarded move's increment, m.
     pub increment: f64,
@@ -102,39 +145,40 @@ pub struct Held<'a> {
 
 /// The steepened variant of approach `c` (an establishing move onto a face
 /// from a free node) with its presses, or nothing where the gripper is
-/// clear enough, the hang cannot turn further, or the end would not land
-/// on the face (module docs).
+/// clear enough, the end cannot turn further, the turned end would not land
+/// on the face, or there is no room to turn before it lands (module docs).
 pub fn steepened(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Vec<Candidate> {
-    steepening(scene, c, held)
-        .map(|(q, theta, over)| {
-            let mut step = c.step.clone();
-            step.orientation = Some(quat(&q));
-            step.orientation_words = format!("held end turned {theta:.0} deg toward the face");
-            step.direction_words = format!("{}, end turned {theta:.0} deg down", c.step.direction_words);
-            step.min_distance_m = over;
-            let turned = Candidate { step, target: c.target.clone(), press: None };
-            let pressed = presses(Vector3::from(c.step.direction))
-                .into_iter()
-                .map(|p| Candidate { press: Some(p), ..turned.clone() });
-            std::iter::once(turned.clone()).chain(pressed).collect()
-        })
-        .unwrap_or_default()
+    let Some(t) = steepening(scene, c, held) else { return Vec::new() };
+    let mut step = c.step.clone();
+    step.orientation = Some([t.orientation.w, t.orientation.i, t.orientation.j, t.orientation.k]);
+    step.orientation_words = format!("held end turned {:.0} deg toward {}", t.degrees, t.face);
+    step.direction_words = format!("{}, held end turned {:.0} deg", c.step.direction_words, t.degrees);
+    step.turn_distance_m = Some(t.over);
+    let turned = Candidate { step, target: c.target.clone(), press: None };
+    let pressed = presses(Vector3::from(c.step.direction))
+        .into_iter()
+        .map(|p| Candidate { press: Some(p), ..turned.clone() });
+    std::iter::once(turned.clone()).chain(pressed).collect()
 }
 
-fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
-    [q.w, q.i, q.j, q.k]
+/// What [`steepened`] turns to.
+struct Turn {
+    orientation: UnitQuaternion<f64>,
+    degrees: f64,
+    /// The travel to turn over, m.
+    over: f64,
+    face: String,
 }
 
-/// The orientation, the turn (degrees) and the distance to turn over (m)
-/// of [`steepened`].
-fn steepening(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<(UnitQuaternion<f64>, f64, f64)> {
+fn steepening(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<Turn> {
     if c.press.is_some()
         || c.step.transition != Some(TransitionClass::Establishing)
         || c.step.orientation.is_some()
     {
         return None;
     }
-    let face = scene.faces().iter().find(|f| Some(&f.name) == c.target.as_ref())?;
+    let f = scene.faces().iter().position(|f| Some(&f.name) == c.target.as_ref())?;
+    let face = &scene.faces()[f];
     let d = Vector3::from(c.step.direction).normalize();
     let (rep_end, rep_grip) = held.hangs.first()?;
     let radius = scene.cable().radius;
@@ -146,40 +190,54 @@ fn steepening(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<(UnitQuat
     // Travel until an end at e lands on the face's plane.
     let landing = |e: &Vector3<f64>| ((Point3::from(*e) - on_plane).dot(&face.normal) - radius) / along;
     let land = landing(rep_end);
-    let nearest = held.hangs.iter().map(|(e, _)| landing(e)).fold(f64::INFINITY, f64::min);
     let free = gripper_travel(scene, &Point3::from(*rep_grip), &d, land + c.step.max_distance_m)?;
-    let sd = (d.transpose() * end_spread(held.hangs, held.noise, held.level, held.level) * d)[(0, 0)]
-        .max(0.0)
-        .sqrt();
-    let needed = SPREAD_SD * sd - (free - land);
+    let spread = clearance_spread(held.hangs, held.noise, held.level, held.level);
+    let needed = SPREAD_SD * (d.transpose() * spread * d)[(0, 0)].max(0.0).sqrt() - (free - land);
     if needed <= 0.0 {
         return None;
     }
     let n = held.hangs.len() as f64;
     let hang = held.hangs.iter().map(|(e, g)| e - g).sum::<Vector3<f64>>() / n;
-    let length = hang.norm();
-    let alpha = (hang.dot(&d) / length).clamp(-1.0, 1.0).asin();
-    let steepest = std::f64::consts::FRAC_PI_2 - held.mu_max.atan();
-    if alpha >= steepest {
+    let axis = Unit::try_new(hang.cross(&d), 1e-12)?;
+    let turn = |degrees: f64| UnitQuaternion::from_axis_angle(&axis, degrees.to_radians());
+    // The end's advance along d by a turn, and its tangent's angle from
+    // the face's normal.
+    let gain = |degrees: f64| (turn(degrees) * hang - hang).dot(&d);
+    let from_normal = |degrees: f64| (turn(degrees) * held.tangent).dot(&d).clamp(-1.0, 1.0).acos();
+    let cone = held.mu_max.atan();
+    let step = held.grip_angle_sd_deg * held.level;
+    if !(step > 0.0) {
         return None;
     }
-    let turned_to = ((alpha.sin() + needed / length).min(1.0)).asin().min(steepest);
-    let theta = turned_to - alpha;
-    let swing = length * (turned_to.sin() - alpha.sin());
-    let axis = nalgebra::Unit::try_new(hang.cross(&d), 1e-12)?;
-    let turn = UnitQuaternion::from_axis_angle(&axis, theta);
+    // The first whole step that gains enough; short of it, the last one
+    // inside the cone.
+    let mut degrees = None;
+    for k in 1..=(90.0 / step) as usize {
+        let a = k as f64 * step;
+        if from_normal(a) < cone {
+            break;
+        }
+        degrees = Some(a);
+        if gain(a) >= needed {
+            break;
+        }
+    }
+    let degrees = degrees?;
+    let q = turn(degrees);
     // The end must still land on the face.
-    let end = Point3::from(rep_grip + turn * (rep_end - rep_grip));
-    super::candidates::in_front_of(scene, scene.faces().iter().position(|f| f.name == face.name)?, &end)?;
-    // Turn while every end is clear of the face, at most a radius of swing
-    // per increment.
-    let over = ((nearest - swing) / 2.0).max(swing * held.increment / radius);
-    if over + swing >= nearest {
-        return None;
-    }
+    in_front_of(scene, f, &Point3::from(rep_grip + q * (rep_end - rep_grip)))?;
+    // Turn while every end is clear of the face's plane: a particle's end
+    // comes the travel plus its own swing closer.
+    let room = held
+        .hangs
+        .iter()
+        .map(|(e, g)| landing(e) - (q * (e - g) - (e - g)).dot(&d))
+        .fold(f64::INFINITY, f64::min);
+    let swing = gain(degrees);
     // Whole millimetres, as program steps give distances (a hair under one
     // is that one).
-    Some((turn * held.rotation, theta.to_degrees(), (over * 1e3 - 1e-6).ceil() / 1e3))
+    let over = ((room / 2.0).max(swing * held.increment / radius) * 1e3 - 1e-6).ceil() / 1e3;
+    (over < room).then(|| Turn { orientation: q * held.rotation, degrees, over, face: face.name.clone() })
 }
 
 #[cfg(test)]
@@ -195,40 +253,56 @@ mod tests {
 
     const QUIET: PoseNoise = PoseNoise { translation_sd: [0.0; 3], rotation_sd_deg: [0.0; 3] };
 
-    /// The gripper 0.1 m up over the channel's middle (y = 0), the end
-    /// hanging (0.04, 0, -0.04) m from it, 45 degrees down along +x; three
-    /// particles, the end at the hang and `spread` (m) above and below.
-    fn hangs(spread: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-        let g = Vector3::new(0.05, 0.0, 0.1);
-        [0.0, spread, -spread].iter().map(|dz| (g + Vector3::new(0.04, 0.0, -0.04 + dz), g)).collect()
+    /// Three particles held by a gripper at `g`: the end at `hang` from it
+    /// and `spread` (m) above and below.
+    fn hangs(g: Vector3<f64>, hang: Vector3<f64>, spread: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        [0.0, spread, -spread].iter().map(|dz| (g + hang + Vector3::z() * *dz, g)).collect()
     }
 
-    /// The steepened variants of the approach onto the floor F1.
-    fn turned(scene: &Scene, hangs: &[(Vector3<f64>, Vector3<f64>)]) -> Vec<Candidate> {
+    /// The gripper 0.1 m up over the channel's middle (y = 0), the end
+    /// hanging (0.04, 0, -0.04) m from it, 45 degrees down along +x.
+    fn middle(spread: f64) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        hangs(Vector3::new(0.05, 0.0, 0.1), Vector3::new(0.04, 0.0, -0.04), spread)
+    }
+
+    /// The steepened variants of the approach onto the floor F1, the
+    /// gripper at `rotation`, the environment's noise `noise`.
+    fn turned_with(
+        hangs: &[(Vector3<f64>, Vector3<f64>)],
+        rotation: UnitQuaternion<f64>,
+        noise: &PoseNoise,
+    ) -> Vec<Candidate> {
+        let scene = u_channel();
         let end = Point3::from(hangs[0].0);
-        let down = candidates(scene, &ContactState::free(CablePrimitive::StartVertex), &end, 0.06)
+        let down = candidates(&scene, &ContactState::free(CablePrimitive::StartVertex), &end, 0.06)
             .into_iter()
             .find(|c| c.target.as_deref() == Some("F1") && c.press.is_none())
             .expect("an approach onto F1");
         let held = Held {
             hangs,
-            rotation: UnitQuaternion::identity(),
-            noise: &QUIET,
+            tangent: (hangs[0].0 - hangs[0].1).normalize(),
+            rotation,
+            noise,
             level: 1.0,
+            grip_angle_sd_deg: 3.0,
             mu_max: 0.5,
             increment: 1e-3,
         };
-        steepened(scene, &down, &held)
+        steepened(&scene, &down, &held)
     }
 
-    /// The angle of the hang (0.04, 0, -0.04) below the horizontal once the
-    /// gripper takes candidate `c`'s orientation, degrees.
-    fn hang_angle(c: &Candidate) -> f64 {
+    fn turned(hangs: &[(Vector3<f64>, Vector3<f64>)]) -> Vec<Candidate> {
+        turned_with(hangs, UnitQuaternion::identity(), &QUIET)
+    }
+
+    fn orientation(c: &Candidate) -> UnitQuaternion<f64> {
         let [w, i, j, k] = c.step.orientation.expect("an orientation");
-        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k));
-        let h = q * Vector3::new(0.04, 0.0, -0.04);
-        assert!(h.y.abs() < 1e-12, "turned in its vertical plane: {h}");
-        (-h.z).atan2(h.x).to_degrees()
+        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k))
+    }
+
+    /// The angle below the horizontal of `v`, degrees.
+    fn down_deg(v: &Vector3<f64>) -> f64 {
+        (-v.z).atan2(v.xy().norm()).to_degrees()
     }
 
     #[test]
@@ -248,33 +322,77 @@ mod tests {
 
     #[test]
     fn the_turn_leaves_three_sd_of_clearance() {
-        let scene = u_channel();
         // The end lands 47.5 mm down (floor 0.01 plus the 2.5 mm radius
         // under 0.06), the gripper meets the walls at 56 mm: 8.5 mm of
         // clearance. At 4 mm sd, 3.5 mm are missing: sin(45 + theta) =
-        // sin 45 + 3.5 / 56.57, theta = 5.26 degrees.
-        let c = turned(&scene, &hangs(0.004));
+        // sin 45 + 3.5 / 56.57 at theta = 5.26 degrees, so the 3 degree
+        // steps turn 6.
+        let c = turned(&middle(0.004));
         assert_eq!(c.len(), 3, "the turned approach and its two presses");
-        assert!((hang_angle(&c[0]) - 50.262).abs() < 0.01, "{}", hang_angle(&c[0]));
+        let hang = orientation(&c[0]) * Vector3::new(0.04, 0.0, -0.04);
+        assert!(hang.y.abs() < 1e-12 && (down_deg(&hang) - 51.0).abs() < 1e-9, "{hang}");
         assert!(c.iter().all(|v| v.step.orientation == c[0].step.orientation));
-        // Turned over half of what the lowest end (43.5 mm) has left once
-        // the turn has swung it 3.5 mm: 20 mm.
-        assert!((c[0].step.min_distance_m - 0.020).abs() < 1e-12, "{}", c[0].step.min_distance_m);
+        // Turned over half of what the lowest end has left: 43.5 mm to the
+        // floor less its 3.94 mm swing (the hang (0.04, 0, -0.044) turned
+        // 6 degrees), 19.8 mm, in whole mm. The guard watches throughout.
+        assert_eq!(c[0].step.turn_distance_m, Some(0.020));
+        assert_eq!(c[0].step.min_distance_m, 0.0);
         assert!(c[1].press.is_some() && c[2].press.is_some());
+        // The environment's translation moves the floor and the wall tops
+        // alike: the same turn.
+        let shifted = PoseNoise { translation_sd: [0.003, 0.003, 0.001], rotation_sd_deg: [0.0; 3] };
+        let same = turned_with(&middle(0.004), UnitQuaternion::identity(), &shifted);
+        assert_eq!(same[0].step.orientation, c[0].step.orientation);
+        // Its tilt by 3 degrees sd about y, at the 56.6 mm hang, adds
+        // 0.04 x 0.0524 = 2.1 mm sd along z: sqrt(4^2 + 2.1^2) = 4.52 mm,
+        // 5.05 mm missing, sin(45 + theta) = sin 45 + 5.05 / 56.57, theta
+        // = 7.7: 9 degrees.
+        let tilted = PoseNoise { translation_sd: [0.0; 3], rotation_sd_deg: [0.0, 3.0, 0.0] };
+        let more = turned_with(&middle(0.004), UnitQuaternion::identity(), &tilted);
+        let hang = orientation(&more[0]) * Vector3::new(0.04, 0.0, -0.04);
+        assert!((down_deg(&hang) - 54.0).abs() < 1e-9, "{hang}");
+    }
+
+    #[test]
+    fn the_turn_is_about_the_world_axis_across_the_hang() {
+        // The task's start orientation (roll 0, pitch 45, yaw 20 degrees):
+        // the gripper's +x, the tangent to the end, 45 degrees down and 20
+        // degrees left of +x. The gripper over the right wall's top
+        // (meeting it at 50 mm) so that the end lands mid-floor at 47.5 mm:
+        // 2.5 mm of clearance, 9.5 mm missing at 4 mm sd. sin(45 + theta)
+        // >= sin 45 + 9.5 / 56.57 first at 18 degrees (the tangent then
+        // 27 degrees from the floor's normal, outside atan 0.5 = 26.6).
+        let q0 = UnitQuaternion::from_euler_angles(0.0, 45f64.to_radians(), 20f64.to_radians());
+        let hang = q0 * Vector3::new(0.04 * 2f64.sqrt(), 0.0, 0.0);
+        let g = Vector3::new(0.05, -hang.y, 0.1);
+        let c = turned_with(&hangs(g, hang, 0.004), q0, &QUIET);
+        let x = orientation(&c[0]) * Vector3::x();
+        assert!((down_deg(&x) - 63.0).abs() < 1e-9, "{x}");
+        assert!((x.y.atan2(x.x).to_degrees() - 20.0).abs() < 1e-9, "turned in its own vertical plane: {x}");
     }
 
     #[test]
     fn the_turn_stops_at_the_friction_cone() {
         // At 10 mm sd, 21.5 mm are missing: more than the turn can give. It
-        // stops where the cable is atan(0.5) from the floor's normal,
-        // 63.43 degrees down.
-        let c = turned(&u_channel(), &hangs(0.01));
-        assert!((hang_angle(&c[0]) - 63.435).abs() < 0.01, "{}", hang_angle(&c[0]));
+        // stops at the last step whose tangent is outside the cone,
+        // atan(0.5) = 26.6 degrees from the floor's normal: 63 down.
+        let c = turned(&middle(0.01));
+        let hang = orientation(&c[0]) * Vector3::new(0.04, 0.0, -0.04);
+        assert!((down_deg(&hang) - 63.0).abs() < 1e-9, "{hang}");
     }
 
     #[test]
     fn a_clear_gripper_keeps_its_orientation() {
         // At 2 mm sd, 3 sd (6 mm) are inside the 8.5 mm of clearance.
-        assert!(turned(&u_channel(), &hangs(0.002)).is_empty());
+        assert!(turned(&middle(0.002)).is_empty());
+    }
+
+    #[test]
+    fn no_turn_without_room_to_turn_before_the_landing() {
+        // The gripper 41.5 mm lower: the ends 6, 10 and 2 mm above the
+        // floor, the clearance still 8.5 mm, the turn 6 degrees; its
+        // 3.9 mm swing would bring the lowest end down before it is done.
+        let low = hangs(Vector3::new(0.05, 0.0, 0.0585), Vector3::new(0.04, 0.0, -0.04), 0.004);
+        assert!(turned(&low).is_empty());
     }
 }

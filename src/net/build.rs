@@ -22,7 +22,7 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use super::approach::{steepened, Held};
@@ -30,7 +30,7 @@ use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
-use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Risks, NET_FORMAT};
+use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Region, Risks, NET_FORMAT};
 use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams, TransitionClass};
 use crate::exec::motion::{observe, press_on, run_motion, Arrival, MotionResult, Risk};
 use crate::exec::perturb::friction_range;
@@ -461,27 +461,32 @@ pub fn build_with(
         let Some(end_state) = s.end_state(end).cloned() else { continue };
         // Where every particle's end and gripper are, the representative's
         // first.
-        let held: Vec<(Point3<f64>, Isometry3<f64>)> = lives
+        let held: Vec<(Point3<f64>, Vector3<f64>, Isometry3<f64>)> = lives
             .iter()
             .map(|l| {
                 let pw = &mut worlds[l.world];
                 pw.world.state = l.state.clone();
-                (pw.end_point(end).0, pw.gripper_pose())
+                let (p, t) = pw.end_point(end);
+                (p, t, pw.gripper_pose())
             })
             .collect();
-        let points: Vec<Point3<f64>> = held.iter().map(|(e, _)| *e).collect();
+        let points: Vec<Point3<f64>> = held.iter().map(|(e, ..)| *e).collect();
         let mut cands: Vec<Candidate> = candidates_for(scene, &end_state, &points, task.grip.distance)
             .into_iter()
             .filter(|c| c.step.command != Command::Open || nodes[src].node.goal)
             .collect();
-        if matches!(end_state.env(), EnvPrimitive::Nothing) {
-            let hangs: Vec<_> = held.iter().map(|(e, g)| (e.coords, g.translation.vector)).collect();
+        // A free end in open space (not one hanging in a bore, whose faces
+        // in front of it are not what it meets).
+        if matches!(end_state.env(), EnvPrimitive::Nothing) && nodes[src].node.region == Region::Open {
+            let hangs: Vec<_> = held.iter().map(|(e, _, g)| (e.coords, g.translation.vector)).collect();
             let u = scene.uncertainty();
             let held = Held {
                 hangs: &hangs,
-                rotation: held[0].1.rotation,
+                tangent: held.iter().map(|(_, t, _)| t).sum::<Vector3<f64>>().normalize(),
+                rotation: held[0].2.rotation,
                 noise: &u.environment,
                 level: settings.level,
+                grip_angle_sd_deg: u.grip_angle_sd_deg,
                 mu_max: friction_range(u, scene.cable().friction, settings.level)[1],
                 increment: guard.increment,
             };

@@ -29,9 +29,11 @@
 //! Every guarded move's maximal distance is the distance to its target
 //! feature plus [`REACH_MARGIN`] (beyond it the motion has missed and the
 //! cable is at risk), from the farthest of the node's particles (its
-//! direction is the representative particle's); its minimal distance is zero (a net does not know
-//! yet where a transition will come). The gripper keeps its orientation:
-//! re-orientations are the next step of this generator.
+//! direction is the representative particle's); its minimal distance is
+//! zero (a net does not know yet where a transition will come). The
+//! gripper keeps its orientation here; the build adds approaches with the
+//! held end turned toward the face where the gripper would come too close
+//! to the environment ([`super::approach`]).
 
 use nalgebra::{Point3, Vector3};
 
@@ -93,6 +95,7 @@ fn step(
         slope: Slope::None,
         orientation: None,
         orientation_words: "unchanged".into(),
+        turn_distance_m: None,
         min_distance_m: 0.0,
         max_distance_m: max,
         fixed_distance_m: fixed,

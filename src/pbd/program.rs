@@ -83,6 +83,10 @@ pub struct ProgramStep {
     /// The orientation in words, relative to named faces where it is aligned
     /// ("45° to F1 and F4", "unchanged").
     pub orientation_words: String,
+    /// The travel over which the orientation is reached, m (null: the
+    /// fixed distance, or else the minimal distance).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_distance_m: Option<f64>,
     /// No transition is expected before this travel, m.
     pub min_distance_m: f64,
     /// Beyond this travel the cable or the robot is at risk, m.
@@ -124,6 +128,7 @@ impl ProgramStep {
             slope: Slope::None,
             orientation: None,
             orientation_words: "-".into(),
+            turn_distance_m: None,
             min_distance_m: 0.0,
             max_distance_m: 0.0,
             fixed_distance_m: None,
@@ -147,6 +152,7 @@ impl ProgramStep {
             direction: Vector3::from(self.direction),
             slope: self.slope,
             orientation,
+            turn_distance: self.turn_distance_m,
             min_distance: self.min_distance_m,
             max_distance: self.max_distance_m,
             fixed_distance: self.fixed_distance_m,
@@ -271,6 +277,9 @@ impl Program {
                 }
                 if !(s.min_distance_m.is_finite() && s.min_distance_m >= 0.0) {
                     return Err(bad(f("min_distance_m"), "a finite distance >= 0 (m)"));
+                }
+                if s.turn_distance_m.is_some_and(|t| !(t.is_finite() && t >= 0.0)) {
+                    return Err(bad(f("turn_distance_m"), "a finite distance >= 0 (m) or null"));
                 }
                 if !(s.max_distance_m.is_finite() && s.max_distance_m >= s.min_distance_m) {
                     return Err(bad(f("max_distance_m"), "a finite distance >= min_distance_m (m)"));

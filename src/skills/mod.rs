@@ -80,9 +80,15 @@ pub struct MotionPrimitive {
     pub direction: Vector3<f64>,
     /// Tilt of the direction.
     pub slope: Slope,
-    /// Gripper orientation to reach, by the minimal distance (or the fixed
-    /// distance); `None` keeps the orientation.
+    /// Gripper orientation to reach, by [`Self::turn_distance`] (or else
+    /// the fixed distance, or else the minimal distance); `None` keeps the
+    /// orientation.
     pub orientation: Option<UnitQuaternion<f64>>,
+    /// The travel over which the orientation is reached, m (None: see
+    /// [`Self::orientation`]). Unlike the minimal distance, it leaves the
+    /// guard watching for transitions while the gripper turns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_distance: Option<f64>,
     /// No transition is expected before this distance, m.
     pub min_distance: f64,
     /// Beyond this distance the cable or the robot is at risk, m.
@@ -104,6 +110,7 @@ impl MotionPrimitive {
             direction,
             slope: Slope::None,
             orientation: None,
+            turn_distance: None,
             min_distance,
             max_distance,
             fixed_distance: None,
@@ -117,6 +124,7 @@ impl MotionPrimitive {
             direction,
             slope: Slope::None,
             orientation: None,
+            turn_distance: None,
             min_distance: distance,
             max_distance: distance,
             fixed_distance: Some(distance),
@@ -308,6 +316,11 @@ pub fn guarded_move(
             return Err(bad("force_target", "a finite positive force"));
         }
     }
+    if let Some(t) = p.turn_distance {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(bad("turn_distance", "a finite distance >= 0"));
+        }
+    }
     let dir = motion_direction(world, p)?;
     let end = world.model.grip.end;
     let params = settings
@@ -318,7 +331,8 @@ pub fn guarded_move(
     let start = observe(world);
     let start_part = start.manipulated_part(end).to_vec();
     let total = p.fixed_distance.unwrap_or(p.max_distance);
-    let reorient_over = p.fixed_distance.unwrap_or(p.min_distance).max(settings.increment);
+    let reorient_over =
+        p.turn_distance.or(p.fixed_distance).unwrap_or(p.min_distance).max(settings.increment);
     let q0 = world.state.pose.rotation;
     let p0 = world.state.pose.translation.vector;
     // What the environment pushes back along the motion (N): the sensed
