@@ -1,6 +1,6 @@
 //! What identifies a node of the net (see [`super::Region`] and
 //! [`super::Node`]): the guiding part of the contact situation, the
-//! region, the preload, the goal.
+//! region, the preload, the goal, the gripper's turn.
 
 use nalgebra::{Point3, UnitQuaternion};
 
