@@ -74,14 +74,24 @@ fn check_searches(net_file: &str, tag: &str) -> (usize, usize) {
                 continue;
             }
             searches += 1;
-            let (missed, back, next) = (steps[i - 2], steps[i - 1], steps[i + 1]);
+            // From the start, the start check comes between the way back
+            // and the shifted return; in these worlds the end was free.
+            let checked = steps[i - 1]["kind"] == "start_check";
+            let o = usize::from(checked);
+            let (missed, back, next) = (steps[i - 2 - o], steps[i - 1 - o], steps[i + 1]);
+            if checked {
+                let check = steps[i - 1];
+                assert_eq!(check["status"], "max_distance", "seed {seed}: {check}");
+                assert!(sub(position(check), position(back)).iter().all(|d| d.abs() < 1e-9), "{check}");
+                assert!(missed["true_situation"].as_str().unwrap().starts_with("V_S/N"), "{missed}");
+            }
             assert_eq!(missed["kind"], "search", "seed {seed}: {missed}");
             assert!(
                 ["gripper_collision", "max_distance"].contains(&missed["status"].as_str().unwrap()),
                 "{missed}"
             );
             assert_eq!(back["motion"], "back along the approach to where it began", "{back}");
-            let began = if i >= 3 { position(steps[i - 3]) } else { start };
+            let began = if i >= 3 + o { position(steps[i - 3 - o]) } else { start };
             assert!(sub(position(back), began).iter().all(|d| d.abs() < 1e-9), "seed {seed}: {back}");
             assert!(["link", "search"].contains(&next["kind"].as_str().unwrap()), "{next}");
             assert_eq!(next["link"], missed["link"], "the same approach again: {next}");

@@ -9,10 +9,14 @@
 //!   same motion from the same start would lead out again. A link lost to a
 //!   risk takes its press variants (the same step and aim from the same
 //!   node) with it: they were lost before their press would have begun.
-//! - Retreat: straight up [`RETREAT_UP`], then to the task's start pose in
-//!   free space (the simulator moves in its own increments of at most
-//!   1 mm), settle, and start again from the start node; at most
-//!   [`super::RunOptions::max_recoveries`] times.
+//! - Retreat: straight up [`RETREAT_UP`], across to that height above the
+//!   start pose in free space (the simulator moves in its own increments
+//!   of at most 1 mm), down onto the start guarded, settle, and start
+//!   again from the start node; at most
+//!   [`super::RunOptions::max_recoveries`] times. A descent that the end's
+//!   touch stops is a world whose cable rests on a face at the start: the
+//!   start moves up (`Trial::retreat_to_start`; paper_block B at level 2,
+//!   200 trials: the end rests on F1 at the start in 16, on F4 in 2).
 //! - With [`super::RunOptions::expand`], the last recovery first expands
 //!   the net online where the robot is ([`super::expand`]): simulates
 //!   candidates from the particles that explain the surprise and runs the
@@ -118,15 +122,81 @@ impl Trial<'_, '_> {
             s.replanned = Some(Policy::without(net, nav.policy.horizon, &s.banned));
         }
         let before = self.motion;
-        let start = self.task.start;
-        if let Err(e) = self.go_to(&start) {
-            return Ok(Some(e.into()));
-        }
+        let moved = match self.retreat_to_start()? {
+            Ok(moved) => moved,
+            Err(e) => return Ok(Some(e.into())),
+        };
         s.belief = Belief::at(net.nodes.len(), net.start);
         s.last = None;
-        let motion = format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3);
+        if moved.is_some() {
+            self.new_start(s);
+        }
+        let mut motion = format!("retreat up {} mm, to the start ({cause})", RETREAT_UP * 1e3);
+        if let Some(up) = moved {
+            motion.push_str(&format!(
+                "; the end met a face coming down, the start is {:.0} mm higher",
+                up * 1e3
+            ));
+        }
         self.record_at_rest("recovery", motion, cause, self.motion - before, &s.belief);
         Ok(None)
+    }
+
+    /// After the start moved: what the start's links did from the old one
+    /// (a recovery's blame, a search's ban) says nothing of the new one,
+    /// so they are back in the policy.
+    pub(super) fn new_start(&self, s: &mut Drive) {
+        let net = self.nav.net;
+        for (l, banned) in net.links.iter().zip(s.banned.iter_mut()) {
+            if l.source == net.start {
+                *banned = false;
+            }
+        }
+        s.replanned = Some(Policy::without(net, self.nav.policy.horizon, &s.banned));
+    }
+
+    /// The retreat (module docs): up [`RETREAT_UP`], across to above the
+    /// start (unguarded, in free space), and down onto it guarded. A
+    /// descent the end's touch stops is a world whose cable rests on a
+    /// face at the start (the start check of [`super::search`] from
+    /// above): the robot goes back up by the start's landing distance
+    /// ([`Trial::start_landing`]) and that pose becomes the start.
+    /// Ok(Ok(Some(m))): the start moved up by m; Ok(Ok(None)): at the
+    /// start; Ok(Err(cause)) when a move failed.
+    fn retreat_to_start(&mut self) -> Result<Result<Option<f64>, &'static str>, NavigateError> {
+        let start = self.start();
+        let from = self.pw.gripper_pose();
+        let up = Vector3::z();
+        let lifted = Isometry3::from_parts(
+            Translation3::from(from.translation.vector + up * RETREAT_UP),
+            from.rotation,
+        );
+        let above = Translation3::from(up * RETREAT_UP) * start;
+        if let Err(e) = self.go_via(&[lifted, above]) {
+            return Ok(Err(e));
+        }
+        let down = self.pw.guarded_move(&MotionPrimitive::guarded(-up, 0.0, RETREAT_UP), &self.guard)?;
+        self.motion += down.distance;
+        self.counts += down.counts;
+        match down.status {
+            MoveStatus::MaxDistance => Ok(Ok(None)),
+            MoveStatus::SituationChanged => {
+                // Back the way it came down (unguarded: its first increment
+                // lifts the end off, a change the guard would stop at).
+                let on = self.start_landing(&-up).max(DISTANCE_RESOLUTION);
+                let here = self.pw.gripper_pose();
+                if let Err(e) = self.go_via(&[Translation3::from(up * on) * here]) {
+                    return Ok(Err(e));
+                }
+                let moved = self.pw.gripper_pose().translation.vector - start.translation.vector;
+                self.start_shift += moved;
+                Ok(Ok(Some(moved.dot(&up))))
+            }
+            MoveStatus::SimulationFailed if down.sim_status != StepStatus::GripperCollision => {
+                Ok(Err("simulation_failed"))
+            }
+            _ => Ok(Err("retreat_failed")),
+        }
     }
 
     /// In free space, back to where the net's particles of free node
@@ -191,17 +261,6 @@ impl Trial<'_, '_> {
         let status = stop.err().unwrap_or("returned").to_string();
         self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
         Ok(stop)
-    }
-
-    /// Up [`RETREAT_UP`], then to `target` in free space, and settle;
-    /// Err(cause) when it fails.
-    fn go_to(&mut self, target: &Isometry3<f64>) -> Result<(), &'static str> {
-        let from = self.pw.gripper_pose();
-        let up = Isometry3::from_parts(
-            Translation3::from(from.translation.vector + Vector3::new(0.0, 0.0, RETREAT_UP)),
-            from.rotation,
-        );
-        self.go_via(&[up, *target])
     }
 
     /// Through `poses` in straight lines, unguarded, and settle; Err(cause)

@@ -19,7 +19,11 @@
 //!   step in the trace; not a recovery unless something stops it.
 //! - An approach from such a node that met nothing and so left the net is
 //!   tried again shifted to either side ([`super::search`], a touch-down
-//!   search); not a recovery either.
+//!   search); not a recovery either. From the start it is first checked
+//!   that the end did not lie on the face all along (the start check,
+//!   `Trial::start_on_face`): the start is the one free node the robot
+//!   did not reach by a guarded move. A world whose end rests on the face
+//!   moves the start up (`Trial::start`), for the rest of the trial.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first
@@ -56,7 +60,7 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -236,6 +240,10 @@ pub(super) struct Trial<'n, 'a> {
     pub(super) motion: f64,
     pub(super) steps: Vec<StepRecord>,
     trace: Option<Vec<String>>,
+    /// Where the start's pose lies from the task's, m: moved by the start
+    /// check ([`Trial::start_on_face`]) in a world whose cable rests on a
+    /// face from the start; zero otherwise.
+    pub(super) start_shift: Vector3<f64>,
 }
 
 impl Trial<'_, '_> {
@@ -266,6 +274,19 @@ impl Trial<'_, '_> {
         };
         self.record_still(step, &w, belief);
         Ok(())
+    }
+
+    /// The start's pose in this world: the task's, moved by the start check.
+    pub(super) fn start(&self) -> Isometry3<f64> {
+        Translation3::from(self.start_shift) * self.task.start
+    }
+
+    /// Free node `node`'s home (`Navigator::home`) in this world: the
+    /// start's moves with the start.
+    pub(super) fn home(&self, node: usize) -> Option<(Isometry3<f64>, f64)> {
+        let (home, reach) = self.nav.home[node]?;
+        let shift = if node == self.nav.net.start { self.start_shift } else { Vector3::zeros() };
+        Some((Translation3::from(shift) * home, reach))
     }
 
     /// The true key's situation and node now, the world feeling `wrench`.
@@ -375,6 +396,7 @@ pub fn run_trial(
         motion: 0.0,
         steps: Vec::new(),
         trace: trace.as_ref().map(|_| Vec::new()),
+        start_shift: Vector3::zeros(),
     };
     let failure = drive(&mut t)?;
     let task_name = t.task.name.clone();
@@ -508,7 +530,8 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         }
         let Some((l, score)) = choice else { continue };
         let source = net.links[l].source;
-        if let Some((home, reach)) = &nav.home[source] {
+        let home = t.home(source);
+        if let Some((home, reach)) = &home {
             let away = (t.pw.gripper_pose().translation.vector - home.translation.vector).norm();
             if away > *reach {
                 match t.go_home(&mut s, source, home, "")? {
@@ -528,10 +551,17 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         let link = &net.links[l];
         let began = t.pw.gripper_pose();
         let seen = t.motion_of(&link.step, link.press.as_ref(), link.aim.as_deref())?;
-        let seen = match (&nav.home[source], link.class) {
+        let seen = match (home, link.class) {
             (Some((home, _)), Some(TransitionClass::Establishing)) => {
-                match t.touch_down_search(&mut s, l, score, home, &began, seen)? {
-                    Ok(last) => last,
+                match t.touch_down_search(&mut s, l, score, &home, &began, seen)? {
+                    Ok(Some(last)) => last,
+                    Ok(None) => {
+                        // Back at the start (moved, or the approach left
+                        // out): the policy chooses again from there.
+                        s.belief = Belief::at(net.nodes.len(), net.start);
+                        s.tried.clear();
+                        continue;
+                    }
                     Err("simulation_failed") => return Ok(Some("simulation_failed".into())),
                     Err(cause) => {
                         // The search has left the link out of the policy;

@@ -28,14 +28,14 @@ use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, UnitQua
 
 use super::belief::DISTANCE_RESOLUTION;
 use super::policy::Policy;
-use super::recover::end_free;
+use super::recover::{end_free, StillStep, RETREAT_UP};
 use super::run::{words, Drive, Seen, Trial};
 use super::NavigateError;
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
 use crate::net::approach::end_spread;
 use crate::scene::{Face, PoseNoise};
-use crate::skills::Slope;
+use crate::skills::{MotionPrimitive, MoveStatus, Slope};
 
 /// How far out, in sd of the end's spread along the search's axis, an end
 /// may have landed: a border farther than this from the model's landing
@@ -113,8 +113,11 @@ impl Trial<'_, '_> {
     /// shifted return a `return` step. When the last attempt still left
     /// the net, or a shifted return stops, the link and its press variants
     /// are left out of the policy (they never got to their press).
-    /// Ok(Ok(seen)): what the last attempt saw; Ok(Err(cause)) when a way
-    /// back or shifted return stopped (`retreat_failed`, `return_blocked`,
+    /// Ok(Ok(Some(seen))): what the last attempt saw; Ok(Ok(None)) when the
+    /// robot is back where it began with no reading to weigh: the start
+    /// check ([`Trial::start_on_face`]) moved the start, or found the end
+    /// free and there is no shift to try (the link is then left out);
+    /// Ok(Err(cause)) when a way back or shifted return stopped (`retreat_failed`, `return_blocked`,
     /// `simulation_failed`).
     pub(super) fn touch_down_search(
         &mut self,
@@ -124,25 +127,42 @@ impl Trial<'_, '_> {
         home: &Isometry3<f64>,
         began: &Isometry3<f64>,
         first: Seen,
-    ) -> Result<Result<Seen, &'static str>, NavigateError> {
+    ) -> Result<Result<Option<Seen>, &'static str>, NavigateError> {
         if !self.missed_out_of_net(l, &first) {
-            return Ok(Ok(first));
+            return Ok(Ok(Some(first)));
         }
+        // At the start, first whether the end lay on the face all along.
+        let checked = match self.start_on_face(s, l, score, began, &first)? {
+            Ok(Some(true)) => return Ok(Ok(None)),
+            Ok(checked) => checked.is_some(),
+            Err(cause) => return Ok(Err(cause)),
+        };
         let net = self.nav.net;
         let link = &net.links[l];
         let shifts = self.search_shifts(l);
+        if checked && shifts.is_empty() {
+            // Back at the start with nothing beside to try.
+            self.ban_approach(s, l);
+            return Ok(Ok(None));
+        }
         let (mut seen, mut began) = (first, *began);
         for (k, shift) in shifts.iter().enumerate() {
             if !self.missed_out_of_net(l, &seen) || s.links_run >= self.opts.max_steps {
                 break;
             }
-            let step = self.step_record("search", Some(l), words(net, l), score, &seen, &s.belief);
-            self.record(step, &s.belief, &seen.true_wrench);
-            let before = self.motion;
-            let back = self.go_via(&[began]);
-            let status = back.err().unwrap_or("returned").to_string();
-            let motion = "back along the approach to where it began".to_string();
-            self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
+            // The start check has recorded the first attempt and gone back.
+            let back = if k == 0 && checked {
+                Ok(())
+            } else {
+                let step = self.step_record("search", Some(l), words(net, l), score, &seen, &s.belief);
+                self.record(step, &s.belief, &seen.true_wrench);
+                let before = self.motion;
+                let back = self.go_via(&[began]);
+                let status = back.err().unwrap_or("returned").to_string();
+                let motion = "back along the approach to where it began".to_string();
+                self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
+                back
+            };
             // The return translates only (`go_home`); the way back along
             // the approach has already restored the orientation it began at.
             let to =
@@ -168,7 +188,116 @@ impl Trial<'_, '_> {
         if self.missed_out_of_net(l, &seen) {
             self.ban_approach(s, l);
         }
-        Ok(Ok(seen))
+        Ok(Ok(Some(seen)))
+    }
+
+    /// Whether the end already lay on the face approach link `l` aims at
+    /// when the link began at `began`, the start's pose, having missed
+    /// (`seen`, see the module docs). A free start is the one node the
+    /// robot did not reach by a guarded move, so nothing has checked it:
+    /// in worlds where the face stands high or the cable hangs low the
+    /// end rests on it from the start, and an approach onto it meets no
+    /// change and runs its whole reach (paper_block B: 4 of 200 trials at
+    /// level 1, 18 at level 2). The start's wrench does not tell: a
+    /// resting end carries a few hundredths of a newton, within the
+    /// sensor's noise in most of those worlds.
+    ///
+    /// The check: back along the approach to `began` (unguarded, the way
+    /// it came), then guarded back on along it by at most [`RETREAT_UP`].
+    /// A change of situation on that way is the end leaving the face; the
+    /// robot goes on by the link's mean landing distance (its intended
+    /// outcome's), so the end hangs as high above the face as the net's
+    /// particles did, and that pose becomes the start ([`Trial::start`]).
+    /// No change: the end was free, the robot goes back down to `began`
+    /// and the miss is the touch-down search's. Ok(Ok(true)): the start
+    /// moved, Ok(Ok(Some(false))) the end was free (the attempt is in the
+    /// trace as a `search` step and the robot is back at `began`),
+    /// Ok(Ok(None)) when `l` is no plain approach from the start that ran
+    /// its reach; Ok(Err(cause)) when a move failed (`retreat_failed`,
+    /// `simulation_failed`).
+    fn start_on_face(
+        &mut self,
+        s: &mut Drive,
+        l: usize,
+        score: f64,
+        began: &Isometry3<f64>,
+        seen: &Seen,
+    ) -> Result<Result<Option<bool>, &'static str>, NavigateError> {
+        let net = self.nav.net;
+        let link = &net.links[l];
+        let plain =
+            link.step.slope == Slope::None && link.step.primitive().is_some_and(|m| m.orientation.is_none());
+        if link.source != net.start || !plain || seen.lost.is_some() {
+            return Ok(Ok(None));
+        }
+        let step = self.step_record("search", Some(l), words(net, l), score, seen, &s.belief);
+        self.record(step, &s.belief, &seen.true_wrench);
+        let before = self.motion;
+        let back = self.go_via(&[*began]);
+        let status = back.err().unwrap_or("returned").to_string();
+        self.record_at_rest(
+            "return",
+            "back along the approach to where it began".into(),
+            status,
+            self.motion - before,
+            &s.belief,
+        );
+        if let Err(cause) = back {
+            return Ok(Err(cause));
+        }
+        let up = -Vector3::from(link.step.direction).normalize();
+        let lift = self.pw.guarded_move(&MotionPrimitive::guarded(up, 0.0, RETREAT_UP), &self.guard)?;
+        self.motion += lift.distance;
+        self.counts += lift.counts;
+        let on_face = lift.status == MoveStatus::SituationChanged;
+        let landing = self.start_landing(&-up);
+        let mut words = format!("start check: back along the approach, {:.0} mm at most", RETREAT_UP * 1e3);
+        let mut travel = lift.distance;
+        if on_face {
+            // Lifted off the face: on by the landing distance, so the end
+            // hangs where the particles' ends did above it.
+            let on = self.pw.guarded_move(&MotionPrimitive::guarded(up, 0.0, landing), &self.guard)?;
+            self.motion += on.distance;
+            self.counts += on.counts;
+            travel += on.distance;
+            words.push_str(&format!(
+                "; the end left the face after {:.0} mm, on by the landing's {:.0} mm: the start",
+                lift.distance * 1e3,
+                landing * 1e3
+            ));
+            self.start_shift += self.pw.gripper_pose().translation.vector - began.translation.vector;
+            self.new_start(s);
+        } else if let Err(cause) = self.go_via(&[*began]) {
+            return Ok(Err(cause));
+        }
+        let status = serde_json::to_value(lift.status).ok().and_then(|v| v.as_str().map(str::to_string));
+        let w = crate::exec::motion::wrench_of(&lift);
+        let step = StillStep {
+            kind: "start_check",
+            motion: words,
+            status: status.unwrap_or_default(),
+            distance: lift.distance,
+            travel,
+        };
+        self.record_still(step, &w, &s.belief);
+        Ok(Ok(Some(on_face)))
+    }
+
+    /// How far the end of the net's start particles hung above the face
+    /// below along unit direction `d`: the mean landing distance of the
+    /// start's plain approach along `d` (its intended outcome's, the
+    /// least over such approaches), m; 0 without one.
+    pub(super) fn start_landing(&self, d: &Vector3<f64>) -> f64 {
+        let net = self.nav.net;
+        net.links
+            .iter()
+            .filter(|l| l.source == net.start && l.step.slope == Slope::None)
+            .filter(|l| l.step.primitive().is_some_and(|m| m.orientation.is_none()))
+            .filter(|l| Vector3::from(l.step.direction).normalize().dot(d) > 1.0 - 1e-9)
+            .filter_map(|l| l.outcomes.iter().find(|o| Some(o.target) == l.intended))
+            .map(|o| o.distance_mean)
+            .reduce(f64::min)
+            .unwrap_or(0.0)
     }
 
     /// Leaves link `l` and its press variants out of the policy.

@@ -1,0 +1,176 @@
+//! The start check (issue 13, `navigate::search` and the retreat of
+//! `navigate::recover`): a world whose cable end rests on the face below
+//! from the start pose, on the shipped paper_block B net, read from
+//! `dlonet run --json --trace`.
+//!
+//! In two of the sweep's level-1 worlds of B (seeds found by settling
+//! every trial world of `dlonet sweep --seed 1` at the start and
+//! classifying it), the end lies on F1 before anything moves; the net's
+//! 31 start particles all hang free, their end 17.5 mm (sd 5.8 mm) above
+//! F1 along the start's -z approach. The reference is the net file's
+//! record of that approach:
+//! - the first approach meets no change and runs its whole reach, the
+//!   end on F1 throughout (the trace's true situation);
+//! - the check backs off along the approach until the end leaves the face,
+//!   then on by the approach's recorded mean landing distance, and the
+//!   gripper ends straight above the task's start by the check's whole
+//!   travel;
+//! - from there the same approach lands on F1 within 3 sd (plus a guarded
+//!   move's 1 mm increment) of the recorded landing distance: the world
+//!   looks as the net's particles did.
+
+use serde_json::Value;
+
+mod binary;
+use binary::{dlonet, ok, s};
+
+fn vector(v: &Value) -> [f64; 3] {
+    let p = v.as_array().expect("a vector");
+    std::array::from_fn(|i| p[i].as_f64().expect("a number"))
+}
+
+/// The start's plain -z approach onto F1 in the net: (link, landing mean, sd), m.
+fn start_approach(net: &Value) -> (u64, f64, f64) {
+    let start = net["start"].as_u64().unwrap();
+    let (i, link) = net["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .find(|(_, l)| {
+            l["source"].as_u64() == Some(start)
+                && vector(&l["step"]["direction"]) == [0.0, 0.0, -1.0]
+                && l["aim"] == "F1"
+                && l["press"].is_null()
+                && l["step"]["orientation"].is_null()
+        })
+        .expect("the start's approach onto F1");
+    let landed = link["outcomes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["target"] == link["intended"])
+        .expect("its intended outcome");
+    (i as u64, landed["distance_mean"].as_f64().unwrap(), landed["distance_sd"].as_f64().unwrap())
+}
+
+#[test]
+fn an_end_resting_on_the_face_at_the_start_moves_the_start_up() {
+    let net_file = "nets/paper_block-B.net.json";
+    let root = binary::root();
+    let net: Value = serde_json::from_str(&std::fs::read_to_string(root.join(net_file)).unwrap()).unwrap();
+    let (approach, landing, sd) = start_approach(&net);
+    // The task's start (scene.toml).
+    let start = [-0.06, -0.06, 0.104853];
+    let dir = binary::temp("start", "resting");
+    for seed in ["12592318969495435438", "6226180084572406617"] {
+        let trace = dir.join(format!("{seed}.jsonl"));
+        let out = dlonet(
+            &["run", "scenes/paper_block", net_file, "--seed", seed, "--json", "--trace", s(&trace)],
+            None,
+        );
+        ok(&out);
+        let report: Value = serde_json::from_slice(&out.stdout).expect("the run's JSON");
+        let steps = report["steps"].as_array().unwrap();
+        let text = std::fs::read_to_string(&trace).expect("trace");
+        let lines: Vec<Value> = text
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).unwrap())
+            .filter(|l| l["step"].is_u64())
+            .collect();
+        assert_eq!(lines.len(), steps.len(), "one trace line per step");
+
+        let i = steps.iter().position(|st| st["kind"] == "start_check").expect("a start check");
+        let (missed, check, next) = (&steps[i - 2], &steps[i], &steps[i + 1]);
+        assert_eq!(missed["kind"], "search", "seed {seed}: {missed}");
+        assert_eq!(missed["link"].as_u64(), Some(approach), "{missed}");
+        assert_eq!(missed["status"], "max_distance", "{missed}");
+        assert!(missed["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "on F1 throughout: {missed}");
+
+        assert_eq!(check["status"], "situation_changed", "the end left the face: {check}");
+        assert!(check["true_situation"].as_str().unwrap().ends_with("V_E/N"), "{check}");
+        let (lift, travel) = (check["distance_m"].as_f64().unwrap(), check["travel_m"].as_f64().unwrap());
+        assert!(lift > 0.0 && lift < 0.03, "seed {seed}: lifted off after {lift} m");
+        assert!(
+            (travel - lift - landing).abs() < 1e-6,
+            "seed {seed}: on by {} m, not {landing}",
+            travel - lift
+        );
+        let at = vector(&lines[i]["gripper"]["position"]);
+        let up = [at[0] - start[0], at[1] - start[1], at[2] - start[2]];
+        assert!(up[0].abs() < 1e-6 && up[1].abs() < 1e-6, "seed {seed}: {up:?}");
+        assert!((up[2] - travel).abs() < 1e-6, "seed {seed}: {up:?} against {travel}");
+
+        assert_eq!(next["kind"], "link", "{next}");
+        assert_eq!(next["link"].as_u64(), Some(approach), "the same approach from the new start: {next}");
+        assert_eq!(next["status"], "situation_changed", "{next}");
+        let d = next["distance_m"].as_f64().unwrap();
+        assert!(
+            (d - landing).abs() <= 3.0 * sd + 1e-3,
+            "seed {seed}: landed after {d} m, net {landing} +- {sd}"
+        );
+        assert!(next["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "{next}");
+    }
+}
+
+/// A level-2 world of B whose end rests on F1 so firmly that the first
+/// approach stops on the wrench guard (no miss, so no start check there):
+/// the recovery's guarded descent onto the start meets the face, and the
+/// start moves up by where the end touched plus the recorded landing
+/// distance. The start's approach, blamed for leading out of the net, is
+/// back in the policy from the new start, and lands within 3 sd of the
+/// recording, its sd doubled at level 2 (plus 1 mm).
+#[test]
+fn a_retreat_that_meets_the_face_coming_down_moves_the_start_up() {
+    let net_file = "nets/paper_block-B.net.json";
+    let root = binary::root();
+    let net: Value = serde_json::from_str(&std::fs::read_to_string(root.join(net_file)).unwrap()).unwrap();
+    let (approach, landing, sd) = start_approach(&net);
+    let start = [-0.06, -0.06, 0.104853];
+    let dir = binary::temp("start", "descent");
+    let seed = "11549492106660923295";
+    let trace = dir.join("descent.jsonl");
+    let out = dlonet(
+        &[
+            "run",
+            "scenes/paper_block",
+            net_file,
+            "--seed",
+            seed,
+            "--level",
+            "2",
+            "--json",
+            "--trace",
+            s(&trace),
+        ],
+        None,
+    );
+    ok(&out);
+    let report: Value = serde_json::from_slice(&out.stdout).expect("the run's JSON");
+    let steps = report["steps"].as_array().unwrap();
+    let text = std::fs::read_to_string(&trace).expect("trace");
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|l| l["step"].is_u64())
+        .collect();
+    let (first, recovery, next) = (&steps[0], &steps[1], &steps[2]);
+    assert_eq!(first["link"].as_u64(), Some(approach), "{first}");
+    assert!(first["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "{first}");
+    assert_eq!(recovery["kind"], "recovery", "{recovery}");
+    assert!(recovery["motion"].as_str().unwrap().contains("met a face coming down"), "{recovery}");
+    let at = vector(&lines[1]["gripper"]["position"]);
+    let up = [at[0] - start[0], at[1] - start[1], at[2] - start[2]];
+    assert!(up[0].abs() < 1e-6 && up[1].abs() < 1e-6, "{up:?}");
+    assert!(
+        up[2] > landing && up[2] < landing + 0.03,
+        "{up:?}: touched above the start, then up by {landing}"
+    );
+    assert_eq!(next["link"].as_u64(), Some(approach), "the blamed approach again: {next}");
+    assert_eq!(next["status"], "situation_changed", "{next}");
+    let d = next["distance_m"].as_f64().unwrap();
+    assert!(
+        (d - landing).abs() <= 3.0 * 2.0 * sd + 1e-3,
+        "landed after {d} m, net {landing} +- {sd} at level 1"
+    );
+}
