@@ -25,6 +25,7 @@ use std::collections::BTreeMap;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
+use super::align::{pivoted, secant, HeldEnd};
 use super::approach::{steepened, Held};
 use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
@@ -32,11 +33,12 @@ use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
 use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Region, Risks, NET_FORMAT};
 use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams, TransitionClass};
+use crate::dlo::CableEnd;
 use crate::exec::motion::{observe, press_on, run_motion, Arrival, MotionResult, Risk};
 use crate::exec::perturb::friction_range;
 use crate::exec::{wilson_interval, PerturbError, PerturbedWorld, SceneSource};
 use crate::pbd::{Command, PoseRecord, ProgramStep};
-use crate::scene::Task;
+use crate::scene::{Goal, Task};
 use crate::sim::{RodState, SimError, StepStatus};
 use crate::skills::{GuardSettings, MoveStatus, SkillError};
 
@@ -492,6 +494,20 @@ pub fn build_with(
             };
             let turned: Vec<Candidate> = cands.iter().flat_map(|c| steepened(scene, c, &held)).collect();
             cands.extend(turned);
+        }
+        // An end on its way into the goal's hole: its pushes in, pivoted to line it up.
+        if let (Goal::InHole { min_depth, .. }, Region::Open) = (&task.goal, &nodes[src].node.region) {
+            let segment = scene.cable().length / scene.cable().segments.max(1) as f64;
+            let ends: Option<Vec<HeldEnd>> = lives
+                .iter()
+                .zip(&held)
+                .map(|(l, (p, _, g))| {
+                    secant(&l.state.nodes, end == CableEnd::Start, *min_depth, segment).map(|t| (*p, t, *g))
+                })
+                .collect();
+            let grip_sd = scene.uncertainty().grip_angle_sd_deg;
+            let lined_up = ends.map(|e| pivoted(scene, &task, &cands, &e, settings.level, grip_sd));
+            cands.extend(lined_up.unwrap_or_default());
         }
         // Every (candidate, particle) at once, in parallel: candidate i runs
         // particle k in replica i of world k (identical copies of one

@@ -21,6 +21,7 @@
 //! [`mod@file`] writes and reads nets with their format version and the
 //! fingerprints of the scene and cable they were built for.
 
+pub mod align;
 pub mod approach;
 pub mod build;
 pub mod candidates;

@@ -1,0 +1,345 @@
+//! Aligned insertions (issue 13): as a cable end lined up with the goal's
+//! hole is pushed in, the held end is pivoted about the end toward the
+//! hole's axis, where the cable would otherwise meet the hole's rim before
+//! the end is deep enough.
+//!
+//! A cable that enters a rectangular bore at a slant, its end against one
+//! side, crosses the bore as it goes in: with its end `D` deep, the body
+//! meets the mouth's plane `D tan(phi)` across from the end (`phi` the
+//! angle between the cable and the axis, split between the bore's two
+//! directions across it). It clears the rim on the far side while that
+//! offset stays below the bore's size less the cable's diameter, along
+//! each direction; with `D` the goal's depth that bounds the angle
+//! (`max_angle`). On u_channel the bound is about 60 degrees for a cable
+//! slanting mostly down, less for one also slanting sideways; the worlds
+//! whose end came in steeper (the grip's tilt, the rest curvature) jammed
+//! at the bore's ceiling or side rim 3 to 9 mm deep, 13 of the 200 trials
+//! at level 1, while the robot, whose gripper stood as far in as when the
+//! end is seated, believed the goal reached.
+//!
+//! The cure a robot integrator uses for a peg: align it with the hole
+//! as it goes in. Where a node's particles' ends are in front of the
+//! opening (the end's projection along the axis inside it, a cable radius
+//! of slack) and at least the goal's depth away from it, each push into
+//! the bore (a motion aimed at a vertex or edge inside it) gets a pivoted
+//! variant: the gripper turns about the particles' mean end (fixed in the
+//! gripper's frame) so that the cable turns toward the axis, by the angle
+//! their slant exceeds the bound at [`SPREAD_SD`] sd of its spread over
+//! the particles, in steps of the grip's angular sd at the level and at
+//! most [`SPREAD_SD`] steps (what the pivot corrects is the worlds' spread
+//! of the slant; an end whose mean slant is off by more is not lined up
+//! with the hole). The slant is the secant over the goal's depth of cable
+//! from the end, where the body meets the rim. The variant goes the push's
+//! way plus the pivot's chord in one straight move and turns over all of
+//! it, so that the turn is made about the end as the end slides in; the
+//! build simulates it as any candidate, and the policy takes it where its
+//! outcomes are better. A pivot made before the push, as a link of its
+//! own, lowered the gripper onto the channel's walls in the build (8 of
+//! 22 particles at one node) and the policy never took it.
+//!
+//! Measured on the trials that jammed (the true end as the pivot, the
+//! net's links as they were): pivoting 5 degrees during the push seated 8
+//! of 13, 10 degrees 11 of 13, and 39 of 40 trials that seated before
+//! still did.
+
+use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
+
+use super::approach::SPREAD_SD;
+use super::candidates::Candidate;
+use crate::scene::{Goal, Hole, Scene, Task};
+use crate::skills::Slope;
+
+/// One particle at a node: its end's centre, the unit secant toward the
+/// end over the goal's depth of cable ([`secant`]), and its gripper pose
+/// (world frame, m).
+pub type HeldEnd = (Point3<f64>, Vector3<f64>, Isometry3<f64>);
+
+/// The unit direction toward the end of the chord from the cable node
+/// `arc` (m) of cable behind the end to the end, on a cable of `nodes`
+/// (world, m) with segments of `segment` m; `from_start` says which end.
+pub fn secant(nodes: &[Vector3<f64>], from_start: bool, arc: f64, segment: f64) -> Option<Vector3<f64>> {
+    let n = nodes.len().checked_sub(1)?;
+    let k = ((arc / segment - 1e-9).ceil() as usize).clamp(1, n);
+    let (tip, back) = if from_start { (nodes[0], nodes[k]) } else { (nodes[n], nodes[n - k]) };
+    Unit::try_new(tip - back, 1e-12).map(Unit::into_inner)
+}
+
+/// The largest angle from `hole`'s axis, rad, at which a cable of radius
+/// `radius` going in along unit direction `t` reaches `depth` before its
+/// body meets the rim across the bore (module docs); None for a `t` that
+/// does not point into the hole.
+pub fn max_angle(hole: &Hole, radius: f64, depth: f64, t: &Vector3<f64>) -> Option<f64> {
+    let a = hole.axis.into_inner();
+    let along = t.dot(&a);
+    if along <= 0.0 || depth <= 0.0 {
+        return None;
+    }
+    let w = hole.width_direction.into_inner();
+    let v = a.cross(&w);
+    let across = t - a * along;
+    let Some(e) = Unit::try_new(across, 1e-12) else { return Some(std::f64::consts::FRAC_PI_2) };
+    // tan(angle) times the share of the slant along each side, per the
+    // room that side leaves: the tightest side bounds it.
+    let room = |size: f64| (size - 2.0 * radius).max(0.0) / depth;
+    let tightest = (e.dot(&w).abs() / room(hole.size[0])).max(e.dot(&v).abs() / room(hole.size[1]));
+    Some((1.0 / tightest).atan())
+}
+
+/// Whether `point` lies inside `hole`'s bore, with `slack` (m) about its walls.
+fn in_bore(hole: &Hole, point: &Point3<f64>, slack: f64) -> bool {
+    let (a, w) = (hole.axis.into_inner(), hole.width_direction.into_inner());
+    let r = point - hole.center;
+    let depth = r.dot(&a);
+    depth > 0.0
+        && depth <= hole.depth + slack
+        && r.dot(&w).abs() <= hole.size[0] / 2.0 + slack
+        && r.dot(&a.cross(&w)).abs() <= hole.size[1] / 2.0 + slack
+}
+
+/// Where feature `name` of `scene` is: a vertex's position, an edge's
+/// midpoint.
+fn feature_point(scene: &Scene, name: &str) -> Option<Point3<f64>> {
+    let vertex = scene.vertices().iter().find(|v| v.name == name).map(|v| v.position);
+    vertex.or_else(|| {
+        scene.edges().iter().find(|e| e.name == name).map(|e| nalgebra::center(&e.ends[0], &e.ends[1]))
+    })
+}
+
+/// The pivot (module docs) for a node whose particles are `held` (the
+/// representative first), at level `level` with the grip's angular sd
+/// `grip_angle_sd_deg` (at level 1): the turn, degrees, and the gripper's
+/// orientation and chord that turn it about the particles' mean end.
+struct Pivot {
+    degrees: f64,
+    orientation: UnitQuaternion<f64>,
+    chord: Vector3<f64>,
+    hole: String,
+}
+
+fn pivot(scene: &Scene, task: &Task, held: &[HeldEnd], level: f64, grip_angle_sd_deg: f64) -> Option<Pivot> {
+    let Goal::InHole { hole, min_depth, .. } = task.goal else { return None };
+    let hole = scene.holes().get(hole)?;
+    let radius = scene.cable().radius;
+    let (a, w) = (hole.axis.into_inner(), hole.width_direction.into_inner());
+    let v = a.cross(&w);
+    if held.is_empty() {
+        return None;
+    }
+    let n = held.len() as f64;
+    let mean_end = held.iter().map(|(e, ..)| e.coords).sum::<Vector3<f64>>() / n;
+    // In front of the opening, on the way in.
+    let r = mean_end - hole.center.coords;
+    let in_front = r.dot(&a) <= -min_depth
+        && r.dot(&w).abs() <= hole.size[0] / 2.0 + radius
+        && r.dot(&v).abs() <= hole.size[1] / 2.0 + radius;
+    if !in_front {
+        return None;
+    }
+    // Each particle's excess slant over its own bound.
+    let excess: Vec<f64> = held
+        .iter()
+        .map(|(_, t, _)| max_angle(hole, radius, min_depth, t).map(|m| t.dot(&a).clamp(-1.0, 1.0).acos() - m))
+        .collect::<Option<_>>()?;
+    let mean = excess.iter().sum::<f64>() / n;
+    let var =
+        if held.len() > 1 { excess.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+    let needed = (mean + SPREAD_SD * var.sqrt()).to_degrees();
+    let step = grip_angle_sd_deg * level;
+    if !(needed > 0.0 && step > 0.0) {
+        return None;
+    }
+    let steps = (needed / step - 1e-9).ceil();
+    if steps > SPREAD_SD {
+        return None;
+    }
+    let degrees = steps * step;
+    let t = held.iter().map(|(_, t, _)| t).sum::<Vector3<f64>>() / n;
+    let axis = Unit::try_new(t.cross(&a), 1e-12)?;
+    if degrees.to_radians() >= t.normalize().dot(&a).clamp(-1.0, 1.0).acos() {
+        return None;
+    }
+    let turn = UnitQuaternion::from_axis_angle(&axis, degrees.to_radians());
+    // The mean end in the gripper's frame, put at the representative's.
+    let g0 = held[0].2;
+    let arm = held.iter().map(|(e, _, g)| g.inverse_transform_point(e).coords).sum::<Vector3<f64>>() / n;
+    let to_grip = -(g0.rotation * arm);
+    Some(Pivot {
+        degrees,
+        orientation: turn * g0.rotation,
+        chord: turn * to_grip - to_grip,
+        hole: hole.name.clone(),
+    })
+}
+
+/// The pivoted variants of `cands`' pushes into the goal's hole (a
+/// motion aimed at a vertex or edge inside the bore, keeping the
+/// gripper's orientation) from a node whose particles are `held`, or none
+/// (module docs). A variant goes the push's way and the chord's at once,
+/// turning over the whole move: at each point the gripper has turned by
+/// the share of the pivot it has travelled, about the end that slides
+/// along with it.
+pub fn pivoted(
+    scene: &Scene,
+    task: &Task,
+    cands: &[Candidate],
+    held: &[HeldEnd],
+    level: f64,
+    grip_angle_sd_deg: f64,
+) -> Vec<Candidate> {
+    let Goal::InHole { hole, .. } = task.goal else { return Vec::new() };
+    let Some(bore) = scene.holes().get(hole) else { return Vec::new() };
+    let radius = scene.cable().radius;
+    let pushes: Vec<&Candidate> = cands
+        .iter()
+        .filter(|c| {
+            c.step.orientation.is_none() && c.step.slope == Slope::None && c.step.fixed_distance_m.is_none()
+        })
+        .filter(|c| {
+            let point = c.target.as_deref().and_then(|name| feature_point(scene, name));
+            point.is_some_and(|p| in_bore(bore, &p, radius))
+        })
+        .collect();
+    if pushes.is_empty() {
+        return Vec::new();
+    }
+    let Some(p) = pivot(scene, task, held, level, grip_angle_sd_deg) else { return Vec::new() };
+    let q = p.orientation;
+    pushes
+        .into_iter()
+        .filter_map(|c| {
+            let total = Vector3::from(c.step.direction).normalize() * c.step.max_distance_m + p.chord;
+            let length = total.norm();
+            let mut step = c.step.clone();
+            step.direction = Unit::try_new(total, 1e-12)?.into_inner().into();
+            step.max_distance_m = length;
+            step.orientation = Some([q.w, q.i, q.j, q.k]);
+            step.turn_distance_m = Some(length);
+            step.orientation_words =
+                format!("pivoted {:.0} deg about the end toward hole {}'s axis", p.degrees, p.hole);
+            step.direction_words =
+                format!("{}, held end pivoted {:.0} deg", c.step.direction_words, p.degrees);
+            Some(Candidate { step, ..c.clone() })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn u_channel() -> Scene {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/u_channel");
+        crate::scene::Scene::load(&dir).expect("u_channel loads")
+    }
+
+    #[test]
+    fn the_bound_is_the_tightest_sides_room_over_the_depth() {
+        let scene = u_channel();
+        let hole = &scene.holes()[0];
+        // The bore: 12 mm wide (y), 22 mm high (z), axis +x; radius 2.5
+        // mm, depth 10 mm. Straight down-and-in: tan = (22 - 5) / 10.
+        let down = Vector3::new(1.0, 0.0, -1.0).normalize();
+        let m = max_angle(hole, 0.0025, 0.01, &down).unwrap();
+        assert!((m - 1.7_f64.atan()).abs() < 1e-12, "{}", m.to_degrees());
+        // Sideways only: tan = (12 - 5) / 10.
+        let side = Vector3::new(1.0, 1.0, 0.0).normalize();
+        assert!((max_angle(hole, 0.0025, 0.01, &side).unwrap() - 0.7_f64.atan()).abs() < 1e-12);
+        // Slanting both ways at once, 3-4-5 across: the share along y,
+        // 0.6 / 0.7, outweighs 0.8 / 1.7 along z.
+        let both = Vector3::new(1.0, 0.6, 0.8).normalize();
+        let m = max_angle(hole, 0.0025, 0.01, &both).unwrap();
+        assert!((m - (0.7_f64 / 0.6).atan()).abs() < 1e-12, "{}", m.to_degrees());
+        // Along the axis: any depth; pointing out of the hole: none.
+        assert!(
+            (max_angle(hole, 0.0025, 0.01, &Vector3::x()).unwrap() - std::f64::consts::FRAC_PI_2).abs()
+                < 1e-12
+        );
+        assert!(max_angle(hole, 0.0025, 0.01, &-Vector3::x()).is_none());
+    }
+
+    #[test]
+    fn the_secant_spans_the_depth_of_cable_behind_the_end() {
+        // A cable of 10 mm segments bent at its second node: the secant
+        // over 15 mm reaches back two segments.
+        let nodes =
+            [Vector3::new(0.0, 0.0, 0.0), Vector3::new(-0.01, 0.0, 0.0), Vector3::new(-0.01, 0.0, 0.01)];
+        let s = secant(&nodes, true, 0.015, 0.01).unwrap();
+        assert!((s - Vector3::new(1.0, 0.0, -1.0).normalize()).norm() < 1e-12, "{s:?}");
+        // Over 10 mm, one segment; from the other end, reversed.
+        assert!((secant(&nodes, true, 0.01, 0.01).unwrap() - Vector3::x()).norm() < 1e-12);
+        assert!((secant(&nodes, false, 0.005, 0.01).unwrap() - Vector3::z()).norm() < 1e-12);
+    }
+
+    /// Particles held as u_channel's task holds its cable, the end 60 mm
+    /// ahead along the gripper's +x, each slanting `slant_deg` below the
+    /// x-y plane, on the channel's floor in the corner with the left wall,
+    /// 100 mm in front of the bore.
+    fn held(slants_deg: &[f64]) -> Vec<HeldEnd> {
+        slants_deg
+            .iter()
+            .map(|&s| {
+                let q = UnitQuaternion::from_euler_angles(0.0, s.to_radians(), 0.0);
+                let end = Point3::new(0.1, 0.0095, 0.0125);
+                let t = q * Vector3::x();
+                let g = Isometry3::from_parts((end.coords - t * 0.06).into(), q);
+                (end, t, g)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_pivot_turns_about_the_end_by_the_excess_in_whole_steps() {
+        let scene = u_channel();
+        let task = scene.task("insert").unwrap().clone();
+        // Slants of 50, 55, 60 degrees: the bound is atan 1.7 = 59.5 deg;
+        // excess mean -4.5, sd 5: 3 sd over the mean is 10.5 deg: four
+        // steps of 3 deg would be 12, more than three steps: no pivot.
+        assert!(pivot(&scene, &task, &held(&[50.0, 55.0, 60.0]), 1.0, 3.0).is_none());
+        // 52, 54, 56: mean excess -5.5, sd 2: 0.5 deg needed, one step.
+        let three = held(&[52.0, 54.0, 56.0]);
+        let p = pivot(&scene, &task, &three, 1.0, 3.0).expect("a pivot");
+        let (_, _, g) = three[0];
+        assert!((p.degrees - 3.0).abs() < 1e-12);
+        assert!((p.orientation.angle_to(&g.rotation).to_degrees() - 3.0).abs() < 1e-9);
+        // Toward the axis: the cable's slant below the x-y plane is less.
+        let slant = |r: &UnitQuaternion<f64>| (-(r * Vector3::x()).z).asin().to_degrees();
+        assert!((slant(&g.rotation) - slant(&p.orientation) - 3.0).abs() < 1e-9);
+        // About the mean end, 60 mm along the gripper's +x: the gripper
+        // moved by the chord keeps it where it was.
+        let end = g.translation.vector + g.rotation * Vector3::new(0.06, 0.0, 0.0);
+        let after = g.translation.vector + p.chord + p.orientation * Vector3::new(0.06, 0.0, 0.0);
+        assert!((after - end).norm() < 1e-9, "{:?}", after - end);
+        // An end at the bore's mouth is not on its way in: no pivot.
+        let mut at_mouth = three.clone();
+        for h in &mut at_mouth {
+            h.0.x = 0.195;
+        }
+        assert!(pivot(&scene, &task, &at_mouth, 1.0, 3.0).is_none());
+    }
+
+    #[test]
+    fn only_pushes_into_the_bore_are_pivoted() {
+        let scene = u_channel();
+        let task = scene.task("insert").unwrap().clone();
+        let three = held(&[52.0, 54.0, 56.0]);
+        let push = |target: &str| {
+            let mut step = crate::pbd::ProgramStep::still(crate::pbd::Command::Move, String::new(), None);
+            step.direction = [1.0, 0.0, 0.0];
+            step.max_distance_m = 0.15;
+            Candidate { step, target: Some(target.to_string()), press: None }
+        };
+        // V127, the bore's far corner, is in it; V134, the channel's
+        // corner at the end wall, is not.
+        let cands = [push("V127"), push("V134")];
+        let out = pivoted(&scene, &task, &cands, &three, 1.0, 3.0);
+        assert_eq!(out.len(), 1);
+        let c = &out[0];
+        assert_eq!(c.target.as_deref(), Some("V127"));
+        // The push's way plus the chord, turned over the whole move.
+        let p = pivot(&scene, &task, &three, 1.0, 3.0).unwrap();
+        let total = Vector3::new(0.15, 0.0, 0.0) + p.chord;
+        let d = Vector3::from(c.step.direction) * c.step.max_distance_m;
+        assert!((d - total).norm() < 1e-12, "{d:?} {total:?}");
+        assert_eq!(c.step.turn_distance_m, Some(c.step.max_distance_m));
+    }
+}
