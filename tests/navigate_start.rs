@@ -54,6 +54,37 @@ fn start_approach(net: &Value) -> (u64, f64, f64) {
     (i as u64, landed["distance_mean"].as_f64().unwrap(), landed["distance_sd"].as_f64().unwrap())
 }
 
+/// `dlonet run` of B's shipped net in the world of `seed` at `level`:
+/// the report's steps and the trace's step lines, one per step.
+fn run_b(seed: &str, level: &str, trace: &std::path::Path) -> (Vec<Value>, Vec<Value>) {
+    let out = dlonet(
+        &[
+            "run",
+            "scenes/paper_block",
+            "nets/paper_block-B.net.json",
+            "--seed",
+            seed,
+            "--level",
+            level,
+            "--json",
+            "--trace",
+            s(trace),
+        ],
+        None,
+    );
+    ok(&out);
+    let report: Value = serde_json::from_slice(&out.stdout).expect("the run's JSON");
+    let steps = report["steps"].as_array().unwrap().clone();
+    let text = std::fs::read_to_string(trace).expect("trace");
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|l| l["step"].is_u64())
+        .collect();
+    assert_eq!(lines.len(), steps.len(), "one trace line per step");
+    (steps, lines)
+}
+
 #[test]
 fn an_end_resting_on_the_face_at_the_start_moves_the_start_up() {
     let net_file = "nets/paper_block-B.net.json";
@@ -64,21 +95,7 @@ fn an_end_resting_on_the_face_at_the_start_moves_the_start_up() {
     let start = [-0.06, -0.06, 0.104853];
     let dir = binary::temp("start", "resting");
     for seed in ["12592318969495435438", "6226180084572406617"] {
-        let trace = dir.join(format!("{seed}.jsonl"));
-        let out = dlonet(
-            &["run", "scenes/paper_block", net_file, "--seed", seed, "--json", "--trace", s(&trace)],
-            None,
-        );
-        ok(&out);
-        let report: Value = serde_json::from_slice(&out.stdout).expect("the run's JSON");
-        let steps = report["steps"].as_array().unwrap();
-        let text = std::fs::read_to_string(&trace).expect("trace");
-        let lines: Vec<Value> = text
-            .lines()
-            .map(|l| serde_json::from_str::<Value>(l).unwrap())
-            .filter(|l| l["step"].is_u64())
-            .collect();
-        assert_eq!(lines.len(), steps.len(), "one trace line per step");
+        let (steps, lines) = run_b(seed, "1", &dir.join(format!("{seed}.jsonl")));
 
         let i = steps.iter().position(|st| st["kind"] == "start_check").expect("a start check");
         let (missed, check, next) = (&steps[i - 2], &steps[i], &steps[i + 1]);
@@ -129,31 +146,7 @@ fn a_retreat_that_meets_the_face_coming_down_moves_the_start_up() {
     let start = [-0.06, -0.06, 0.104853];
     let dir = binary::temp("start", "descent");
     let seed = "11549492106660923295";
-    let trace = dir.join("descent.jsonl");
-    let out = dlonet(
-        &[
-            "run",
-            "scenes/paper_block",
-            net_file,
-            "--seed",
-            seed,
-            "--level",
-            "2",
-            "--json",
-            "--trace",
-            s(&trace),
-        ],
-        None,
-    );
-    ok(&out);
-    let report: Value = serde_json::from_slice(&out.stdout).expect("the run's JSON");
-    let steps = report["steps"].as_array().unwrap();
-    let text = std::fs::read_to_string(&trace).expect("trace");
-    let lines: Vec<Value> = text
-        .lines()
-        .map(|l| serde_json::from_str::<Value>(l).unwrap())
-        .filter(|l| l["step"].is_u64())
-        .collect();
+    let (steps, lines) = run_b(seed, "2", &dir.join("descent.jsonl"));
     let (first, recovery, next) = (&steps[0], &steps[1], &steps[2]);
     assert_eq!(first["link"].as_u64(), Some(approach), "{first}");
     assert!(first["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "{first}");
