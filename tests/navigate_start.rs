@@ -99,7 +99,8 @@ fn an_end_resting_on_the_face_at_the_start_moves_the_start_up() {
 
         let i = steps.iter().position(|st| st["kind"] == "start_check").expect("a start check");
         let (missed, check, next) = (&steps[i - 2], &steps[i], &steps[i + 1]);
-        assert_eq!(missed["kind"], "search", "seed {seed}: {missed}");
+        // A `link` step: F1 leaves the touch-down search no shift to try.
+        assert_eq!(missed["kind"], "link", "seed {seed}: {missed}");
         assert_eq!(missed["link"].as_u64(), Some(approach), "{missed}");
         assert_eq!(missed["status"], "max_distance", "{missed}");
         assert!(missed["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "on F1 throughout: {missed}");
@@ -166,4 +167,42 @@ fn a_retreat_that_meets_the_face_coming_down_moves_the_start_up() {
         (d - landing).abs() <= 3.0 * 2.0 * sd + 1e-3,
         "landed after {d} m, net {landing} +- {sd} at level 1"
     );
+}
+
+/// A level-2 world of B whose end rests against the wall F4, not on F1:
+/// the -z approach slides down the wall and runs its reach, the check
+/// lifts the end past the wall's top, which reads as leaving a face, and
+/// the start moves up. The approach misses again from there, so the move
+/// is undone: the next return goes to the task's own start, and the
+/// approach does not run again.
+#[test]
+fn a_start_moved_for_the_wrong_face_is_moved_back() {
+    let net: Value = serde_json::from_str(
+        &std::fs::read_to_string(binary::root().join("nets/paper_block-B.net.json")).unwrap(),
+    )
+    .unwrap();
+    let (approach, ..) = start_approach(&net);
+    let start = [-0.06, -0.06, 0.104853];
+    let dir = binary::temp("start", "undone");
+    let (steps, lines) = run_b("12498448901043739827", "2", &dir.join("undone.jsonl"));
+    assert!(steps[0]["true_situation"].as_str().unwrap().ends_with("V_E/F4"), "{}", steps[0]);
+    let checks: Vec<usize> = (0..steps.len()).filter(|&i| steps[i]["kind"] == "start_check").collect();
+    assert!(checks.len() >= 2, "{checks:?}");
+    let (moved, undone) = (checks[0], checks[1]);
+    assert_eq!(steps[moved]["status"], "situation_changed", "{}", steps[moved]);
+    assert_eq!(steps[undone]["status"], "undone", "{}", steps[undone]);
+    // Between them, the same approach from the moved start, missed.
+    let again = &steps[undone - 2];
+    assert_eq!(again["link"].as_u64(), Some(approach), "{again}");
+    assert_eq!(again["status"], "max_distance", "{again}");
+    // The next return ends at the task's start.
+    let back = (undone + 1..steps.len()).find(|&i| steps[i]["kind"] == "return").expect("a return");
+    let at = vector(&lines[back]["gripper"]["position"]);
+    assert!((0..3).all(|k| (at[k] - start[k]).abs() < 1e-6), "{at:?}");
+    // The approach is left out for the rest of the trial.
+    for st in &steps[undone + 1..] {
+        if st["kind"] == "link" || st["kind"] == "search" {
+            assert_ne!(st["link"].as_u64(), Some(approach), "{st}");
+        }
+    }
 }

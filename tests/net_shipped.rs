@@ -133,3 +133,58 @@ fn the_fig7_transition_sequences_are_paths_of_the_paper_block_nets() {
         assert!(found.is_some(), "task {task}: Fig. 7's route {route:?} is no path of the net");
     }
 }
+
+/// u_channel's pivoted pushes (issue 13, `net::align`), read against the
+/// scene's bore as written in scene.toml (opening centre (0.2, 0.006,
+/// 0.021), axis +x, 12 mm along y, 22 mm along z; goal depth 10 mm): each
+/// starts from a node whose particles' mean end lies in front of the
+/// opening, at least the goal's depth before it; it turns the gripper, from
+/// its source's one orientation, about an axis across the bore's, by a
+/// whole number of the grip's 3-degree steps, at most three, stretched by
+/// its plain twin's reach over the reach less 20 mm; and the turn brings
+/// the mean end's secant closer to the axis.
+#[test]
+fn u_channels_pivots_line_the_end_up_with_the_bore() {
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+    let (_, net) = load_shipped("u_channel", "insert");
+    let quat = |q: [f64; 4]| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+    let mut pivots = 0;
+    for link in net.links.iter().filter(|l| l.step.orientation_words.starts_with("pivoted")) {
+        pivots += 1;
+        let node = &net.nodes[link.source];
+        let n = node.particles.len() as f64;
+        let mean = |f: &dyn Fn(&dlonet::net::Particle) -> Vector3<f64>| {
+            node.particles.iter().map(f).sum::<Vector3<f64>>() / n
+        };
+        let end = mean(&|p| Vector3::from(p.nodes[0]));
+        assert!(end.x <= 0.2 - 0.01, "node {}: end at {end:?}", link.source);
+        assert!(
+            (end.y - 0.006).abs() <= 0.006 + 0.0025 && (end.z - 0.021).abs() <= 0.011 + 0.0025,
+            "{end:?}"
+        );
+        let from = quat(node.particles[0].gripper.quaternion);
+        let to = quat(link.step.orientation.expect("a pivot turns the gripper"));
+        let turn = to * from.inverse();
+        let axis = turn.axis().expect("a turn");
+        assert!(axis.x.abs() < 1e-9, "the turn's axis is across the bore's: {axis:?}");
+        let twin = net
+            .links
+            .iter()
+            .find(|l| {
+                l.source == link.source
+                    && l.aim == link.aim
+                    && l.step.orientation.is_none()
+                    && l.press.is_some() == link.press.is_some()
+            })
+            .expect("the plain push beside it");
+        let max = twin.step.max_distance_m;
+        let steps = turn.angle().to_degrees() / 3.0 / (max / (max - 0.02));
+        assert!((steps - steps.round()).abs() < 1e-6 && (1.0..=3.0).contains(&steps.round()), "{steps}");
+        // Toward the axis: the secant from the third node to the end
+        // (16 mm of cable, about where the body meets the mouth), turned.
+        let secant =
+            mean(&|p| (Vector3::from(p.nodes[0]) - Vector3::from(p.nodes[2])).normalize()).normalize();
+        assert!((turn * secant).x > secant.x, "{secant:?}");
+    }
+    assert!(pivots >= 2, "{pivots} pivoted pushes");
+}

@@ -159,8 +159,10 @@ impl Trial<'_, '_> {
     /// start (unguarded, in free space), and down onto it guarded. A
     /// descent the end's touch stops is a world whose cable rests on a
     /// face at the start (the start check of [`super::search`] from
-    /// above): the robot goes back up by the start's landing distance
-    /// ([`Trial::start_landing`]) and that pose becomes the start.
+    /// above) when the end was free before the stop and touches after it:
+    /// the robot goes back up by the start's landing distance
+    /// ([`Trial::start_landing`]) and that pose becomes the start. Any
+    /// other stop: on down to the start unguarded, as before the check.
     /// Ok(Ok(Some(m))): the start moved up by m; Ok(Ok(None)): at the
     /// start; Ok(Err(cause)) when a move failed.
     fn retreat_to_start(&mut self) -> Result<Result<Option<f64>, &'static str>, NavigateError> {
@@ -178,9 +180,18 @@ impl Trial<'_, '_> {
         let down = self.pw.guarded_move(&MotionPrimitive::guarded(-up, 0.0, RETREAT_UP), &self.guard)?;
         self.motion += down.distance;
         self.counts += down.counts;
+        let end = self.task.grip.end;
+        let free =
+            |c: &ContactSituation| c.end_state(end).is_none_or(|e| matches!(e.env(), EnvPrimitive::Nothing));
+        // The end touched something on the way down (not the cable's body,
+        // not a contact left behind).
+        let touched =
+            down.status == MoveStatus::SituationChanged && free(&down.start) && !free(&down.situation);
         match down.status {
-            MoveStatus::MaxDistance => Ok(Ok(None)),
-            MoveStatus::SituationChanged => {
+            MoveStatus::SimulationFailed if down.sim_status != StepStatus::GripperCollision => {
+                Ok(Err("simulation_failed"))
+            }
+            _ if touched => {
                 // Back the way it came down (unguarded: its first increment
                 // lifts the end off, a change the guard would stop at).
                 let on = self.start_landing(&-up).max(DISTANCE_RESOLUTION);
@@ -190,12 +201,12 @@ impl Trial<'_, '_> {
                 }
                 let moved = self.pw.gripper_pose().translation.vector - start.translation.vector;
                 self.start_shift += moved;
+                self.start_moved = Some(moved);
                 Ok(Ok(Some(moved.dot(&up))))
             }
-            MoveStatus::SimulationFailed if down.sim_status != StepStatus::GripperCollision => {
-                Ok(Err("simulation_failed"))
-            }
-            _ => Ok(Err("retreat_failed")),
+            // Whatever else stopped it (the body's touch, the force guard):
+            // on down to the start, unguarded, as the retreat always went.
+            _ => Ok(self.go_via(&[start]).map(|()| None)),
         }
     }
 

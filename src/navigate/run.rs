@@ -244,6 +244,9 @@ pub(super) struct Trial<'n, 'a> {
     /// check ([`Trial::start_on_face`]) in a world whose cable rests on a
     /// face from the start; zero otherwise.
     pub(super) start_shift: Vector3<f64>,
+    /// The start's last move, m, while it stands (`Trial::start_on_face`
+    /// undoes it when a checked approach misses again from there).
+    pub(super) start_moved: Option<Vector3<f64>>,
 }
 
 impl Trial<'_, '_> {
@@ -397,6 +400,7 @@ pub fn run_trial(
         steps: Vec::new(),
         trace: trace.as_ref().map(|_| Vec::new()),
         start_shift: Vector3::zeros(),
+        start_moved: None,
     };
     let failure = drive(&mut t)?;
     let task_name = t.task.name.clone();

@@ -23,24 +23,45 @@
 //! it passed it by less than the stretch. The first retry assumes the
 //! nearer border was passed, the second the farther one. A border more
 //! than [`PASSED_SD`] sd away was not passed: that side is not tried.
+//!
+//! A downward approach from the start that ran its whole reach may also
+//! have found the end on the face all along: the start check
+//! (`Trial::start_on_face`) comes first, and moves the start up where it
+//! was so.
 
 use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
 
 use super::belief::DISTANCE_RESOLUTION;
 use super::policy::Policy;
 use super::recover::{end_free, StillStep, RETREAT_UP};
-use super::run::{words, Drive, Seen, Trial};
+use super::run::{words, wrench_of, Drive, Seen, Trial};
 use super::NavigateError;
+use crate::contact::{ContactSituation, EnvPrimitive};
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
 use crate::net::approach::end_spread;
 use crate::scene::{Face, PoseNoise};
+use crate::sim::StepStatus;
 use crate::skills::{MotionPrimitive, MoveStatus, Slope};
 
 /// How far out, in sd of the end's spread along the search's axis, an end
 /// may have landed: a border farther than this from the model's landing
 /// point was not passed (3 sd: 0.3 % of normal draws lie beyond).
 pub const PASSED_SD: f64 = 3.0;
+
+/// What the start check ([`Trial::start_on_face`]) found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum StartCheck {
+    /// No plain downward approach from the start that ran its reach.
+    NotApplicable,
+    /// The end was free: the robot is back where the attempt began.
+    Free,
+    /// The end lay on the face: the start moved up.
+    Moved,
+    /// The approach missed again from a moved start: the move is undone
+    /// and the approach left out.
+    Undone,
+}
 
 impl Trial<'_, '_> {
     /// Whether approach link `l`, having seen `seen`, left the net by
@@ -131,16 +152,19 @@ impl Trial<'_, '_> {
         if !self.missed_out_of_net(l, &first) {
             return Ok(Ok(Some(first)));
         }
-        // At the start, first whether the end lay on the face all along.
-        let checked = match self.start_on_face(s, l, score, began, &first)? {
-            Ok(Some(true)) => return Ok(Ok(None)),
-            Ok(checked) => checked.is_some(),
-            Err(cause) => return Ok(Err(cause)),
-        };
         let net = self.nav.net;
         let link = &net.links[l];
         let shifts = self.search_shifts(l);
-        if checked && shifts.is_empty() {
+        // At the start, first whether the end lay on the face all along.
+        let last_try = shifts.is_empty() || s.links_run >= self.opts.max_steps;
+        let kind = if last_try { "link" } else { "search" };
+        let checked = match self.start_on_face(s, l, kind, score, began, &first)? {
+            Ok(StartCheck::Moved | StartCheck::Undone) => return Ok(Ok(None)),
+            Ok(StartCheck::Free) => true,
+            Ok(StartCheck::NotApplicable) => false,
+            Err(cause) => return Ok(Err(cause)),
+        };
+        if checked && last_try {
             // Back at the start with nothing beside to try.
             self.ban_approach(s, l);
             return Ok(Ok(None));
@@ -200,87 +224,108 @@ impl Trial<'_, '_> {
     /// change and runs its whole reach (paper_block B: 4 of 200 trials at
     /// level 1, 18 at level 2). The start's wrench does not tell: a
     /// resting end carries a few hundredths of a newton, within the
-    /// sensor's noise in most of those worlds.
+    /// sensor's noise in most of those worlds. An end rests on a face
+    /// below it: only approaches within 45 degrees of straight down are
+    /// checked.
     ///
-    /// The check: back along the approach to `began` (unguarded, the way
-    /// it came), then guarded back on along it by at most [`RETREAT_UP`].
-    /// A change of situation on that way is the end leaving the face; the
-    /// robot goes on by the link's mean landing distance (its intended
+    /// The check: the missed attempt is recorded (`kind`: a `search` step
+    /// when the search goes on after it, else a `link` step), then back
+    /// along the approach to `began` (unguarded, the way it came), then
+    /// guarded back on along it by at most [`RETREAT_UP`]. A stop there
+    /// with the end free after it is the end leaving the face: the robot
+    /// goes on by the link's own mean landing distance (its intended
     /// outcome's), so the end hangs as high above the face as the net's
     /// particles did, and that pose becomes the start ([`Trial::start`]).
-    /// No change: the end was free, the robot goes back down to `began`
-    /// and the miss is the touch-down search's. Ok(Ok(true)): the start
-    /// moved, Ok(Ok(Some(false))) the end was free (the attempt is in the
-    /// trace as a `search` step and the robot is back at `began`),
-    /// Ok(Ok(None)) when `l` is no plain approach from the start that ran
-    /// its reach; Ok(Err(cause)) when a move failed (`retreat_failed`,
-    /// `simulation_failed`).
+    /// Anything else: the end was free; the robot goes back down to
+    /// `began` and the miss is the touch-down search's. The start moves
+    /// once: when an approach checked here misses again from a moved start
+    /// (moved here or by a retreat, `Trial::retreat_to_start`), what the
+    /// end left was not the face below (paper_block B at level 2: an end
+    /// resting against the wall F4, which a descent slides down). The move
+    /// is undone and the approach left out.
     fn start_on_face(
         &mut self,
         s: &mut Drive,
         l: usize,
+        kind: &'static str,
         score: f64,
         began: &Isometry3<f64>,
         seen: &Seen,
-    ) -> Result<Result<Option<bool>, &'static str>, NavigateError> {
+    ) -> Result<Result<StartCheck, &'static str>, NavigateError> {
         let net = self.nav.net;
         let link = &net.links[l];
+        let d = Vector3::from(link.step.direction).normalize();
         let plain =
             link.step.slope == Slope::None && link.step.primitive().is_some_and(|m| m.orientation.is_none());
-        if link.source != net.start || !plain || seen.lost.is_some() {
-            return Ok(Ok(None));
+        let downward = d.z <= -std::f64::consts::FRAC_1_SQRT_2;
+        if link.source != net.start || !plain || !downward || seen.lost.is_some() {
+            return Ok(Ok(StartCheck::NotApplicable));
         }
-        let step = self.step_record("search", Some(l), words(net, l), score, seen, &s.belief);
+        let step = self.step_record(kind, Some(l), words(net, l), score, seen, &s.belief);
         self.record(step, &s.belief, &seen.true_wrench);
         let before = self.motion;
         let back = self.go_via(&[*began]);
         let status = back.err().unwrap_or("returned").to_string();
-        self.record_at_rest(
-            "return",
-            "back along the approach to where it began".into(),
-            status,
-            self.motion - before,
-            &s.belief,
-        );
+        let motion = "back along the approach to where it began".to_string();
+        self.record_at_rest("return", motion, status, self.motion - before, &s.belief);
         if let Err(cause) = back {
             return Ok(Err(cause));
         }
-        let up = -Vector3::from(link.step.direction).normalize();
-        let lift = self.pw.guarded_move(&MotionPrimitive::guarded(up, 0.0, RETREAT_UP), &self.guard)?;
+        let before = self.motion;
+        if let Some(moved) = self.start_moved.take() {
+            self.start_shift -= moved;
+            self.ban_approach(s, l);
+            let motion = format!(
+                "start check: the approach missed again from the start {:.0} mm up: the start is back",
+                moved.norm() * 1e3
+            );
+            self.record_at_rest("start_check", motion, "undone".into(), 0.0, &s.belief);
+            return Ok(Ok(StartCheck::Undone));
+        }
+        let lift = self.pw.guarded_move(&MotionPrimitive::guarded(-d, 0.0, RETREAT_UP), &self.guard)?;
         self.motion += lift.distance;
         self.counts += lift.counts;
-        let on_face = lift.status == MoveStatus::SituationChanged;
-        let landing = self.start_landing(&-up);
-        let mut words = format!("start check: back along the approach, {:.0} mm at most", RETREAT_UP * 1e3);
-        let mut travel = lift.distance;
+        if lift.status == MoveStatus::SimulationFailed && lift.sim_status != StepStatus::GripperCollision {
+            return Ok(Err("simulation_failed"));
+        }
+        let end = self.task.grip.end;
+        let free =
+            |c: &ContactSituation| c.end_state(end).is_none_or(|e| matches!(e.env(), EnvPrimitive::Nothing));
+        let on_face =
+            lift.status == MoveStatus::SituationChanged && !free(&lift.start) && free(&lift.situation);
+        let mut motion = format!("start check: back along the approach, {:.0} mm at most", RETREAT_UP * 1e3);
         if on_face {
             // Lifted off the face: on by the landing distance, so the end
             // hangs where the particles' ends did above it.
-            let on = self.pw.guarded_move(&MotionPrimitive::guarded(up, 0.0, landing), &self.guard)?;
+            let landing = link
+                .outcomes
+                .iter()
+                .find(|o| Some(o.target) == link.intended)
+                .map_or(0.0, |o| o.distance_mean)
+                .max(DISTANCE_RESOLUTION);
+            let on = self.pw.guarded_move(&MotionPrimitive::guarded(-d, 0.0, landing), &self.guard)?;
             self.motion += on.distance;
             self.counts += on.counts;
-            travel += on.distance;
-            words.push_str(&format!(
+            motion.push_str(&format!(
                 "; the end left the face after {:.0} mm, on by the landing's {:.0} mm: the start",
                 lift.distance * 1e3,
-                landing * 1e3
+                on.distance * 1e3
             ));
-            self.start_shift += self.pw.gripper_pose().translation.vector - began.translation.vector;
+            let moved = self.pw.gripper_pose().translation.vector - began.translation.vector;
+            self.start_shift += moved;
+            self.start_moved = Some(moved);
             self.new_start(s);
         } else if let Err(cause) = self.go_via(&[*began]) {
             return Ok(Err(cause));
         }
         let status = serde_json::to_value(lift.status).ok().and_then(|v| v.as_str().map(str::to_string));
-        let w = crate::exec::motion::wrench_of(&lift);
-        let step = StillStep {
-            kind: "start_check",
-            motion: words,
-            status: status.unwrap_or_default(),
-            distance: lift.distance,
-            travel,
-        };
+        // The sensors read at rest where the check left the robot.
+        let w = self.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
+        let travel = self.motion - before;
+        let status = status.unwrap_or_default();
+        let step = StillStep { kind: "start_check", motion, status, distance: lift.distance, travel };
         self.record_still(step, &w, &s.belief);
-        Ok(Ok(Some(on_face)))
+        Ok(Ok(if on_face { StartCheck::Moved } else { StartCheck::Free }))
     }
 
     /// How far the end of the net's start particles hung above the face

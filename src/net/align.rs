@@ -18,22 +18,25 @@
 //! end is seated, believed the goal reached.
 //!
 //! The cure a robot integrator uses for a peg: align it with the hole
-//! as it goes in. Where a node's particles' ends are in front of the
-//! opening (the end's projection along the axis inside it, a cable radius
-//! of slack) and at least the goal's depth away from it, each push into
+//! as it goes in. Where a node's particles' mean end is in front of the
+//! opening (its projection along the axis inside it, a cable radius of
+//! slack) and at least the goal's depth away from it, each push into
 //! the bore (a motion aimed at a vertex or edge inside it) gets a pivoted
 //! variant: the gripper turns about the particles' mean end (fixed in the
 //! gripper's frame) so that the cable turns toward the axis, by the angle
 //! their slant exceeds the bound at [`SPREAD_SD`] sd of its spread over
 //! the particles, in steps of the grip's angular sd at the level and at
-//! most [`SPREAD_SD`] steps (what the pivot corrects is the worlds' spread
-//! of the slant; an end whose mean slant is off by more is not lined up
-//! with the hole). The slant is the secant over the goal's depth of cable
-//! from the end, where the body meets the rim. The variant goes the push's
+//! most [`MAX_PIVOT_STEPS`]. The slant is the secant over the goal's
+//! depth of cable from the end. (The body meets the mouth's plane the
+//! depth over the slant's cosine of cable behind the end, up to twice as
+//! far; a secant over that arc sized the pivots worse: u_channel 171 of
+//! 200 instead of 175.) The variant goes the push's
 //! way plus the pivot's chord in one straight move and turns over all of
-//! it, so that the turn is made about the end as the end slides in; the
-//! build simulates it as any candidate, and the policy takes it where its
-//! outcomes are better. A pivot made before the push, as a link of its
+//! it, so that the turn is made about the end as the end slides in. A
+//! push stops about where it reaches its aim, [`REACH_MARGIN`] short of
+//! its reach: turn and chord are stretched by reach over that, so the
+//! pivot is whole there. The build simulates the variant as any
+//! candidate, and the policy takes it where its outcomes are better. A pivot made before the push, as a link of its
 //! own, lowered the gripper onto the channel's walls in the build (8 of
 //! 22 particles at one node) and the policy never took it.
 //!
@@ -46,8 +49,15 @@ use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
 
 use super::approach::SPREAD_SD;
 use super::candidates::Candidate;
+use super::candidates::REACH_MARGIN;
+use crate::pbd::steps::words_axis;
 use crate::scene::{Goal, Hole, Scene, Task};
 use crate::skills::Slope;
+
+/// The largest pivot, in steps of the grip's angular sd: what the pivot
+/// corrects is the worlds' spread of the slant, [`SPREAD_SD`] sd of it; a
+/// node whose mean slant is off by more is not lined up with the hole.
+pub const MAX_PIVOT_STEPS: f64 = 3.0;
 
 /// One particle at a node: its end's centre, the unit secant toward the
 /// end over the goal's depth of cable ([`secant`]), and its gripper pose
@@ -85,17 +95,6 @@ pub fn max_angle(hole: &Hole, radius: f64, depth: f64, t: &Vector3<f64>) -> Opti
     Some((1.0 / tightest).atan())
 }
 
-/// Whether `point` lies inside `hole`'s bore, with `slack` (m) about its walls.
-fn in_bore(hole: &Hole, point: &Point3<f64>, slack: f64) -> bool {
-    let (a, w) = (hole.axis.into_inner(), hole.width_direction.into_inner());
-    let r = point - hole.center;
-    let depth = r.dot(&a);
-    depth > 0.0
-        && depth <= hole.depth + slack
-        && r.dot(&w).abs() <= hole.size[0] / 2.0 + slack
-        && r.dot(&a.cross(&w)).abs() <= hole.size[1] / 2.0 + slack
-}
-
 /// Where feature `name` of `scene` is: a vertex's position, an edge's
 /// midpoint.
 fn feature_point(scene: &Scene, name: &str) -> Option<Point3<f64>> {
@@ -111,9 +110,21 @@ fn feature_point(scene: &Scene, name: &str) -> Option<Point3<f64>> {
 /// orientation and chord that turn it about the particles' mean end.
 struct Pivot {
     degrees: f64,
-    orientation: UnitQuaternion<f64>,
-    chord: Vector3<f64>,
+    /// The turn's axis (world).
+    axis: Unit<Vector3<f64>>,
+    /// The representative's gripper orientation.
+    rotation: UnitQuaternion<f64>,
+    /// From the mean end to the representative's gripper, m (world).
+    to_grip: Vector3<f64>,
     hole: String,
+}
+
+impl Pivot {
+    /// The gripper's orientation and chord (m) for the turn times `k`.
+    fn scaled(&self, k: f64) -> (UnitQuaternion<f64>, Vector3<f64>) {
+        let turn = UnitQuaternion::from_axis_angle(&self.axis, (k * self.degrees).to_radians());
+        (turn * self.rotation, turn * self.to_grip - self.to_grip)
+    }
 }
 
 fn pivot(scene: &Scene, task: &Task, held: &[HeldEnd], level: f64, grip_angle_sd_deg: f64) -> Option<Pivot> {
@@ -149,7 +160,7 @@ fn pivot(scene: &Scene, task: &Task, held: &[HeldEnd], level: f64, grip_angle_sd
         return None;
     }
     let steps = (needed / step - 1e-9).ceil();
-    if steps > SPREAD_SD {
+    if steps > MAX_PIVOT_STEPS {
         return None;
     }
     let degrees = steps * step;
@@ -158,15 +169,14 @@ fn pivot(scene: &Scene, task: &Task, held: &[HeldEnd], level: f64, grip_angle_sd
     if degrees.to_radians() >= t.normalize().dot(&a).clamp(-1.0, 1.0).acos() {
         return None;
     }
-    let turn = UnitQuaternion::from_axis_angle(&axis, degrees.to_radians());
     // The mean end in the gripper's frame, put at the representative's.
     let g0 = held[0].2;
     let arm = held.iter().map(|(e, _, g)| g.inverse_transform_point(e).coords).sum::<Vector3<f64>>() / n;
-    let to_grip = -(g0.rotation * arm);
     Some(Pivot {
         degrees,
-        orientation: turn * g0.rotation,
-        chord: turn * to_grip - to_grip,
+        axis,
+        rotation: g0.rotation,
+        to_grip: -(g0.rotation * arm),
         hole: hole.name.clone(),
     })
 }
@@ -196,28 +206,38 @@ pub fn pivoted(
         })
         .filter(|c| {
             let point = c.target.as_deref().and_then(|name| feature_point(scene, name));
-            point.is_some_and(|p| in_bore(bore, &p, radius))
+            // A cable radius past the mouth's plane, within one of the walls.
+            point.and_then(|p| bore.depth_within(&p, radius)).is_some_and(|depth| depth > radius)
         })
         .collect();
     if pushes.is_empty() {
         return Vec::new();
     }
     let Some(p) = pivot(scene, task, held, level, grip_angle_sd_deg) else { return Vec::new() };
-    let q = p.orientation;
     pushes
         .into_iter()
         .filter_map(|c| {
-            let total = Vector3::from(c.step.direction).normalize() * c.step.max_distance_m + p.chord;
+            // The push is expected to stop about where it reaches its aim,
+            // REACH_MARGIN short of its whole reach: the turn and chord
+            // are stretched so that the pivot is whole there.
+            let max = c.step.max_distance_m;
+            let stretch = max / (max - REACH_MARGIN).max(0.5 * max);
+            let (q, chord) = p.scaled(stretch);
+            let total = Vector3::from(c.step.direction).normalize() * max + chord;
             let length = total.norm();
+            if !length.is_finite() {
+                return None;
+            }
             let mut step = c.step.clone();
             step.direction = Unit::try_new(total, 1e-12)?.into_inner().into();
             step.max_distance_m = length;
             step.orientation = Some([q.w, q.i, q.j, q.k]);
             step.turn_distance_m = Some(length);
-            step.orientation_words =
-                format!("pivoted {:.0} deg about the end toward hole {}'s axis", p.degrees, p.hole);
-            step.direction_words =
-                format!("{}, held end pivoted {:.0} deg", c.step.direction_words, p.degrees);
+            step.orientation_words = format!(
+                "pivoted {:.0} deg about the end toward hole {}'s axis by its aim",
+                p.degrees, p.hole
+            );
+            step.direction_words = format!("{}, held end pivoted {:.0} deg", words_axis(&total), p.degrees);
             Some(Candidate { step, ..c.clone() })
         })
         .collect()
@@ -300,14 +320,15 @@ mod tests {
         let p = pivot(&scene, &task, &three, 1.0, 3.0).expect("a pivot");
         let (_, _, g) = three[0];
         assert!((p.degrees - 3.0).abs() < 1e-12);
-        assert!((p.orientation.angle_to(&g.rotation).to_degrees() - 3.0).abs() < 1e-9);
+        let (q, chord) = p.scaled(1.0);
+        assert!((q.angle_to(&g.rotation).to_degrees() - 3.0).abs() < 1e-9);
         // Toward the axis: the cable's slant below the x-y plane is less.
         let slant = |r: &UnitQuaternion<f64>| (-(r * Vector3::x()).z).asin().to_degrees();
-        assert!((slant(&g.rotation) - slant(&p.orientation) - 3.0).abs() < 1e-9);
+        assert!((slant(&g.rotation) - slant(&q) - 3.0).abs() < 1e-9);
         // About the mean end, 60 mm along the gripper's +x: the gripper
         // moved by the chord keeps it where it was.
         let end = g.translation.vector + g.rotation * Vector3::new(0.06, 0.0, 0.0);
-        let after = g.translation.vector + p.chord + p.orientation * Vector3::new(0.06, 0.0, 0.0);
+        let after = g.translation.vector + chord + q * Vector3::new(0.06, 0.0, 0.0);
         assert!((after - end).norm() < 1e-9, "{:?}", after - end);
         // An end at the bore's mouth is not on its way in: no pivot.
         let mut at_mouth = three.clone();
@@ -328,18 +349,23 @@ mod tests {
             step.max_distance_m = 0.15;
             Candidate { step, target: Some(target.to_string()), press: None }
         };
-        // V127, the bore's far corner, is in it; V134, the channel's
-        // corner at the end wall, is not.
-        let cands = [push("V127"), push("V134")];
+        // V127, the bore's far corner, is in it; V145 on its rim, in the
+        // mouth's plane, and V134, the channel's corner at the end wall,
+        // are not.
+        let cands = [push("V127"), push("V145"), push("V134")];
         let out = pivoted(&scene, &task, &cands, &three, 1.0, 3.0);
         assert_eq!(out.len(), 1);
         let c = &out[0];
         assert_eq!(c.target.as_deref(), Some("V127"));
-        // The push's way plus the chord, turned over the whole move.
+        // The push's way plus the chord, turned over the whole move, both
+        // stretched so that the 3 degrees are whole 20 mm short of the
+        // reach: 150 / 130 of them.
         let p = pivot(&scene, &task, &three, 1.0, 3.0).unwrap();
-        let total = Vector3::new(0.15, 0.0, 0.0) + p.chord;
+        let (q, chord) = p.scaled(0.15 / 0.13);
+        let total = Vector3::new(0.15, 0.0, 0.0) + chord;
         let d = Vector3::from(c.step.direction) * c.step.max_distance_m;
         assert!((d - total).norm() < 1e-12, "{d:?} {total:?}");
+        assert!((q.angle_to(&three[0].2.rotation).to_degrees() - 3.0 * 15.0 / 13.0).abs() < 1e-9);
         assert_eq!(c.step.turn_distance_m, Some(c.step.max_distance_m));
     }
 }

@@ -496,13 +496,13 @@ pub fn build_with(
             cands.extend(turned);
         }
         // An end on its way into the goal's hole: its pushes in, pivoted to line it up.
-        if let (Goal::InHole { min_depth, .. }, Region::Open) = (&task.goal, &nodes[src].node.region) {
+        if let (Goal::InHole { min_depth, .. }, Region::Open) = (task.goal.clone(), &nodes[src].node.region) {
             let segment = scene.cable().length / scene.cable().segments.max(1) as f64;
             let ends: Option<Vec<HeldEnd>> = lives
                 .iter()
                 .zip(&held)
                 .map(|(l, (p, _, g))| {
-                    secant(&l.state.nodes, end == CableEnd::Start, *min_depth, segment).map(|t| (*p, t, *g))
+                    secant(&l.state.nodes, end == CableEnd::Start, min_depth, segment).map(|t| (*p, t, *g))
                 })
                 .collect();
             let grip_sd = scene.uncertainty().grip_angle_sd_deg;

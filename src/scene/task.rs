@@ -40,12 +40,18 @@ impl Hole {
     /// How deep `p` is inside the bore (m along the axis from the opening),
     /// or None if `p` is not within the bore's cross-section and depth.
     pub fn depth_of(&self, p: &Point3<f64>) -> Option<f64> {
+        self.depth_within(p, 0.0)
+    }
+
+    /// [`Hole::depth_of`] with `slack` (m) about the bore's walls, its
+    /// opening and its bottom.
+    pub fn depth_within(&self, p: &Point3<f64>, slack: f64) -> Option<f64> {
         let w = p - self.center;
         let v = self.axis.cross(&self.width_direction);
         let depth = w.dot(&self.axis);
-        let inside = w.dot(&self.width_direction).abs() <= self.size[0] / 2.0
-            && w.dot(&v).abs() <= self.size[1] / 2.0
-            && (0.0..=self.depth).contains(&depth);
+        let inside = w.dot(&self.width_direction).abs() <= self.size[0] / 2.0 + slack
+            && w.dot(&v).abs() <= self.size[1] / 2.0 + slack
+            && (-slack..=self.depth + slack).contains(&depth);
         inside.then_some(depth)
     }
 }
