@@ -34,7 +34,7 @@ use super::NavigateError;
 use crate::contact::{ContactSituation, EnvPrimitive};
 use crate::exec::motion::Risk;
 use crate::sim::StepStatus;
-use crate::skills::{MotionPrimitive, MoveStatus};
+use crate::skills::{MotionPrimitive, MoveStatus, Slope};
 
 /// Where the particles of a free node in open space were (see
 /// `Navigator::home`). An end free inside a bore is held by the bore's
@@ -59,6 +59,11 @@ pub(super) fn end_free(node: &crate::net::Node) -> bool {
     node.situation.parse::<ContactSituation>().is_ok_and(|situation| {
         situation.states().iter().all(|s| matches!(s.env(), EnvPrimitive::Nothing | EnvPrimitive::Gripper))
     })
+}
+
+/// Whether the manipulated `end` touches nothing in `situation`.
+pub(super) fn end_touches_nothing(situation: &ContactSituation, end: crate::dlo::CableEnd) -> bool {
+    situation.end_state(end).is_none_or(|e| matches!(e.env(), EnvPrimitive::Nothing))
 }
 
 /// The retreat's first move: straight up, m.
@@ -155,6 +160,23 @@ impl Trial<'_, '_> {
         s.replanned = Some(Policy::without(net, self.nav.policy.horizon, &s.banned));
     }
 
+    /// How far the end of the net's start particles hung above the face
+    /// below along unit direction `d`: the mean landing distance of the
+    /// start's plain approach along `d` (its intended outcome's, the
+    /// least over such approaches), m; 0 without one.
+    pub(super) fn start_landing(&self, d: &Vector3<f64>) -> f64 {
+        let net = self.nav.net;
+        net.links
+            .iter()
+            .filter(|l| l.source == net.start && l.step.slope == Slope::None)
+            .filter(|l| l.step.primitive().is_some_and(|m| m.orientation.is_none()))
+            .filter(|l| Vector3::from(l.step.direction).normalize().dot(d) > 1.0 - 1e-9)
+            .filter_map(|l| l.outcomes.iter().find(|o| Some(o.target) == l.intended))
+            .map(|o| o.distance_mean)
+            .reduce(f64::min)
+            .unwrap_or(0.0)
+    }
+
     /// The retreat (module docs): up [`RETREAT_UP`], across to above the
     /// start (unguarded, in free space), and down onto it guarded. A
     /// descent the end's touch stops is a world whose cable rests on a
@@ -181,12 +203,11 @@ impl Trial<'_, '_> {
         self.motion += down.distance;
         self.counts += down.counts;
         let end = self.task.grip.end;
-        let free =
-            |c: &ContactSituation| c.end_state(end).is_none_or(|e| matches!(e.env(), EnvPrimitive::Nothing));
         // The end touched something on the way down (not the cable's body,
         // not a contact left behind).
-        let touched =
-            down.status == MoveStatus::SituationChanged && free(&down.start) && !free(&down.situation);
+        let touched = down.status == MoveStatus::SituationChanged
+            && end_touches_nothing(&down.start, end)
+            && !end_touches_nothing(&down.situation, end);
         match down.status {
             MoveStatus::SimulationFailed if down.sim_status != StepStatus::GripperCollision => {
                 Ok(Err("simulation_failed"))

@@ -33,10 +33,9 @@ use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, UnitQua
 
 use super::belief::DISTANCE_RESOLUTION;
 use super::policy::Policy;
-use super::recover::{end_free, StillStep, RETREAT_UP};
+use super::recover::{end_free, end_touches_nothing, StillStep, RETREAT_UP};
 use super::run::{words, wrench_of, Drive, Seen, Trial};
 use super::NavigateError;
-use crate::contact::{ContactSituation, EnvPrimitive};
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
 use crate::net::approach::end_spread;
@@ -289,10 +288,9 @@ impl Trial<'_, '_> {
             return Ok(Err("simulation_failed"));
         }
         let end = self.task.grip.end;
-        let free =
-            |c: &ContactSituation| c.end_state(end).is_none_or(|e| matches!(e.env(), EnvPrimitive::Nothing));
-        let on_face =
-            lift.status == MoveStatus::SituationChanged && !free(&lift.start) && free(&lift.situation);
+        let on_face = lift.status == MoveStatus::SituationChanged
+            && !end_touches_nothing(&lift.start, end)
+            && end_touches_nothing(&lift.situation, end);
         let mut motion = format!("start check: back along the approach, {:.0} mm at most", RETREAT_UP * 1e3);
         if on_face {
             // Lifted off the face: on by the landing distance, so the end
@@ -326,23 +324,6 @@ impl Trial<'_, '_> {
         let step = StillStep { kind: "start_check", motion, status, distance: lift.distance, travel };
         self.record_still(step, &w, &s.belief);
         Ok(Ok(if on_face { StartCheck::Moved } else { StartCheck::Free }))
-    }
-
-    /// How far the end of the net's start particles hung above the face
-    /// below along unit direction `d`: the mean landing distance of the
-    /// start's plain approach along `d` (its intended outcome's, the
-    /// least over such approaches), m; 0 without one.
-    pub(super) fn start_landing(&self, d: &Vector3<f64>) -> f64 {
-        let net = self.nav.net;
-        net.links
-            .iter()
-            .filter(|l| l.source == net.start && l.step.slope == Slope::None)
-            .filter(|l| l.step.primitive().is_some_and(|m| m.orientation.is_none()))
-            .filter(|l| Vector3::from(l.step.direction).normalize().dot(d) > 1.0 - 1e-9)
-            .filter_map(|l| l.outcomes.iter().find(|o| Some(o.target) == l.intended))
-            .map(|o| o.distance_mean)
-            .reduce(f64::min)
-            .unwrap_or(0.0)
     }
 
     /// Leaves link `l` and its press variants out of the policy.
