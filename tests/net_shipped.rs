@@ -141,7 +141,8 @@ fn the_fig7_transition_sequences_are_paths_of_the_paper_block_nets() {
 /// opening, at least the goal's depth before it; it turns the gripper, from
 /// its source's one orientation, about an axis across the bore's, by a
 /// whole number of the grip's 3-degree steps, at most three, stretched by
-/// its plain twin's reach over the reach less 20 mm; and the turn brings
+/// its plain twin's reach over the reach less 20 mm (a seated push, of
+/// fixed length: not stretched); and the turn brings
 /// the mean end's secant closer to the axis.
 #[test]
 fn u_channels_pivots_line_the_end_up_with_the_bore() {
@@ -167,6 +168,7 @@ fn u_channels_pivots_line_the_end_up_with_the_bore() {
         let turn = to * from.inverse();
         let axis = turn.axis().expect("a turn");
         assert!(axis.x.abs() < 1e-9, "the turn's axis is across the bore's: {axis:?}");
+        let seated = link.step.fixed_distance_m.is_some();
         let twin = net
             .links
             .iter()
@@ -174,11 +176,15 @@ fn u_channels_pivots_line_the_end_up_with_the_bore() {
                 l.source == link.source
                     && l.aim == link.aim
                     && l.step.orientation.is_none()
+                    && l.step.fixed_distance_m.is_some() == seated
                     && l.press.is_some() == link.press.is_some()
             })
             .expect("the plain push beside it");
+        // A push the guard ends is pivoted whole 20 mm short of its reach;
+        // a seated one, a transfer, at its length.
         let max = twin.step.max_distance_m;
-        let steps = turn.angle().to_degrees() / 3.0 / (max / (max - 0.02));
+        let stretch = if seated { 1.0 } else { max / (max - 0.02) };
+        let steps = turn.angle().to_degrees() / 3.0 / stretch;
         assert!((steps - steps.round()).abs() < 1e-6 && (1.0..=3.0).contains(&steps.round()), "{steps}");
         // Toward the axis: the secant from the third node to the end
         // (16 mm of cable, about where the body meets the mouth), turned.
@@ -187,4 +193,37 @@ fn u_channels_pivots_line_the_end_up_with_the_bore() {
         assert!((turn * secant).x > secant.x, "{secant:?}");
     }
     assert!(pivots >= 2, "{pivots} pivoted pushes");
+}
+
+/// paper_block B's seated pushes (issue 13, `net::align`), read against
+/// bore B as scene.toml writes it (opening at x = 0.20, axis +x, 60 mm
+/// deep; goal 10 mm deep, so the seating depth is 10 + 50 / 2 = 35 mm):
+/// each is a transfer aimed at no feature whose length, along its
+/// direction's share of the axis, takes its source's mean end to
+/// x = 0.235, rounded up to a whole millimetre.
+#[test]
+fn paper_block_b_seats_the_end_halfway_down_bore_b() {
+    use nalgebra::Vector3;
+    let (_, net) = load_shipped("paper_block", "B");
+    let mut seated = 0;
+    for link in net.links.iter().filter(|l| l.step.direction_words.contains("to seat the end")) {
+        let fixed = link.step.fixed_distance_m.expect("a seated push has a fixed length");
+        assert_eq!(link.aim, None);
+        if link.step.orientation.is_some() {
+            continue; // pivoted as well: its chord is part of the way
+        }
+        seated += 1;
+        let node = &net.nodes[link.source];
+        let n = node.particles.len() as f64;
+        let end =
+            node.particles.iter().map(|p| Vector3::from(*p.nodes.last().unwrap())).sum::<Vector3<f64>>() / n;
+        let along = Vector3::from(link.step.direction).normalize().x;
+        let needed = (0.235 - end.x) / along;
+        assert!(
+            fixed >= needed - 1e-9 && fixed < needed + 0.001,
+            "link from node {}: {fixed} for {needed}",
+            link.source
+        );
+    }
+    assert!(seated >= 2, "{seated} seated pushes");
 }

@@ -40,6 +40,23 @@
 //! own, lowered the gripper onto the channel's walls in the build (8 of
 //! 22 particles at one node) and the policy never took it.
 //!
+//! A push aimed at a feature inside the bore goes on until the end meets
+//! it, the bore's far corner or bottom: on paper_block's bore B, 60 mm
+//! deep for a goal 10 mm deep, the gripper then comes within a few
+//! millimetres of the end wall, and 7 of 27 particles pushed along E34
+//! to the bore's far corner met it with the gripper. Such a push also
+//! gets a seated variant: a transfer of fixed length that takes the
+//! particles' mean end to the hole's seating depth
+//! ([`Hole::seating_push`], halfway from the goal's depth to the bottom,
+//! so that the worlds' spread about the mean has room on both sides), as
+//! a peg is pushed to depth rather than to the bottom. The same particles
+//! pushed so went 22 of 27 to the goal and none met the wall with the
+//! gripper, against 14 of 27. (A push long enough to take the farthest
+//! particle there was measured too: as many successes at level 2, and
+//! twice as many trials whose first recovery followed the gripper
+//! meeting the end wall, 13 against 6.) A seated push may be pivoted as
+//! well, the pivot whole at its length.
+//!
 //! Measured on the trials that jammed (the true end as the pivot, the
 //! net's links as they were): pivoting 5 degrees during the push seated 8
 //! of 13, 10 degrees 11 of 13, and 39 of 40 trials that seated before
@@ -50,7 +67,9 @@ use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
 use super::approach::SPREAD_SD;
 use super::candidates::Candidate;
 use super::candidates::REACH_MARGIN;
+use crate::contact::TransitionClass;
 use crate::pbd::steps::words_axis;
+use crate::pbd::ProgramStep;
 use crate::scene::{Goal, Hole, Scene, Task};
 use crate::skills::Slope;
 
@@ -181,14 +200,88 @@ fn pivot(scene: &Scene, task: &Task, held: &[HeldEnd], level: f64, grip_angle_sd
     })
 }
 
-/// The pivoted variants of `cands`' pushes into the goal's hole (a
-/// motion aimed at a vertex or edge inside the bore, keeping the
-/// gripper's orientation) from a node whose particles are `held`, or none
-/// (module docs). A variant goes the push's way and the chord's at once,
+/// The pushes of `cands` into `bore`: motions aimed at a vertex or edge
+/// inside it (a cable radius past the mouth's plane, within one of the
+/// walls), keeping the gripper's orientation.
+fn pushes_into<'a>(scene: &Scene, bore: &Hole, cands: &'a [Candidate]) -> Vec<&'a Candidate> {
+    let radius = scene.cable().radius;
+    cands
+        .iter()
+        .filter(|c| {
+            c.step.orientation.is_none() && c.step.slope == Slope::None && c.step.fixed_distance_m.is_none()
+        })
+        .filter(|c| {
+            let point = c.target.as_deref().and_then(|name| feature_point(scene, name));
+            point.and_then(|p| bore.depth_within(&p, radius)).is_some_and(|depth| depth > radius)
+        })
+        .collect()
+}
+
+/// How far a push along unit `u` goes to take the mean of `held`'s ends
+/// to `bore`'s seating depth ([`Hole::seating_push`]) for a goal
+/// `min_depth` deep, m, in whole millimetres (module docs): None where
+/// their mean end is not in front of the opening or in the bore (a cable
+/// radius of slack about its walls), `u` points less than 60 degrees into
+/// the bore, or every end is that deep already.
+pub fn seating_distance(
+    bore: &Hole,
+    min_depth: f64,
+    radius: f64,
+    u: &Vector3<f64>,
+    held: &[HeldEnd],
+) -> Option<f64> {
+    let (a, w) = (bore.axis.into_inner(), bore.width_direction.into_inner());
+    let v = a.cross(&w);
+    let along = u.normalize().dot(&a);
+    if along < 0.5 || held.is_empty() {
+        return None;
+    }
+    let mean_end = held.iter().map(|(e, ..)| e.coords).sum::<Vector3<f64>>() / held.len() as f64;
+    let r = mean_end - bore.center.coords;
+    let across =
+        r.dot(&w).abs() <= bore.size[0] / 2.0 + radius && r.dot(&v).abs() <= bore.size[1] / 2.0 + radius;
+    if !across || r.dot(&a) > bore.depth {
+        return None;
+    }
+    // The mean end to the seating depth: the ends spread about it, and the
+    // seating depth is halfway between the goal's depth and the bottom,
+    // so that the spread has room on both sides.
+    let to_seat = (bore.seating_push(min_depth) - r.dot(&a)) / along;
+    let whole_mm = (to_seat * 1e3).ceil() / 1e3;
+    (whole_mm > 0.0).then_some(whole_mm)
+}
+
+/// `push` pivoted by `p` (module docs) over `length` m of its way, the
+/// turn and chord stretched by `stretch`, and ended as `fixed` says (at
+/// its whole length, or where the guard sees its aim).
+fn pivot_push(push: &ProgramStep, p: &Pivot, length: f64, stretch: f64, fixed: bool) -> Option<ProgramStep> {
+    let (q, chord) = p.scaled(stretch);
+    let total = Vector3::from(push.direction).normalize() * length + chord;
+    let norm = total.norm();
+    if !norm.is_finite() {
+        return None;
+    }
+    let mut step = push.clone();
+    step.direction = Unit::try_new(total, 1e-12)?.into_inner().into();
+    step.max_distance_m = norm;
+    step.fixed_distance_m = fixed.then_some(norm);
+    step.orientation = Some([q.w, q.i, q.j, q.k]);
+    step.turn_distance_m = Some(norm);
+    step.orientation_words =
+        format!("pivoted {:.0} deg about the end toward hole {}'s axis by its aim", p.degrees, p.hole);
+    step.direction_words = format!("{}, held end pivoted {:.0} deg", words_axis(&total), p.degrees);
+    Some(step)
+}
+
+/// The variants of `cands`' pushes into the goal's hole from a node whose
+/// particles are `held` (module docs): pivoted toward the hole's axis, as
+/// the guard ends the push (at its aim); seated, a transfer that ends
+/// where the particles' mean end is at the seating depth; and seated and
+/// pivoted. A pivoted variant goes the push's way and the chord's at once,
 /// turning over the whole move: at each point the gripper has turned by
 /// the share of the pivot it has travelled, about the end that slides
 /// along with it.
-pub fn pivoted(
+pub fn insertions(
     scene: &Scene,
     task: &Task,
     cands: &[Candidate],
@@ -196,51 +289,52 @@ pub fn pivoted(
     level: f64,
     grip_angle_sd_deg: f64,
 ) -> Vec<Candidate> {
-    let Goal::InHole { hole, .. } = task.goal else { return Vec::new() };
+    let Goal::InHole { hole, min_depth, .. } = task.goal else { return Vec::new() };
     let Some(bore) = scene.holes().get(hole) else { return Vec::new() };
     let radius = scene.cable().radius;
-    let pushes: Vec<&Candidate> = cands
-        .iter()
-        .filter(|c| {
-            c.step.orientation.is_none() && c.step.slope == Slope::None && c.step.fixed_distance_m.is_none()
-        })
-        .filter(|c| {
-            let point = c.target.as_deref().and_then(|name| feature_point(scene, name));
-            // A cable radius past the mouth's plane, within one of the walls.
-            point.and_then(|p| bore.depth_within(&p, radius)).is_some_and(|depth| depth > radius)
-        })
-        .collect();
-    if pushes.is_empty() {
-        return Vec::new();
-    }
-    let Some(p) = pivot(scene, task, held, level, grip_angle_sd_deg) else { return Vec::new() };
-    pushes
-        .into_iter()
-        .filter_map(|c| {
+    let pivot = pivot(scene, task, held, level, grip_angle_sd_deg);
+    let mut out = Vec::new();
+    for c in pushes_into(scene, bore, cands) {
+        if let Some(p) = &pivot {
             // The push is expected to stop about where it reaches its aim,
             // REACH_MARGIN short of its whole reach: the turn and chord
             // are stretched so that the pivot is whole there.
             let max = c.step.max_distance_m;
             let stretch = max / (max - REACH_MARGIN).max(0.5 * max);
-            let (q, chord) = p.scaled(stretch);
-            let total = Vector3::from(c.step.direction).normalize() * max + chord;
-            let length = total.norm();
-            if !length.is_finite() {
-                return None;
-            }
-            let mut step = c.step.clone();
-            step.direction = Unit::try_new(total, 1e-12)?.into_inner().into();
-            step.max_distance_m = length;
-            step.orientation = Some([q.w, q.i, q.j, q.k]);
-            step.turn_distance_m = Some(length);
-            step.orientation_words = format!(
-                "pivoted {:.0} deg about the end toward hole {}'s axis by its aim",
-                p.degrees, p.hole
+            out.extend(
+                pivot_push(&c.step, p, max, stretch, false).map(|step| Candidate { step, ..c.clone() }),
             );
-            step.direction_words = format!("{}, held end pivoted {:.0} deg", words_axis(&total), p.degrees);
-            Some(Candidate { step, ..c.clone() })
-        })
-        .collect()
+        }
+        let u = Vector3::from(c.step.direction);
+        let Some(s) = seating_distance(bore, min_depth, radius, &u, held) else { continue };
+        if s >= c.step.max_distance_m - REACH_MARGIN {
+            continue;
+        }
+        let mut seated = c.step.clone();
+        seated.transition = Some(TransitionClass::Transfer);
+        seated.max_distance_m = s;
+        seated.fixed_distance_m = Some(s);
+        let depth_mm = bore.seating_push(min_depth) * 1e3;
+        seated.direction_words =
+            format!("{}, to seat the end {depth_mm:.0} mm deep in hole {}", words_axis(&u), bore.name);
+        let seated_pivoted =
+            pivot.as_ref().and_then(|p| pivot_push(&seated, p, s, 1.0, true)).map(|mut step| {
+                step.direction_words =
+                    format!("{}, to seat the end {depth_mm:.0} mm deep", step.direction_words);
+                step
+            });
+        // A transfer aims at no feature: it ends at its length, the goal
+        // its intended target.
+        // Pushes at several features inside the bore along one direction
+        // seat alike: one transfer for them all.
+        for step in std::iter::once(seated).chain(seated_pivoted) {
+            let c = Candidate { step, target: None, press: None };
+            if !out.contains(&c) {
+                out.push(c);
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -339,7 +433,7 @@ mod tests {
     }
 
     #[test]
-    fn only_pushes_into_the_bore_are_pivoted() {
+    fn only_pushes_into_the_bore_are_pivoted_and_seated() {
         let scene = u_channel();
         let task = scene.task("insert").unwrap().clone();
         let three = held(&[52.0, 54.0, 56.0]);
@@ -353,8 +447,8 @@ mod tests {
         // mouth's plane, and V134, the channel's corner at the end wall,
         // are not.
         let cands = [push("V127"), push("V145"), push("V134")];
-        let out = pivoted(&scene, &task, &cands, &three, 1.0, 3.0);
-        assert_eq!(out.len(), 1);
+        let out = insertions(&scene, &task, &cands, &three, 1.0, 3.0);
+        assert_eq!(out.len(), 3, "pivoted, seated, seated and pivoted: {out:?}");
         let c = &out[0];
         assert_eq!(c.target.as_deref(), Some("V127"));
         // The push's way plus the chord, turned over the whole move, both
@@ -367,5 +461,50 @@ mod tests {
         assert!((d - total).norm() < 1e-12, "{d:?} {total:?}");
         assert!((q.angle_to(&three[0].2.rotation).to_degrees() - 3.0 * 15.0 / 13.0).abs() < 1e-9);
         assert_eq!(c.step.turn_distance_m, Some(c.step.max_distance_m));
+        assert_eq!(c.step.fixed_distance_m, None);
+        // Seated: the ends are 100 mm in front of the mouth; the seating
+        // depth is 10 + (30 - 10) / 2 = 20 mm: a 120 mm transfer along +x,
+        // aimed at no feature.
+        let seated = &out[1];
+        assert_eq!(seated.target, None);
+        assert_eq!(seated.step.transition, Some(TransitionClass::Transfer));
+        assert_eq!(seated.step.fixed_distance_m, Some(0.12));
+        assert_eq!(seated.step.direction, [1.0, 0.0, 0.0]);
+        assert_eq!(seated.step.orientation, None);
+        // Seated and pivoted: the whole 3 degrees over those 120 mm, the
+        // chord keeping the end where it was.
+        let both = &out[2];
+        let (q, chord) = p.scaled(1.0);
+        let total = Vector3::new(0.12, 0.0, 0.0) + chord;
+        assert_eq!(both.target, None);
+        assert!((both.step.fixed_distance_m.unwrap() - total.norm()).abs() < 1e-12);
+        assert!((Vector3::from(both.step.direction) * total.norm() - total).norm() < 1e-12);
+        let [w, i, j, k] = both.step.orientation.unwrap();
+        let turned = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k));
+        assert!(turned.angle_to(&q) < 1e-9);
+    }
+
+    #[test]
+    fn the_seating_push_takes_the_mean_end_halfway_down_the_bore() {
+        let scene = u_channel();
+        let bore = &scene.holes()[0];
+        let r = scene.cable().radius;
+        // Ends 30 and 40 mm in front of the mouth (x = 0.2), in the
+        // opening's projection: the mean 35 mm, and 20 mm more to the
+        // seating depth.
+        let at = |x: f64| (Point3::new(x, 0.0095, 0.0125), Vector3::x(), Isometry3::identity());
+        let ends = [at(0.17), at(0.16)];
+        let s = seating_distance(bore, 0.01, r, &Vector3::x(), &ends).unwrap();
+        assert!((s - 0.055).abs() < 1e-12, "{s}");
+        // At 45 degrees to the axis the way is longer by sqrt 2 (whole mm).
+        let slant = Vector3::new(1.0, 0.0, -1.0);
+        let s = seating_distance(bore, 0.01, r, &slant, &ends).unwrap();
+        assert!((s - (0.055 * 2f64.sqrt() * 1e3).ceil() / 1e3).abs() < 1e-12, "{s}");
+        // Past 60 degrees from the axis, or beside the opening, or seated
+        // already: no seating push.
+        assert!(seating_distance(bore, 0.01, r, &Vector3::new(1.0, 0.0, -2.0), &ends).is_none());
+        let beside = [(Point3::new(0.17, -0.006, 0.0125), Vector3::x(), Isometry3::identity())];
+        assert!(seating_distance(bore, 0.01, r, &Vector3::x(), &beside).is_none());
+        assert!(seating_distance(bore, 0.01, r, &Vector3::x(), &[at(0.221)]).is_none());
     }
 }

@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
-use super::align::{pivoted, secant, HeldEnd};
+use super::align::{insertions, secant, HeldEnd};
 use super::approach::{steepened, Held};
 use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
@@ -495,7 +495,8 @@ pub fn build_with(
             let turned: Vec<Candidate> = cands.iter().flat_map(|c| steepened(scene, c, &held)).collect();
             cands.extend(turned);
         }
-        // An end on its way into the goal's hole: its pushes in, pivoted to line it up.
+        // An end on its way into the goal's hole: its pushes in, pivoted to
+        // line it up and ended where it is seated.
         if let (Goal::InHole { min_depth, .. }, Region::Open) = (task.goal.clone(), &nodes[src].node.region) {
             let segment = scene.cable().length / scene.cable().segments.max(1) as f64;
             let ends: Option<Vec<HeldEnd>> = lives
@@ -506,7 +507,7 @@ pub fn build_with(
                 })
                 .collect();
             let grip_sd = scene.uncertainty().grip_angle_sd_deg;
-            let lined_up = ends.map(|e| pivoted(scene, &task, &cands, &e, settings.level, grip_sd));
+            let lined_up = ends.map(|e| insertions(scene, &task, &cands, &e, settings.level, grip_sd));
             cands.extend(lined_up.unwrap_or_default());
         }
         // Every (candidate, particle) at once, in parallel: candidate i runs

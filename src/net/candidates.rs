@@ -35,7 +35,8 @@
 //! held end turned toward the face where the gripper would come too close
 //! to the environment ([`super::approach`]), and pushes into the goal's
 //! hole pivoted about the end toward its axis where the cable would meet
-//! the rim before the end is deep enough ([`super::align`]).
+//! the rim before the end is deep enough, and ended where the end is
+//! seated rather than at the bore's bottom ([`super::align`]).
 
 use nalgebra::{Point3, Vector3};
 
