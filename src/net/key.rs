@@ -9,7 +9,7 @@ use super::{Node, Region, Risks};
 use crate::contact::{guiding, ContactSituation, ContactState};
 use crate::exec::motion::Risk;
 use crate::exec::PerturbedWorld;
-use crate::scene::{Scene, Task};
+use crate::scene::{Hole, Scene, Task};
 
 impl Risks {
     /// Counts one particle lost to `risk`.
@@ -23,14 +23,23 @@ impl Risks {
     }
 }
 
-/// The region of the manipulated end at `p` (see the docs of
-/// [`super::Region`]): the named hole whose bore holds it, or open space.
+/// The region of the manipulated end's centre `p` (see the docs of
+/// [`super::Region`]): the named hole whose bore holds it, the one at
+/// whose mouth it is, or open space.
 pub fn region(scene: &Scene, p: &Point3<f64>) -> Region {
-    scene
-        .holes()
-        .iter()
-        .find(|h| h.depth_of(p).is_some())
-        .map_or(Region::Open, |h| Region::InHole(h.name.clone()))
+    if let Some(h) = scene.holes().iter().find(|h| h.depth_of(p).is_some()) {
+        return Region::InHole(h.name.clone());
+    }
+    let r = scene.cable().radius;
+    let at_mouth = |h: &&Hole| {
+        let w = p - h.center;
+        let v = h.axis.cross(&h.width_direction);
+        let depth = w.dot(&h.axis);
+        (-2.0 * r..0.0).contains(&depth)
+            && w.dot(&h.width_direction).abs() <= h.size[0] / 2.0 + r
+            && w.dot(&v).abs() <= h.size[1] / 2.0 + r
+    };
+    scene.holes().iter().find(at_mouth).map_or(Region::Open, |h| Region::Mouth(h.name.clone()))
 }
 
 /// The situation's manipulated part in the paper's notation (states
@@ -105,5 +114,32 @@ pub fn key_of(pw: &PerturbedWorld, task: &Task, situation: &ContactSituation, wr
         pressed: pressed(env, wrench),
         goal: pw.goal_holds(&task.name).unwrap_or(false),
         turn: turn_of(&task.start.rotation, &pw.gripper_pose().rotation),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_end_in_front_of_the_opening_by_less_than_a_diameter_is_at_the_mouth() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper_block");
+        let scene = Scene::load(&dir).expect("paper_block loads");
+        // Bore A as scene.toml writes it: opening centre (-0.115, 0.05,
+        // 0.006) in F4's plane, axis +y, 20 mm along x, 12 mm along z;
+        // the cable's radius 2.5 mm.
+        let at = |x: f64, y: f64, z: f64| region(&scene, &Point3::new(x, y, z));
+        let mouth = Region::Mouth("A".into());
+        // An end resting on F1 against the wall's plane, its centre a
+        // radius in front: at the mouth; a radius and a half: still; two
+        // and a half: out on the floor.
+        assert_eq!(at(-0.115, 0.0475, 0.0025), mouth);
+        assert_eq!(at(-0.115, 0.05 - 0.00375, 0.0025), mouth);
+        assert_eq!(at(-0.115, 0.05 - 0.00625, 0.0025), Region::Open);
+        // Beside the opening by less than a radius: at it; by more: not.
+        assert_eq!(at(-0.125 - 0.002, 0.0475, 0.0025), mouth);
+        assert_eq!(at(-0.125 - 0.003, 0.0475, 0.0025), Region::Open);
+        // Past the opening's plane: in the bore.
+        assert_eq!(at(-0.115, 0.051, 0.0025), Region::InHole("A".into()));
     }
 }

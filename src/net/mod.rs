@@ -7,9 +7,10 @@
 //!   manipulated end, as Fig. 7 writes it) in a [`Region`]: where one
 //!   situation occurs in geometrically distinct places. The rule: the
 //!   region is the named hole whose bore holds the manipulated end, or
-//!   open space. `V_S/F1` in front of the wall and `V_S/F1` on the floor of
-//!   bore A are then two nodes, as DESIGN §9 asks, and the rule needs
-//!   nothing but the scene's own holes (no grid size to tune). A node keeps
+//!   whose mouth it is at, or open space. `V_S/F1` in front of the wall,
+//!   at bore A's mouth and on the bore's floor are then three nodes, as
+//!   DESIGN §9 asks, and the rule needs nothing but the scene's own holes
+//!   and the cable's radius (no grid size to tune). A node keeps
 //!   the [`Particle`]s that reached it, so that uncertainty is carried
 //!   forward along the net, never re-sampled at a node.
 //! - [`Link`]: a motion (a program step, so that a path of the net is a
@@ -45,6 +46,18 @@ pub enum Region {
     Open,
     /// Inside the bore of the named hole.
     InHole(String),
+    /// At the named hole's mouth: outside the bore, less than a cable
+    /// diameter in front of the opening's plane, within the opening's
+    /// outline (a cable radius of slack about it). An end there and one
+    /// out on the same face are in one contact situation, but in
+    /// different states: a slide from the mouth enters the bore, one from
+    /// out on the face meets the face's edges. In one node, each state's
+    /// motions are weighed by the other's particles: on paper_block A,
+    /// nets built with two other seeds put the ends a slide along E14b
+    /// brought to bore A's mouth in with the ends a descent from the
+    /// start left on the floor, and the closed loop on them succeeded in
+    /// 0.285 and 0.275 of 200 trials; apart, 0.715 and 0.385.
+    Mouth(String),
 }
 
 /// One sampled world carried through the net: the perturbation's seed,

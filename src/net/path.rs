@@ -156,6 +156,7 @@ pub fn to_dot(net: &Net, best: Option<&BestPath>) -> String {
         let region = match &n.region {
             super::Region::Open => String::new(),
             super::Region::InHole(h) => format!("\\nin hole {h}"),
+            super::Region::Mouth(h) => format!("\\nat hole {h}'s mouth"),
         };
         let _ = writeln!(o, "  n{i} [shape={shape}, label=\"{}{region}\"];", quote(&n.situation));
     }

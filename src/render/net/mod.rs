@@ -262,6 +262,7 @@ fn region_text(r: &Region) -> String {
     match r {
         Region::Open => "open".into(),
         Region::InHole(h) => format!("in hole {h}"),
+        Region::Mouth(h) => format!("at hole {h}'s mouth"),
     }
 }
 
@@ -305,7 +306,8 @@ const LEGEND_TOP: f64 = MARGIN + 22.0;
 impl Laid<'_> {
     fn fill(&self, r: &Region) -> &'static str {
         match r {
-            Region::Open => FILLS[0],
+            // A mouth is open space, named apart in the node's text.
+            Region::Open | Region::Mouth(_) => FILLS[0],
             Region::InHole(h) => {
                 FILLS[1 + self.holes.iter().position(|x| x == h).unwrap_or(0) % (FILLS.len() - 1)]
             }
@@ -349,7 +351,7 @@ fn lay_out<'a>(net: &'a Net, best: Option<&'a BestPath>) -> Laid<'a> {
         .iter()
         .filter_map(|n| match &n.region {
             Region::InHole(h) => Some(h.clone()),
-            Region::Open => None,
+            Region::Open | Region::Mouth(_) => None,
         })
         .collect();
     holes.sort_unstable();
