@@ -287,6 +287,13 @@ impl Trial<'_, '_> {
         }
         if stop.is_ok() {
             s.belief = Belief::at(self.nav.net.nodes.len(), node);
+            if node == self.nav.net.start {
+                // Back at the start, an attempt begins: what the links
+                // before did is no recovery's to blame (the last one that
+                // left the cable free is the policy's to weigh again, and
+                // left out if it repeats: `Drive::tried`).
+                s.chain.clear();
+            }
         }
         let motion =
             format!("return to n{node}'s pose in free space ({:.0} mm away){note}", (to - from).norm() * 1e3);
