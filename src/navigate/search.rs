@@ -38,8 +38,8 @@ use super::run::{words, wrench_of, Drive, Seen, Trial};
 use super::NavigateError;
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
-use crate::net::approach::end_spread;
-use crate::scene::{Face, PoseNoise};
+use crate::net::approach::{end_spread, landing_stretch};
+use crate::scene::PoseNoise;
 use crate::sim::StepStatus;
 use crate::skills::{MotionPrimitive, MoveStatus, Slope};
 
@@ -368,46 +368,10 @@ pub fn spread_axis(
     Some((axis, sd))
 }
 
-/// How far along unit direction `u` (across `face`'s normal) from where a
-/// point at `end` moving along `d` meets the face's plane the face's
-/// border (its outline or one of its holes) is, m; None when `d` runs
-/// along the plane, the point lands outside the face or in a hole, or no
-/// border lies that way. (Along an oblique `u` the distance is the
-/// gripper's shift that moves the landing point to the border.)
-pub fn landing_stretch(face: &Face, end: &Point3<f64>, d: &Vector3<f64>, u: &Vector3<f64>) -> Option<f64> {
-    let first = face.outline.first()?.first()?;
-    let n = face.normal;
-    let along = d.dot(&n);
-    if along.abs() < 1e-9 {
-        return None;
-    }
-    let q = end + d * ((first - end).dot(&n) / along);
-    // In the plane: a 2-D frame (u, n x u).
-    let v = n.cross(u);
-    let flat = |p: &Point3<f64>| ((p - q).dot(u), (p - q).dot(&v));
-    let mut nearest = f64::INFINITY;
-    let mut crossings = 0;
-    for ring in &face.outline {
-        for (i, a) in ring.iter().enumerate() {
-            let ((ax, ay), (bx, by)) = (flat(a), flat(&ring[(i + 1) % ring.len()]));
-            // Where the segment crosses the u axis (y = 0), if it does.
-            if (ay > 0.0) == (by > 0.0) {
-                continue;
-            }
-            let x = ax + (bx - ax) * ay / (ay - by);
-            if x > 0.0 {
-                crossings += 1;
-                nearest = nearest.min(x);
-            }
-        }
-    }
-    // Inside the face: an odd number of crossings ahead.
-    (crossings % 2 == 1).then_some(nearest)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::Face;
 
     fn quiet() -> PoseNoise {
         PoseNoise { translation_sd: [0.0; 3], rotation_sd_deg: [0.0; 3] }

@@ -25,6 +25,27 @@
 //! rather than jamming, while its tangent is more than `atan(mu)` from the
 //! face's normal, `mu` the largest friction coefficient the level samples.
 //!
+//! **Swung approaches.** Where the end lands near a border of a narrow
+//! face (u_channel's floor is 24 mm wide between its walls; the task's
+//! start hangs the end 33 mm aside of the gripper, which the walls keep
+//! near the right one, so that the end lands half a millimetre inside the
+//! floor's free stretch by the left wall), the worlds whose channel lies
+//! a few millimetres aside land the end on the wall's top and stop on the
+//! force guard: 15 of the 25 failures of 200 trials at level 1 began so
+//! (sweep seed 1, before this variant; 8 after it).
+//! No shift of the gripper helps there (it meets the other wall). A turn
+//! about the approach's direction through the grip swings the end across
+//! without moving the gripper: the swung variant turns it so that the
+//! particles' mean end lands [`SPREAD_SD`] sd of its spread (the hangs'
+//! and the environment's, as [`end_spread`] has it) off the nearer border
+//! across the face's narrowest width through the landing point, or in
+//! the middle where the face is narrower than that; in the grip's
+//! angular steps, as the steepened turns. Steepened approaches are swung
+//! too. Faces wide enough leave the approach as it is (paper_block's and
+//! unguided_hole's nets are unchanged). On u_channel the closed loop went
+//! from 173 to 174 of 200 on sweep seed 1 (11 trials gained, 10 lost) and
+//! from 183 to 191 on fresh worlds (seed 20261218; 10 gained, 2 lost).
+//!
 //! The turn is made during the first part of the approach, while every
 //! particle's end is still clear of the face's plane, at most a cable
 //! radius of the end's swing per guarded-move increment; the guard watches
@@ -36,7 +57,7 @@ use nalgebra::{Matrix3, Point3, Unit, UnitQuaternion, Vector3};
 
 use super::candidates::{in_front_of, presses, Candidate};
 use crate::contact::TransitionClass;
-use crate::scene::{PoseNoise, Scene, GRIPPER_RADIUS};
+use crate::scene::{Face, PoseNoise, Scene, GRIPPER_RADIUS};
 
 /// The gripper's clearance asked for, in sd of its spread (3 sd: 0.1 % of
 /// normal draws hang further up).
@@ -119,6 +140,43 @@ pub fn gripper_travel(scene: &Scene, g: &Point3<f64>, d: &Vector3<f64>, reach: f
         }
     }
     None
+}
+
+/// How far along unit direction `u` (across `face`'s normal) from where a
+/// point at `end` moving along `d` meets the face's plane the face's
+/// border (its outline or one of its holes) is, m; None when `d` runs
+/// along the plane, the point lands outside the face or in a hole, or no
+/// border lies that way. (Along an oblique `u` the distance is the
+/// gripper's shift that moves the landing point to the border.)
+pub fn landing_stretch(face: &Face, end: &Point3<f64>, d: &Vector3<f64>, u: &Vector3<f64>) -> Option<f64> {
+    let first = face.outline.first()?.first()?;
+    let n = face.normal;
+    let along = d.dot(&n);
+    if along.abs() < 1e-9 {
+        return None;
+    }
+    let q = end + d * ((first - end).dot(&n) / along);
+    // In the plane: a 2-D frame (u, n x u).
+    let v = n.cross(u);
+    let flat = |p: &Point3<f64>| ((p - q).dot(u), (p - q).dot(&v));
+    let mut nearest = f64::INFINITY;
+    let mut crossings = 0;
+    for ring in &face.outline {
+        for (i, a) in ring.iter().enumerate() {
+            let ((ax, ay), (bx, by)) = (flat(a), flat(&ring[(i + 1) % ring.len()]));
+            // Where the segment crosses the u axis (y = 0), if it does.
+            if (ay > 0.0) == (by > 0.0) {
+                continue;
+            }
+            let x = ax + (bx - ax) * ay / (ay - by);
+            if x > 0.0 {
+                crossings += 1;
+                nearest = nearest.min(x);
+            }
+        }
+    }
+    // Inside the face: an odd number of crossings ahead.
+    (crossings % 2 == 1).then_some(nearest)
 }
 
 /// A free node's particles as the steepening needs them.
@@ -238,6 +296,133 @@ fn steepening(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<Turn> {
     // is that one).
     let over = ((room / 2.0).max(swing * held.increment / radius) * 1e3 - 1e-6).ceil() / 1e3;
     (over < room).then(|| Turn { orientation: q * held.rotation, degrees, over, face: face.name.clone() })
+}
+
+/// The centred variant of approach `c` (an establishing move onto a face
+/// from a free node, turned or not) with its presses, or nothing where the
+/// end lands clear of the face's borders (module docs).
+pub fn centred(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Vec<Candidate> {
+    let Some(t) = centring(scene, c, held) else { return Vec::new() };
+    let mut step = c.step.clone();
+    step.orientation = Some([t.orientation.w, t.orientation.i, t.orientation.j, t.orientation.k]);
+    let words = format!("held end swung {:.0} deg toward the middle of {}", t.degrees, t.face);
+    step.orientation_words = match c.step.orientation {
+        Some(_) => format!("{}, {words}", c.step.orientation_words),
+        None => words,
+    };
+    step.direction_words = format!("{}, swung {:.0} deg", c.step.direction_words, t.degrees);
+    step.turn_distance_m = Some(c.step.turn_distance_m.unwrap_or(0.0).max(t.over));
+    let swung = Candidate { step, target: c.target.clone(), press: None };
+    let pressed = presses(Vector3::from(c.step.direction))
+        .into_iter()
+        .map(|p| Candidate { press: Some(p), ..swung.clone() });
+    std::iter::once(swung.clone()).chain(pressed).collect()
+}
+
+/// Directions across the approach tried for the face's narrowest width,
+/// 5 degrees apart (half a turn: a width is the same both ways).
+const WIDTH_DIRECTIONS: usize = 36;
+
+fn centring(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<Turn> {
+    if c.press.is_some() || c.step.transition != Some(TransitionClass::Establishing) {
+        return None;
+    }
+    let f = scene.faces().iter().position(|f| Some(&f.name) == c.target.as_ref())?;
+    let face = &scene.faces()[f];
+    let d = Vector3::from(c.step.direction).normalize();
+    let (_, g0) = held.hangs.first()?;
+    let radius = scene.cable().radius;
+    // The ends as the candidate holds them (a steepened one turned).
+    let q0 = c.step.primitive().and_then(|m| m.orientation).unwrap_or(held.rotation);
+    let turn0 = q0 * held.rotation.inverse();
+    let ends: Vec<Vector3<f64>> = held.hangs.iter().map(|(e, g)| g + turn0 * (e - g)).collect();
+    let n = ends.len() as f64;
+    let mean_end = Point3::from(ends.iter().sum::<Vector3<f64>>() / n);
+    // The face's narrowest width through the mean end's landing point, and
+    // the end's free stretch to either border along it.
+    let base = Unit::try_new(d.cross(&Vector3::z()), 1e-6)
+        .or_else(|| Unit::try_new(d.cross(&Vector3::x()), 1e-6))?
+        .into_inner();
+    let (u, plus, minus) = (0..WIDTH_DIRECTIONS)
+        .filter_map(|k| {
+            let a = std::f64::consts::PI * k as f64 / WIDTH_DIRECTIONS as f64;
+            let u = UnitQuaternion::from_axis_angle(&Unit::new_normalize(d), a) * base;
+            let plus = landing_stretch(face, &mean_end, &d, &u)? - radius;
+            let minus = landing_stretch(face, &mean_end, &d, &-u)? - radius;
+            Some((u, plus, minus))
+        })
+        .min_by(|a, b| (a.1 + a.2).total_cmp(&(b.1 + b.2)))?;
+    let hangs: Vec<(Vector3<f64>, Vector3<f64>)> =
+        ends.iter().zip(held.hangs).map(|(e, (_, g))| (*e, *g)).collect();
+    let spread = end_spread(&hangs, held.noise, held.level, held.level);
+    let sd = (u.transpose() * spread * u)[(0, 0)].max(0.0).sqrt();
+    // Away from the nearer border until it is SPREAD_SD sd off, or to the
+    // middle where the face is narrower than that.
+    let near = plus.min(minus);
+    let wanted = (SPREAD_SD * sd).min((plus + minus) / 2.0) - near;
+    if wanted <= radius {
+        return None;
+    }
+    let shift = if plus < minus { -wanted } else { wanted };
+    // A turn by theta about d through the gripper moves the mean end
+    // across d on a circle: its u coordinate a cos(theta) - b sin(theta).
+    let arm = mean_end.coords - g0;
+    let arm = arm - d * arm.dot(&d);
+    let (a, b) = (arm.dot(&u), arm.dot(&d.cross(&u)));
+    let r = a.hypot(b);
+    let target = a + shift;
+    if r < 1e-9 || target.abs() > r {
+        return None;
+    }
+    let psi = b.atan2(a);
+    let theta = [(target / r).acos() - psi, -(target / r).acos() - psi]
+        .into_iter()
+        .map(|t| (t + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI)
+        .min_by(|x, y| x.abs().total_cmp(&y.abs()))?;
+    // In whole steps of the grip's angular sd at the level, as steepened
+    // turns are, so that nodes from different sources can merge.
+    let step = held.grip_angle_sd_deg * held.level;
+    if !(step > 0.0) {
+        return None;
+    }
+    let whole = (theta.abs().to_degrees() / step).round() * step;
+    if whole == 0.0 || whole > 90.0 {
+        return None;
+    }
+    // Of the two senses, the one that moves the mean end toward the
+    // middle, the nearer the shift wanted.
+    let about = Unit::new_normalize(d);
+    let (swing, _) = [whole, -whole]
+        .into_iter()
+        .map(|deg| {
+            let q = UnitQuaternion::from_axis_angle(&about, deg.to_radians());
+            let moved = (q * arm).dot(&u) - a;
+            (q, moved)
+        })
+        .filter(|(_, moved)| moved * shift > 0.0)
+        .min_by(|x, y| (x.1 - shift).abs().total_cmp(&(y.1 - shift).abs()))?;
+    let degrees = whole;
+    let swung = |e: &Vector3<f64>| g0 + swing * (e - g0);
+    in_front_of(scene, f, &Point3::from(swung(&mean_end.coords)))?;
+    // Turned while every end is clear of the face's plane (the swing is
+    // across the approach: it brings no end nearer the plane).
+    let on_plane = face.outline.first()?.first()?;
+    let along = -d.dot(&face.normal);
+    if along < 1e-9 {
+        return None;
+    }
+    let room = ends
+        .iter()
+        .map(|e| ((Point3::from(*e) - on_plane).dot(&face.normal) - radius) / along)
+        .fold(f64::INFINITY, f64::min);
+    let swing_mm = degrees.abs().to_radians() * r;
+    let over = ((room / 2.0).max(swing_mm * held.increment / radius) * 1e3 - 1e-6).ceil() / 1e3;
+    (over < room).then(|| Turn {
+        orientation: swing * q0,
+        degrees: degrees.abs(),
+        over,
+        face: face.name.clone(),
+    })
 }
 
 #[cfg(test)]
@@ -394,5 +579,60 @@ mod tests {
         // 3.9 mm swing would bring the lowest end down before it is done.
         let low = hangs(Vector3::new(0.05, 0.0, 0.0585), Vector3::new(0.04, 0.0, -0.04), 0.004);
         assert!(turned(&low).is_empty());
+    }
+
+    /// The centred variants of the approach onto the floor F1 of particles
+    /// held at `hangs`, the gripper unturned, the environment's noise
+    /// `noise`.
+    fn swung_with(hangs: &[(Vector3<f64>, Vector3<f64>)], noise: &PoseNoise) -> Vec<Candidate> {
+        let scene = u_channel();
+        let end = Point3::from(hangs[0].0);
+        let down = candidates(&scene, &ContactState::free(CablePrimitive::StartVertex), &end, 0.06)
+            .into_iter()
+            .find(|c| c.target.as_deref() == Some("F1") && c.press.is_none())
+            .expect("an approach onto F1");
+        let held = Held {
+            hangs,
+            tangent: (hangs[0].0 - hangs[0].1).normalize(),
+            rotation: UnitQuaternion::identity(),
+            noise,
+            level: 1.0,
+            grip_angle_sd_deg: 3.0,
+            mu_max: 0.5,
+            increment: 1e-3,
+        };
+        centred(&scene, &down, &held)
+    }
+
+    #[test]
+    fn an_end_landing_by_the_floors_border_is_swung_toward_its_middle() {
+        // The gripper over the right wall's inner edge (y = -0.01), the end
+        // hanging (0.04, 0.019, -0.04) from it: it lands at y = 0.009, 0.5
+        // mm inside the floor's free stretch (|y| <= 0.012 - 0.0025), 18.5
+        // mm from the other side. Across the channel (y, the narrowest
+        // width) the environment's 3 mm sd puts 3 sd at 9 mm, less than
+        // half the width (9.5 mm): the end is to go 8.5 mm toward -y. Its
+        // horizontal arm, 44.28 mm at 25.41 degrees from +x, then meets y
+        // = 10.5 mm at 13.72 degrees: a turn of 11.69 about the vertical,
+        // 12 in the grip's 3-degree steps.
+        let g = Vector3::new(0.05, -0.01, 0.1);
+        let hangs: Vec<_> =
+            (0..3).map(|k| (g + Vector3::new(0.04, 0.019, -0.04 - 0.002 * k as f64), g)).collect();
+        let noise = PoseNoise { translation_sd: [0.003, 0.003, 0.001], rotation_sd_deg: [0.0; 3] };
+        let c = swung_with(&hangs, &noise);
+        assert_eq!(c.len(), 3, "the swung approach and its two presses");
+        let q = orientation(&c[0]);
+        assert!((q.angle().to_degrees() - 12.0).abs() < 1e-9, "{}", q.angle().to_degrees());
+        let end = g + q * Vector3::new(0.04, 0.019, -0.04);
+        let r = 0.04f64.hypot(0.019);
+        let expected = r * (0.019f64.atan2(0.04) - 12f64.to_radians()).sin() - 0.01;
+        assert!((end.y - expected).abs() < 1e-4, "{} {expected}", end.y);
+        assert!((end.z - 0.06).abs() < 1e-12, "about the vertical through the gripper: {end}");
+        // Without the environment's spread the border is not at risk.
+        assert!(swung_with(&hangs, &QUIET).is_empty());
+        // Landing mid-floor already: no swing.
+        let mid: Vec<_> =
+            (0..3).map(|k| (g + Vector3::new(0.04, 0.01, -0.04 - 0.002 * k as f64), g)).collect();
+        assert!(swung_with(&mid, &noise).is_empty());
     }
 }

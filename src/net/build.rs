@@ -26,7 +26,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use super::align::{insertions, secant, HeldEnd};
-use super::approach::{steepened, Held};
+use super::approach::{centred, steepened, Held};
 use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
@@ -494,6 +494,8 @@ pub fn build_with(
             };
             let turned: Vec<Candidate> = cands.iter().flat_map(|c| steepened(scene, c, &held)).collect();
             cands.extend(turned);
+            let swung: Vec<Candidate> = cands.iter().flat_map(|c| centred(scene, c, &held)).collect();
+            cands.extend(swung);
         }
         // An end on its way into the goal's hole: its pushes in, pivoted to
         // line it up and ended where it is seated.

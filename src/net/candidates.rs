@@ -33,7 +33,9 @@
 //! zero (a net does not know yet where a transition will come). The
 //! gripper keeps its orientation here; the build adds approaches with the
 //! held end turned toward the face where the gripper would come too close
-//! to the environment ([`super::approach`]), and pushes into the goal's
+//! to the environment, or swung across toward the middle of a narrow face
+//! whose border the end would land near ([`super::approach`]), and pushes
+//! into the goal's
 //! hole pivoted about the end toward its axis where the cable would meet
 //! the rim before the end is deep enough, and ended where the end is
 //! seated rather than at the bore's bottom ([`super::align`]).
