@@ -41,7 +41,8 @@ use crate::skills::{MotionPrimitive, MoveStatus, Slope};
 /// walls around it: reached another way, it is not a motion in free space.
 pub(super) fn home_of(node: &crate::net::Node) -> Option<(Isometry3<f64>, f64)> {
     let free = end_free(node);
-    let first = node.particles.first().filter(|_| free && node.region == crate::net::Region::Open)?;
+    let outside = matches!(node.region, crate::net::Region::Open | crate::net::Region::Mouth(_));
+    let first = node.particles.first().filter(|_| free && outside)?;
     let rotation = first.gripper.to_isometry().rotation;
     // One orientation (1e-6 rad): the return moves without turning.
     if node.particles.iter().any(|p| p.gripper.to_isometry().rotation.angle_to(&rotation) > 1e-6) {

@@ -221,8 +221,8 @@ fn pushes_into<'a>(scene: &Scene, bore: &Hole, cands: &'a [Candidate]) -> Vec<&'
 /// to `bore`'s seating depth ([`Hole::seating_push`]) for a goal
 /// `min_depth` deep, m, in whole millimetres (module docs): None where
 /// their mean end is not in front of the opening or in the bore (a cable
-/// radius of slack about its walls), `u` points less than 60 degrees into
-/// the bore, or every end is that deep already.
+/// radius of slack about its walls), `u` is more than 60 degrees off the
+/// bore's axis, or the mean end is that deep already.
 pub fn seating_distance(
     bore: &Hole,
     min_depth: f64,
@@ -247,7 +247,9 @@ pub fn seating_distance(
     // seating depth is halfway between the goal's depth and the bottom,
     // so that the spread has room on both sides.
     let to_seat = (bore.seating_push(min_depth) - r.dot(&a)) / along;
-    let whole_mm = (to_seat * 1e3).ceil() / 1e3;
+    // Whole millimetres, as program steps give distances (a hair under one
+    // is that one).
+    let whole_mm = (to_seat * 1e3 - 1e-6).ceil() / 1e3;
     (whole_mm > 0.0).then_some(whole_mm)
 }
 

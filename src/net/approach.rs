@@ -32,7 +32,7 @@
 //! floor's free stretch by the left wall), the worlds whose channel lies
 //! a few millimetres aside land the end on the wall's top and stop on the
 //! force guard: 15 of the 25 failures of 200 trials at level 1 began so
-//! (sweep seed 1, before this variant; 8 after it).
+//! (sweep seed 1, session 13's net; 8 with this variant).
 //! No shift of the gripper helps there (it meets the other wall). A turn
 //! about the approach's direction through the grip swings the end across
 //! without moving the gripper: the swung variant turns it so that the
@@ -40,9 +40,11 @@
 //! and the environment's, as [`end_spread`] has it) off the nearer border
 //! across the face's narrowest width through the landing point, or in
 //! the middle where the face is narrower than that; in the grip's
-//! angular steps, as the steepened turns. Steepened approaches are swung
-//! too. Faces wide enough leave the approach as it is (paper_block's and
-//! unguided_hole's nets are unchanged). On u_channel the closed loop went
+//! angular steps, as the steepened turns, and only where the end is to go
+//! more than a cable radius (less is within the grip's own scatter).
+//! Steepened approaches are swung too. Faces wide enough leave the
+//! approach as it is (paper_block's and unguided_hole's nets are
+//! unchanged). On u_channel the closed loop went
 //! from 173 to 174 of 200 on sweep seed 1 (11 trials gained, 10 lost) and
 //! from 183 to 191 on fresh worlds (seed 20261218; 10 gained, 2 lost).
 //!
@@ -330,6 +332,11 @@ fn centring(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<Turn> {
     let f = scene.faces().iter().position(|f| Some(&f.name) == c.target.as_ref())?;
     let face = &scene.faces()[f];
     let d = Vector3::from(c.step.direction).normalize();
+    // Along the face's normal (as every approach from a free node is): a
+    // swing about it keeps each end's height over the face.
+    if (d + face.normal).norm() > 1e-6 {
+        return None;
+    }
     let (_, g0) = held.hangs.first()?;
     let radius = scene.cable().radius;
     // The ends as the candidate holds them (a steepened one turned).
@@ -403,7 +410,15 @@ fn centring(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<Turn> {
         .min_by(|x, y| (x.1 - shift).abs().total_cmp(&(y.1 - shift).abs()))?;
     let degrees = whole;
     let swung = |e: &Vector3<f64>| g0 + swing * (e - g0);
-    in_front_of(scene, f, &Point3::from(swung(&mean_end.coords)))?;
+    // Whole steps overshoot by up to half a step's swing: the mean end must
+    // still land inside the free stretch on both sides.
+    let landed = Point3::from(swung(&mean_end.coords));
+    in_front_of(scene, f, &landed)?;
+    for side in [u, -u] {
+        if landing_stretch(face, &landed, &d, &side)? <= radius {
+            return None;
+        }
+    }
     // Turned while every end is clear of the face's plane (the swing is
     // across the approach: it brings no end nearer the plane).
     let on_plane = face.outline.first()?.first()?;
@@ -415,7 +430,10 @@ fn centring(scene: &Scene, c: &Candidate, held: &Held<'_>) -> Option<Turn> {
         .iter()
         .map(|e| ((Point3::from(*e) - on_plane).dot(&face.normal) - radius) / along)
         .fold(f64::INFINITY, f64::min);
-    let swing_mm = degrees.abs().to_radians() * r;
+    // The end's whole swing from where the particle holds it, the
+    // steepening's turn included: at most a cable radius per increment.
+    let swing_mm =
+        held.hangs.iter().zip(&ends).map(|((e, _), turned)| (swung(turned) - e).norm()).fold(0.0, f64::max);
     let over = ((room / 2.0).max(swing_mm * held.increment / radius) * 1e3 - 1e-6).ceil() / 1e3;
     (over < room).then(|| Turn {
         orientation: swing * q0,

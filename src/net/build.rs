@@ -478,8 +478,10 @@ pub fn build_with(
             .filter(|c| c.step.command != Command::Open || nodes[src].node.goal)
             .collect();
         // A free end in open space (not one hanging in a bore, whose faces
-        // in front of it are not what it meets).
-        if matches!(end_state.env(), EnvPrimitive::Nothing) && nodes[src].node.region == Region::Open {
+        // in front of it are not what it meets; one at its mouth is outside).
+        if matches!(end_state.env(), EnvPrimitive::Nothing)
+            && matches!(nodes[src].node.region, Region::Open | Region::Mouth(_))
+        {
             let hangs: Vec<_> = held.iter().map(|(e, _, g)| (e.coords, g.translation.vector)).collect();
             let u = scene.uncertainty();
             let held = Held {
@@ -499,7 +501,9 @@ pub fn build_with(
         }
         // An end on its way into the goal's hole: its pushes in, pivoted to
         // line it up and ended where it is seated.
-        if let (Goal::InHole { min_depth, .. }, Region::Open) = (task.goal.clone(), &nodes[src].node.region) {
+        if let (Goal::InHole { min_depth, .. }, Region::Open | Region::Mouth(_)) =
+            (task.goal.clone(), &nodes[src].node.region)
+        {
             let segment = scene.cable().length / scene.cable().segments.max(1) as f64;
             let ends: Option<Vec<HeldEnd>> = lives
                 .iter()

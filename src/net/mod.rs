@@ -56,7 +56,7 @@ pub enum Region {
     /// nets built with two other seeds put the ends a slide along E14b
     /// brought to bore A's mouth in with the ends a descent from the
     /// start left on the floor, and the closed loop on them succeeded in
-    /// 0.285 and 0.275 of 200 trials; apart, 0.715 and 0.385.
+    /// 0.285 and 0.275 of 200 trials; apart, 0.725 and 0.42.
     Mouth(String),
 }
 
