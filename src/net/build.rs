@@ -500,10 +500,12 @@ pub fn build_with(
             cands.extend(swung);
         }
         // An end on its way into the goal's hole: its pushes in, pivoted to
-        // line it up and ended where it is seated.
-        if let (Goal::InHole { min_depth, .. }, Region::Open | Region::Mouth(_)) =
-            (task.goal.clone(), &nodes[src].node.region)
-        {
+        // line it up and ended where it is seated. Not from the mouth: the
+        // end there is at the rim, where a transfer pushes on into a jam
+        // that a push the guard ends at its aim stops short of (paper_block
+        // A on nets of build seeds 0, 1, 2: 155, 145, 83 of 200 without,
+        // 153, 145, 72 with; B and u_channel the same either way).
+        if let (Goal::InHole { min_depth, .. }, Region::Open) = (task.goal.clone(), &nodes[src].node.region) {
             let segment = scene.cable().length / scene.cable().segments.max(1) as f64;
             let ends: Option<Vec<HeldEnd>> = lives
                 .iter()
