@@ -468,12 +468,14 @@ mod tests {
         hangs(Vector3::new(0.05, 0.0, 0.1), Vector3::new(0.04, 0.0, -0.04), spread)
     }
 
-    /// The steepened variants of the approach onto the floor F1, the
-    /// gripper at `rotation`, the environment's noise `noise`.
-    fn turned_with(
+    /// What `variant` makes of the approach onto the floor F1 of particles
+    /// held at `hangs`, the gripper at `rotation`, the environment's noise
+    /// `noise`.
+    fn onto_floor(
         hangs: &[(Vector3<f64>, Vector3<f64>)],
         rotation: UnitQuaternion<f64>,
         noise: &PoseNoise,
+        variant: fn(&Scene, &Candidate, &Held<'_>) -> Vec<Candidate>,
     ) -> Vec<Candidate> {
         let scene = u_channel();
         let end = Point3::from(hangs[0].0);
@@ -491,7 +493,16 @@ mod tests {
             mu_max: 0.5,
             increment: 1e-3,
         };
-        steepened(&scene, &down, &held)
+        variant(&scene, &down, &held)
+    }
+
+    /// The steepened variants of the approach onto the floor F1.
+    fn turned_with(
+        hangs: &[(Vector3<f64>, Vector3<f64>)],
+        rotation: UnitQuaternion<f64>,
+        noise: &PoseNoise,
+    ) -> Vec<Candidate> {
+        onto_floor(hangs, rotation, noise, steepened)
     }
 
     fn turned(hangs: &[(Vector3<f64>, Vector3<f64>)]) -> Vec<Candidate> {
@@ -599,27 +610,10 @@ mod tests {
         assert!(turned(&low).is_empty());
     }
 
-    /// The centred variants of the approach onto the floor F1 of particles
-    /// held at `hangs`, the gripper unturned, the environment's noise
-    /// `noise`.
+    /// The centred variants of the approach onto the floor F1, the
+    /// gripper unturned.
     fn swung_with(hangs: &[(Vector3<f64>, Vector3<f64>)], noise: &PoseNoise) -> Vec<Candidate> {
-        let scene = u_channel();
-        let end = Point3::from(hangs[0].0);
-        let down = candidates(&scene, &ContactState::free(CablePrimitive::StartVertex), &end, 0.06)
-            .into_iter()
-            .find(|c| c.target.as_deref() == Some("F1") && c.press.is_none())
-            .expect("an approach onto F1");
-        let held = Held {
-            hangs,
-            tangent: (hangs[0].0 - hangs[0].1).normalize(),
-            rotation: UnitQuaternion::identity(),
-            noise,
-            level: 1.0,
-            grip_angle_sd_deg: 3.0,
-            mu_max: 0.5,
-            increment: 1e-3,
-        };
-        centred(&scene, &down, &held)
+        onto_floor(hangs, UnitQuaternion::identity(), noise, centred)
     }
 
     #[test]
