@@ -11,12 +11,15 @@
 //!   links to act on the belief.
 //! - [`run`]: one trial: the world, the sensors, the loop; and the sweep's
 //!   closed-loop entry point.
+//! - [`clearance`]: what a gripper collision tells of the world, and the
+//!   links it leaves out.
 //! - [`recover`]: what the loop does when the world has left the net.
 //! - [`search`]: a touch-down search when an approach from a free node
 //!   met nothing.
 //! - [`report`]: what a trial reports, step by step.
 
 pub mod belief;
+pub mod clearance;
 pub mod expand;
 pub mod policy;
 pub mod recover;

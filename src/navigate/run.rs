@@ -57,10 +57,10 @@
 //! - The true node (for reports only) is the world's node key
 //!   ([`key_of`]) looked up among the net's nodes; None is outside the net.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -458,6 +458,12 @@ pub(super) struct Drive {
     /// (node the belief put most mass on, link chosen there) since the
     /// last (re)start: a pair chosen again is a cycle in this world.
     pub(super) tried: Vec<(usize, usize)>,
+    /// What the gripper's collisions have shown of the environment
+    /// ([`super::clearance`]).
+    pub(super) encroachments: Vec<super::clearance::Encroachment>,
+    /// Where the gripper stood after a link that left the belief's most
+    /// mass on a node, the last time (the node's links start there).
+    pub(super) stood: BTreeMap<usize, Point3<f64>>,
 }
 
 /// The loop: Ok(None) once the robot opened believing it is at the goal,
@@ -480,6 +486,8 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         replanned: None,
         last: None,
         tried: Vec::new(),
+        encroachments: Vec::new(),
+        stood: BTreeMap::new(),
     };
     loop {
         let policy = s.replanned.as_ref().unwrap_or(&nav.policy);
@@ -551,6 +559,10 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
                 }
             }
         }
+        let from = home.as_ref().map_or(t.pw.gripper_pose(), |(h, _)| *h).translation.vector;
+        if t.leave_out_if_colliding(&mut s, l, &Point3::from(from)) {
+            continue;
+        }
         s.links_run += 1;
         let link = &net.links[l];
         let began = t.pw.gripper_pose();
@@ -585,6 +597,9 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             // The state the simulator left is no equilibrium to go on from.
             return Ok(Some("simulation_failed".into()));
         }
+        if seen.lost == Some(Risk::GripperCollision) {
+            t.learn_from_collision(&mut s, l);
+        }
         let before = s.belief.clone();
         // The net counts a push the guard stopped once the goal held as
         // reaching the goal: the robot weighs that reading as an outcome.
@@ -606,7 +621,11 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             obs: seen.lost.is_none().then(|| seen.obs.clone()),
         });
         let step = t.step_record("link", Some(l), words(net, l), score, &seen, &s.belief);
-        s.chain.push((l, s.belief.top(1).first().map(|(n, _)| *n)));
+        let top = s.belief.top(1).first().map(|(n, _)| *n);
+        if let (Some(n), None) = (top, seen.lost) {
+            s.stood.insert(n, Point3::from(t.pw.gripper_pose().translation.vector));
+        }
+        s.chain.push((l, top));
         t.record(step, &s.belief, &seen.true_wrench);
         if (seen.lost.is_none() || opened) && s.belief.goal_mass(net) > t.opts.goal_confidence {
             t.seat(&s.belief)?;

@@ -86,7 +86,7 @@ fn hang_covariance(
 
 /// The covariance of a rotation of sd `noise.rotation_sd_deg` times `x`
 /// about the world axes, seen at lever arm `arm`, m².
-fn rotation_covariance(noise: &PoseNoise, x: f64, arm: &Vector3<f64>) -> Matrix3<f64> {
+pub fn rotation_covariance(noise: &PoseNoise, x: f64, arm: &Vector3<f64>) -> Matrix3<f64> {
     let rotation = Vector3::from(noise.rotation_sd_deg).map(f64::to_radians) * x;
     let arm = arm.cross_matrix();
     arm * Matrix3::from_diagonal(&rotation.component_mul(&rotation)) * arm.transpose()
