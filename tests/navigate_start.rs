@@ -1,7 +1,7 @@
 //! The start check (issue 13, `navigate::search` and the retreat of
 //! `navigate::recover`): a world whose cable end rests on the face below
-//! from the start pose, on the shipped paper_block B net, read from
-//! `dlonet run --json --trace`.
+//! from the start pose, on the shipped paper_block B net, or lies against
+//! the wall beside it, on A's, read from `dlonet run --json --trace`.
 //!
 //! In two of the sweep's level-1 worlds of B (seeds found by settling
 //! every trial world of `dlonet sweep --seed 1` at the start and
@@ -29,39 +29,48 @@ fn vector(v: &Value) -> [f64; 3] {
     std::array::from_fn(|i| p[i].as_f64().expect("a number"))
 }
 
-/// The start's plain -z approach onto F1 in the net: (link, landing mean, sd), m.
-fn start_approach(net: &Value) -> (u64, f64, f64) {
+/// The start's plain approaches along `direction` onto `aim` in the net,
+/// with a press or without: (link, landing mean, sd), m, in link order.
+fn start_links(net: &Value, direction: [f64; 3], aim: &str, pressed: bool) -> Vec<(u64, f64, f64)> {
     let start = net["start"].as_u64().unwrap();
-    let (i, link) = net["links"]
+    net["links"]
         .as_array()
         .unwrap()
         .iter()
         .enumerate()
-        .find(|(_, l)| {
+        .filter(|(_, l)| {
             l["source"].as_u64() == Some(start)
-                && vector(&l["step"]["direction"]) == [0.0, 0.0, -1.0]
-                && l["aim"] == "F1"
-                && l["press"].is_null()
+                && vector(&l["step"]["direction"]).iter().zip(direction).all(|(a, b)| (a - b).abs() < 1e-12)
+                && l["aim"] == aim
+                && l["press"].is_null() != pressed
                 && l["step"]["orientation"].is_null()
         })
-        .expect("the start's approach onto F1");
-    let landed = link["outcomes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|o| o["target"] == link["intended"])
-        .expect("its intended outcome");
-    (i as u64, landed["distance_mean"].as_f64().unwrap(), landed["distance_sd"].as_f64().unwrap())
+        .map(|(i, link)| {
+            let landed = link["outcomes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|o| o["target"] == link["intended"])
+                .expect("its intended outcome");
+            (i as u64, landed["distance_mean"].as_f64().unwrap(), landed["distance_sd"].as_f64().unwrap())
+        })
+        .collect()
 }
 
-/// `dlonet run` of B's shipped net in the world of `seed` at `level`:
-/// the report's steps and the trace's step lines, one per step.
-fn run_b(seed: &str, level: &str, trace: &std::path::Path) -> (Vec<Value>, Vec<Value>) {
+/// The start's plain -z approach onto F1 in B's net.
+fn start_approach(net: &Value) -> (u64, f64, f64) {
+    start_links(net, [0.0, 0.0, -1.0], "F1", false)[0]
+}
+
+/// `dlonet run` of paper_block's shipped net `net_file` in the world of
+/// `seed` at `level`: the report's steps and the trace's step lines, one
+/// per step.
+fn run_net(net_file: &str, seed: &str, level: &str, trace: &std::path::Path) -> (Vec<Value>, Vec<Value>) {
     let out = dlonet(
         &[
             "run",
             "scenes/paper_block",
-            "nets/paper_block-B.net.json",
+            net_file,
             "--seed",
             seed,
             "--level",
@@ -83,6 +92,11 @@ fn run_b(seed: &str, level: &str, trace: &std::path::Path) -> (Vec<Value>, Vec<V
         .collect();
     assert_eq!(lines.len(), steps.len(), "one trace line per step");
     (steps, lines)
+}
+
+/// [`run_net`] on B's net.
+fn run_b(seed: &str, level: &str, trace: &std::path::Path) -> (Vec<Value>, Vec<Value>) {
+    run_net("nets/paper_block-B.net.json", seed, level, trace)
 }
 
 #[test]
@@ -204,5 +218,55 @@ fn a_start_moved_for_the_wrong_face_is_moved_back() {
         if st["kind"] == "link" || st["kind"] == "search" {
             assert_ne!(st["link"].as_u64(), Some(approach), "{st}");
         }
+    }
+}
+
+/// Two level-1 worlds of A (sweep seed 1, trials 14 and 55) whose wall F4
+/// stands so close (the block 4.5 and 5.5 mm toward the start, turned 3.9
+/// and 2.0 degrees) that the end lies against it from the start, which
+/// hangs it 13 mm from F4 in the model: the start's +y approach onto F4
+/// meets no change and runs on until the gripper meets the wall. The check
+/// backs off along the approach until the end leaves the wall, then on by
+/// the approach's recorded landing distance, and the start moves back
+/// (-y) by that travel; the same approach from there lands on F4 within 3
+/// sd (plus 1 mm) of the recording, and the trial goes on to the goal.
+#[test]
+fn an_end_lying_against_the_wall_at_the_start_moves_the_start_back() {
+    let net_file = "nets/paper_block-A.net.json";
+    let net: Value =
+        serde_json::from_str(&std::fs::read_to_string(binary::root().join(net_file)).unwrap()).unwrap();
+    // The +y approach onto F4 comes with two presses: either may be chosen.
+    let approaches = start_links(&net, [0.0, 1.0, 0.0], "F4", true);
+    let start = [-0.11, 0.0, 0.0624];
+    let dir = binary::temp("start", "wall");
+    for seed in ["6944868869610087358", "12498448901043739827"] {
+        let (steps, lines) = run_net(net_file, seed, "1", &dir.join(format!("{seed}.jsonl")));
+        let first = &steps[0];
+        let &(approach, landing, sd) =
+            approaches.iter().find(|a| first["link"].as_u64() == Some(a.0)).expect("a +y approach onto F4");
+        assert_eq!(first["status"], "gripper_collision", "{first}");
+        assert!(first["true_situation"].as_str().unwrap().starts_with("V_S/F4"), "{first}");
+        let i = steps.iter().position(|st| st["kind"] == "start_check").expect("a start check");
+        let (check, next) = (&steps[i], &steps[i + 1]);
+        assert_eq!(check["status"], "situation_changed", "the end left the wall: {check}");
+        assert!(check["true_situation"].as_str().unwrap().starts_with("V_S/N"), "{check}");
+        let (lift, travel) = (check["distance_m"].as_f64().unwrap(), check["travel_m"].as_f64().unwrap());
+        assert!(
+            (travel - lift - landing).abs() < 1e-6,
+            "seed {seed}: on by {} m, not {landing}",
+            travel - lift
+        );
+        let at = vector(&lines[i]["gripper"]["position"]);
+        let moved = [at[0] - start[0], at[1] - start[1], at[2] - start[2]];
+        assert!(moved[0].abs() < 1e-6 && moved[2].abs() < 1e-6, "seed {seed}: {moved:?}");
+        assert!((moved[1] + travel).abs() < 1e-6, "seed {seed}: {moved:?} against {travel}");
+        assert_eq!(next["link"].as_u64(), Some(approach), "the same approach from the new start: {next}");
+        assert_eq!(next["status"], "situation_changed", "{next}");
+        let d = next["distance_m"].as_f64().unwrap();
+        assert!(
+            (d - landing).abs() <= 3.0 * sd + 1e-3,
+            "seed {seed}: landed after {d} m, net {landing} +- {sd}"
+        );
+        assert!(next["true_situation"].as_str().unwrap().starts_with("V_S/F4"), "{next}");
     }
 }

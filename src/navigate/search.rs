@@ -24,10 +24,10 @@
 //! nearer border was passed, the second the farther one. A border more
 //! than [`PASSED_SD`] sd away was not passed: that side is not tried.
 //!
-//! A downward approach from the start that ran its whole reach may also
-//! have found the end on the face all along: the start check
-//! (`Trial::start_on_face`) comes first, and moves the start up where it
-//! was so.
+//! An approach from the start that ran its whole reach, or whose gripper
+//! met the environment, may also have found the end on the face all
+//! along: the start check (`Trial::start_on_face`) comes first, and moves
+//! the start back off the face where it was so.
 
 use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
 
@@ -223,9 +223,13 @@ impl Trial<'_, '_> {
     /// change and runs its whole reach (paper_block B: 4 of 200 trials at
     /// level 1, 18 at level 2). The start's wrench does not tell: a
     /// resting end carries a few hundredths of a newton, within the
-    /// sensor's noise in most of those worlds. An end rests on a face
-    /// below it: only approaches within 45 degrees of straight down are
-    /// checked.
+    /// sensor's noise in most of those worlds. Not only faces below: where
+    /// the wall stands close the end lies against it from the start, and
+    /// an approach onto it runs on until the gripper meets the wall
+    /// (paper_block A, whose start hangs the end 13 mm from F4, a gap the
+    /// wall's 3 sd at the gripper's lever arm exceeds: 6 of 200 trials at
+    /// level 1, all of them gained when such approaches were checked too,
+    /// and 13 more successes at level 2; B and u_channel the same).
     ///
     /// The check: the missed attempt is recorded (`kind`: a `search` step
     /// when the search goes on after it, else a `link` step), then back
@@ -256,8 +260,8 @@ impl Trial<'_, '_> {
         let d = Vector3::from(link.step.direction).normalize();
         let plain =
             link.step.slope == Slope::None && link.step.primitive().is_some_and(|m| m.orientation.is_none());
-        let downward = d.z <= -std::f64::consts::FRAC_1_SQRT_2;
-        if link.source != net.start || !plain || !downward || seen.lost.is_some() {
+        let met_nothing = seen.lost.is_none() || seen.lost == Some(Risk::GripperCollision);
+        if link.source != net.start || !plain || !met_nothing {
             return Ok(Ok(StartCheck::NotApplicable));
         }
         let step = self.step_record(kind, Some(l), words(net, l), score, seen, &s.belief);
