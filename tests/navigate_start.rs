@@ -99,6 +99,62 @@ fn run_b(seed: &str, level: &str, trace: &std::path::Path) -> (Vec<Value>, Vec<V
     run_net("nets/paper_block-B.net.json", seed, level, trace)
 }
 
+/// What a start check that moved the start must show: the end `end`
+/// left the face `face` as the check backed off along unit `away`, went
+/// on by the approach's recorded landing distance, the start moved by
+/// the check's whole travel along `away`, and the same approach from
+/// there landed on `face` within 3 sd (plus a guarded move's 1 mm) of the
+/// recording (link `approach`, landing mean and sd, m).
+struct Moved {
+    end: &'static str,
+    face: &'static str,
+    away: [f64; 3],
+    approach: u64,
+    landing: f64,
+    sd: f64,
+}
+
+impl Moved {
+    /// Checks step `i` (the start check) and the next of a run's `steps`
+    /// and trace `lines`, the task's start at `start`.
+    fn check(&self, seed: &str, steps: &[Value], lines: &[Value], i: usize, start: [f64; 3]) {
+        let (check, next) = (&steps[i], &steps[i + 1]);
+        assert_eq!(check["status"], "situation_changed", "the end left the face: {check}");
+        let free = format!("{}/N", self.end);
+        assert!(check["true_situation"].as_str().unwrap().contains(&free), "{check}");
+        let (lift, travel) = (check["distance_m"].as_f64().unwrap(), check["travel_m"].as_f64().unwrap());
+        let landing = self.landing;
+        assert!(
+            (travel - lift - landing).abs() < 1e-6,
+            "seed {seed}: on by {} m, not {landing}",
+            travel - lift
+        );
+        let at = vector(&lines[i]["gripper"]["position"]);
+        for k in 0..3 {
+            let moved = at[k] - start[k];
+            assert!(
+                (moved - self.away[k] * travel).abs() < 1e-6,
+                "seed {seed}: moved {moved} m along axis {k}"
+            );
+        }
+        assert_eq!(next["kind"], "link", "{next}");
+        assert_eq!(
+            next["link"].as_u64(),
+            Some(self.approach),
+            "the same approach from the new start: {next}"
+        );
+        assert_eq!(next["status"], "situation_changed", "{next}");
+        let d = next["distance_m"].as_f64().unwrap();
+        assert!(
+            (d - landing).abs() <= 3.0 * self.sd + 1e-3,
+            "seed {seed}: landed after {d} m, net {landing} +- {}",
+            self.sd
+        );
+        let on = format!("{}/{}", self.end, self.face);
+        assert!(next["true_situation"].as_str().unwrap().contains(&on), "{next}");
+    }
+}
+
 #[test]
 fn an_end_resting_on_the_face_at_the_start_moves_the_start_up() {
     let net_file = "nets/paper_block-B.net.json";
@@ -112,36 +168,17 @@ fn an_end_resting_on_the_face_at_the_start_moves_the_start_up() {
         let (steps, lines) = run_b(seed, "1", &dir.join(format!("{seed}.jsonl")));
 
         let i = steps.iter().position(|st| st["kind"] == "start_check").expect("a start check");
-        let (missed, check, next) = (&steps[i - 2], &steps[i], &steps[i + 1]);
+        let (missed, check) = (&steps[i - 2], &steps[i]);
         // A `link` step: F1 leaves the touch-down search no shift to try.
         assert_eq!(missed["kind"], "link", "seed {seed}: {missed}");
         assert_eq!(missed["link"].as_u64(), Some(approach), "{missed}");
         assert_eq!(missed["status"], "max_distance", "{missed}");
         assert!(missed["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "on F1 throughout: {missed}");
 
-        assert_eq!(check["status"], "situation_changed", "the end left the face: {check}");
-        assert!(check["true_situation"].as_str().unwrap().ends_with("V_E/N"), "{check}");
-        let (lift, travel) = (check["distance_m"].as_f64().unwrap(), check["travel_m"].as_f64().unwrap());
+        let lift = check["distance_m"].as_f64().unwrap();
         assert!(lift > 0.0 && lift < 0.03, "seed {seed}: lifted off after {lift} m");
-        assert!(
-            (travel - lift - landing).abs() < 1e-6,
-            "seed {seed}: on by {} m, not {landing}",
-            travel - lift
-        );
-        let at = vector(&lines[i]["gripper"]["position"]);
-        let up = [at[0] - start[0], at[1] - start[1], at[2] - start[2]];
-        assert!(up[0].abs() < 1e-6 && up[1].abs() < 1e-6, "seed {seed}: {up:?}");
-        assert!((up[2] - travel).abs() < 1e-6, "seed {seed}: {up:?} against {travel}");
-
-        assert_eq!(next["kind"], "link", "{next}");
-        assert_eq!(next["link"].as_u64(), Some(approach), "the same approach from the new start: {next}");
-        assert_eq!(next["status"], "situation_changed", "{next}");
-        let d = next["distance_m"].as_f64().unwrap();
-        assert!(
-            (d - landing).abs() <= 3.0 * sd + 1e-3,
-            "seed {seed}: landed after {d} m, net {landing} +- {sd}"
-        );
-        assert!(next["true_situation"].as_str().unwrap().ends_with("V_E/F1"), "{next}");
+        let moved = Moved { end: "V_E", face: "F1", away: [0.0, 0.0, 1.0], approach, landing, sd };
+        moved.check(seed, &steps, &lines, i, start);
     }
 }
 
@@ -247,26 +284,7 @@ fn an_end_lying_against_the_wall_at_the_start_moves_the_start_back() {
         assert_eq!(first["status"], "gripper_collision", "{first}");
         assert!(first["true_situation"].as_str().unwrap().starts_with("V_S/F4"), "{first}");
         let i = steps.iter().position(|st| st["kind"] == "start_check").expect("a start check");
-        let (check, next) = (&steps[i], &steps[i + 1]);
-        assert_eq!(check["status"], "situation_changed", "the end left the wall: {check}");
-        assert!(check["true_situation"].as_str().unwrap().starts_with("V_S/N"), "{check}");
-        let (lift, travel) = (check["distance_m"].as_f64().unwrap(), check["travel_m"].as_f64().unwrap());
-        assert!(
-            (travel - lift - landing).abs() < 1e-6,
-            "seed {seed}: on by {} m, not {landing}",
-            travel - lift
-        );
-        let at = vector(&lines[i]["gripper"]["position"]);
-        let moved = [at[0] - start[0], at[1] - start[1], at[2] - start[2]];
-        assert!(moved[0].abs() < 1e-6 && moved[2].abs() < 1e-6, "seed {seed}: {moved:?}");
-        assert!((moved[1] + travel).abs() < 1e-6, "seed {seed}: {moved:?} against {travel}");
-        assert_eq!(next["link"].as_u64(), Some(approach), "the same approach from the new start: {next}");
-        assert_eq!(next["status"], "situation_changed", "{next}");
-        let d = next["distance_m"].as_f64().unwrap();
-        assert!(
-            (d - landing).abs() <= 3.0 * sd + 1e-3,
-            "seed {seed}: landed after {d} m, net {landing} +- {sd}"
-        );
-        assert!(next["true_situation"].as_str().unwrap().starts_with("V_S/F4"), "{next}");
+        let moved = Moved { end: "V_S", face: "F4", away: [0.0, -1.0, 0.0], approach, landing, sd };
+        moved.check(seed, &steps, &lines, i, start);
     }
 }

@@ -23,7 +23,12 @@
 //!   that the end did not lie on the face all along (the start check,
 //!   `Trial::start_on_face`): the start is the one free node the robot
 //!   did not reach by a guarded move. A world whose end rests on the face
-//!   moves the start up (`Trial::start`), for the rest of the trial.
+//!   (or lies against a wall) moves the start off it (`Trial::start`),
+//!   for the rest of the trial.
+//! - A link whose gripper met the environment measures how far the piece
+//!   it met has come ([`super::clearance`]): the links whose gripper would
+//!   meet it too are left out of the policy, when the collision is seen
+//!   and again when the policy chooses one from where the gripper is.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first
