@@ -75,7 +75,9 @@ fn check_searches(net_file: &str, tag: &str) -> (usize, usize) {
             }
             searches += 1;
             // From the start, the start check comes between the way back
-            // and the shifted return; in these worlds the end was free.
+            // and the shifted return; in these worlds the end was free at
+            // the start (an approach the gripper's collision stopped may
+            // have met something with the end as it stopped).
             let checked = steps[i - 1]["kind"] == "start_check";
             let o = usize::from(checked);
             let (missed, back, next) = (steps[i - 2 - o], steps[i - 1 - o], steps[i + 1]);
@@ -83,7 +85,12 @@ fn check_searches(net_file: &str, tag: &str) -> (usize, usize) {
                 let check = steps[i - 1];
                 assert_eq!(check["status"], "max_distance", "seed {seed}: {check}");
                 assert!(sub(position(check), position(back)).iter().all(|d| d.abs() < 1e-9), "{check}");
-                assert!(missed["true_situation"].as_str().unwrap().starts_with("V_S/N"), "{missed}");
+                for at_start in [back, check] {
+                    assert!(at_start["true_situation"].as_str().unwrap().starts_with("V_S/N"), "{at_start}");
+                }
+                if missed["status"] == "max_distance" {
+                    assert!(missed["true_situation"].as_str().unwrap().starts_with("V_S/N"), "{missed}");
+                }
             }
             assert_eq!(missed["kind"], "search", "seed {seed}: {missed}");
             assert!(
