@@ -4,29 +4,38 @@
 //! (DESIGN §4). A motion stops on a gripper collision when its next
 //! increment would take the sphere into the environment: the gripper was
 //! free where it stopped and would not have been an increment on. The
-//! nominal model says how far the nearest surface should have been from
-//! there, and along which normal `n`; so the collision measures how far
-//! the world's environment (the model's, moved rigidly) has come toward
-//! the gripper along `n`: the model's clearance there, less half the
-//! share of the increment along `n` ([`Encroachment`]; it may be
-//! negative, an environment farther than the model has it). What it
-//! measures is the move of the piece it met; of pieces elsewhere it says
-//! nothing certain (the move's other components are unknown), and a
-//! surface of that piece whose normal is `n'` comes closer by the
-//! measured depth times `n · n'`, as a translation takes it (the
-//! environment's rotation, zero on average, is not modelled).
+//! nominal model says how far the surface it met (the one the increment
+//! closes on first) should have been from there, and along which normal
+//! `n`; so the collision measures how far the world's environment (the
+//! model's, moved rigidly) has come toward the gripper along `n`: the
+//! model's clearance there, less half the share of the increment along
+//! `n` ([`Encroachment`]; it may be negative, an environment farther than
+//! the model has it). It measures one component of the move. At another
+//! surface whose normal `n'` is close to `n`, the move brings it closer by
+//! the measured depth times `n · n'`, and the components across `n`, not
+//! measured, change that by at most `|n' - n|` times the move's size;
+//! the measurement is used only where that stays within an increment (the
+//! move's size taken at 3 sd of the environment's pose noise at the
+//! gripper). Elsewhere (a wall facing the other way, the side of the
+//! piece it met) it says nothing certain: used there as a translation
+//! along `n`, it left out approaches onto u_channel's other wall, whose
+//! normal is 47 degrees off. The environment's rotation, zero on
+//! average, is not modelled.
 //!
-//! Every link whose gripper path would then meet that piece is left out of
-//! the policy for the rest of the trial, as a recovery's blame is: in a
-//! fixed world it would stop as the one that collided did. Links are
-//! checked from where the gripper stood at their source node in this
-//! trial (or their particles' mean where the robot has not been) as the
-//! collision is seen, and again from where the gripper is when the policy
-//! chooses one. A link's gripper path is a straight line from there along
-//! its direction to its expected stop (its particles' mean travel; the
-//! grip point moves straight while the gripper turns). The gripper was
-//! free where the path starts, so a depth that would put it inside there
-//! is cut to what leaves it free.
+//! Every link whose gripper path would then meet the environment is left
+//! out of the policy for the rest of the trial, as a recovery's blame is:
+//! in a fixed world it would stop as the one that collided did. Links are
+//! checked as the collision is seen, each from where the robot runs its
+//! source node's links (a free node's home, else where the gripper stood
+//! at that node, else its particles' mean), and again from where the
+//! gripper is when the policy chooses one. A link's gripper path is a
+//! straight line along its direction to its expected stop (its
+//! particles' mean travel; the grip point moves straight while the
+//! gripper turns), then its press, if it has one, along the press's
+//! direction for its length. The gripper is free where the path starts
+//! when it stands there, or has stood there in this world; a depth that
+//! would put it inside there is cut to what leaves it free (from a
+//! particles' mean, the cut is an assumption).
 //!
 //! On u_channel at level 1 the pushes that line the end up with the bore
 //! pivot the held end down and take the gripper to within a millimetre or
@@ -45,18 +54,19 @@ use crate::scene::{Scene, GRIPPER_RADIUS};
 use crate::sim::{Environment, Proximity};
 
 /// How far the world's environment has come toward the gripper along
-/// `normal` at one piece, as a gripper collision measured it (module
+/// `normal` where a gripper collision measured it (module
 /// docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Encroachment {
     /// The nearest surface's normal where the gripper met the environment
     /// (pointing out of the environment, toward the gripper).
     pub normal: Unit<Vector3<f64>>,
-    /// How far the piece came along `normal`, m (negative: it is farther
-    /// than the model has it).
+    /// How far the environment came along `normal`, m (negative: it is
+    /// farther than the model has it).
     pub depth: f64,
-    /// The piece of the environment's collision model the gripper met.
-    pub piece: usize,
+    /// How far a surface's normal may be from `normal`, as the length of
+    /// their difference, for the measurement to hold there (module docs).
+    pub aligned_within: f64,
 }
 
 /// What a gripper that met the environment at `at` (its last free pose's
@@ -75,17 +85,24 @@ pub fn encroachment(
     let reach = SPREAD_SD * covariance.trace().max(0.0).sqrt();
     let mut near = Vec::new();
     scene.point_proximity(at, GRIPPER_RADIUS + reach, &mut near);
-    let nearest = near.iter().min_by(|a, b| a.distance.total_cmp(&b.distance))?;
-    let normal = Unit::try_new(nearest.normal, 1e-12)?;
-    // Free here, met an increment on: the increment closes the gap by its
-    // share along the normal (a push along a wall's top barely does).
-    let depth = nearest.distance - GRIPPER_RADIUS - 0.5 * increment * (-heading.dot(&normal)).max(0.0);
+    // Free here, met an increment on: the increment closes the gap to a
+    // surface by its share along the normal (a push along a wall's top
+    // barely does), and the surface met is the one it closes on first.
+    let closing = |q: &Proximity| increment * (-heading.dot(&q.normal)).max(0.0);
+    let met = near.iter().min_by(|a, b| (a.distance - closing(a)).total_cmp(&(b.distance - closing(b))))?;
+    let normal = Unit::try_new(met.normal, 1e-12)?;
+    let depth = met.distance - GRIPPER_RADIUS - 0.5 * closing(met);
     let sd = (normal.transpose() * covariance * normal.into_inner())[(0, 0)].max(0.0).sqrt();
-    (depth.abs() <= SPREAD_SD * sd).then_some(Encroachment { normal, depth, piece: nearest.piece })
+    // The move's components across `normal` are not measured: at a
+    // surface whose normal differs by `d` (the difference's length) they
+    // change the prediction by up to `d` times the move's size, at most
+    // `reach` (3 sd of it), which is to stay within an increment.
+    let aligned_within = increment / reach.max(f64::MIN_POSITIVE);
+    (depth.abs() <= SPREAD_SD * sd).then_some(Encroachment { normal, depth, aligned_within })
 }
 
 /// Whether the gripper, moved from `from` along unit `direction` for
-/// `length` m, meets the piece `e` measured, moved as it says (the depth
+/// `length` m, meets the surfaces `e` measured, moved as it says (the depth
 /// cut to leave the gripper free at `from`, module docs), looking at
 /// least every `step` m.
 pub fn path_collides(
@@ -98,15 +115,19 @@ pub fn path_collides(
 ) -> bool {
     let mut near = Vec::new();
     let facing = |q: &Proximity| q.normal.dot(&e.normal);
+    let aligned = |q: &Proximity| (q.normal - e.normal.into_inner()).norm() <= e.aligned_within;
     scene.point_proximity(from, GRIPPER_RADIUS + e.depth.abs(), &mut near);
     let depth = near
         .iter()
-        .filter(|q| q.piece == e.piece && facing(q) * e.depth > 0.0)
+        .filter(|q| aligned(q) && facing(q) * e.depth > 0.0)
         .map(|q| (q.distance - GRIPPER_RADIUS) / facing(q) - FREE_MARGIN * e.depth.signum())
         .fold(e.depth, |d, cut| if e.depth > 0.0 { d.min(cut) } else { d.max(cut) });
     let mut s = 0.0_f64;
     loop {
-        let p = from + direction * s.min(length);
+        // The path's end is looked at too: it is where a path that comes
+        // closer comes closest.
+        let t = s.min(length);
+        let p = from + direction * t;
         // No surface comes closer than the whole depth: far from all of
         // them, the path may skip ahead by the free distance.
         let free = scene.distance(&p) - GRIPPER_RADIUS - depth.abs();
@@ -115,22 +136,19 @@ pub fn path_collides(
         } else {
             near.clear();
             scene.point_proximity(&p, GRIPPER_RADIUS + depth.abs(), &mut near);
-            if near
-                .iter()
-                .any(|q| q.piece == e.piece && q.distance - GRIPPER_RADIUS - depth * facing(q) <= 0.0)
-            {
+            if near.iter().any(|q| aligned(q) && q.distance - GRIPPER_RADIUS - depth * facing(q) <= 0.0) {
                 return true;
             }
             s += step;
         }
-        if s > length {
+        if t >= length {
             return false;
         }
     }
 }
 
 /// How far inside its free start a depth cut to leave it free keeps the
-/// piece, m (a micrometre: the start is not itself a collision).
+/// surfaces, m (a micrometre: the start is not itself a collision).
 const FREE_MARGIN: f64 = 1e-6;
 
 /// Where `net`'s link `link` is expected to stop, m: its particles' mean
@@ -168,15 +186,25 @@ pub fn link_collides(
         return false;
     };
     let Some(stop) = expected_stop(net, link) else { return false };
-    known.iter().any(|e| path_collides(scene, e, from, &direction, stop, step))
+    let end = from + direction.into_inner() * stop;
+    // A press goes on from the stop, along its own direction.
+    let press = net.links[link].press.as_ref().and_then(|p| {
+        let d = Unit::try_new(Vector3::from(p.direction), 1e-12)?;
+        Some((d, p.fixed_distance_m.unwrap_or(p.max_distance_m)))
+    });
+    known.iter().any(|e| {
+        path_collides(scene, e, from, &direction, stop, step)
+            || press.is_some_and(|(d, length)| path_collides(scene, e, &end, &d, length, step))
+    })
 }
 
 impl Trial<'_, '_> {
     /// After link `link`'s gripper met the environment: what it tells
     /// (module docs) joins what the trial knows, and the links that would
     /// meet it too are left out of the policy, each run from where the
-    /// gripper stood at its source node in this trial, or from its
-    /// particles' mean where the robot has not been. A collision the
+    /// robot runs its source node's links: a free node's home
+    /// (`Trial::home`), else where the gripper stood at that node since the
+    /// start last moved, else its particles' mean. A collision the
     /// model cannot explain by a move of the environment within
     /// [`SPREAD_SD`] sd of its pose noise at the level (its translation,
     /// and its rotation at the gripper's lever arm from the scene's
@@ -197,7 +225,10 @@ impl Trial<'_, '_> {
         let mut changed = false;
         for l in 0..net.links.len() {
             let source = net.links[l].source;
-            let Some(from) = s.stood.get(&source).copied().or_else(|| particles_grip(net, source)) else {
+            let home = self.home(source).map(|(h, _)| Point3::from(h.translation.vector));
+            let Some(from) =
+                home.or_else(|| s.stood.get(&source).copied()).or_else(|| particles_grip(net, source))
+            else {
                 continue;
             };
             if !s.banned[l] && link_collides(scene, net, l, &from, &[e], self.guard.increment) {
@@ -287,9 +318,39 @@ mod tests {
         // up: it meets it; 2.5 mm: it passes.
         assert!(descends_to(&scene, &e, -0.017, 0.0515));
         assert!(!descends_to(&scene, &e, -0.017, 0.0525));
-        // The left wall (y 0.012..0.022) at the same height: the right
-        // wall's move says nothing certain of it.
-        assert!(!descends_to(&scene, &e, 0.017, 0.0515));
+        // The left wall (y 0.012..0.022) at the same height: its top faces
+        // the same way, and comes as close.
+        assert!(descends_to(&scene, &e, 0.017, 0.0515));
+    }
+
+    #[test]
+    fn a_face_turned_from_the_measured_one_is_not_what_was_measured() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let scene = Scene::load(&root.join("scenes/paper_block/scene.toml")).expect("a shipped scene");
+        // Met 2 mm short of the floor F1 (z = 0, facing +z), going along it.
+        let e = encroachment(&scene, &Point3::new(0.0, -0.05, 0.017), &Vector3::x(), 1e-3, &two_mm())
+            .expect("a measurement");
+        assert!((e.depth - 0.002).abs() < 1e-9, "{}", e.depth);
+        // The ramp F2 rises 15 degrees from x = 0.05: its normal is 15
+        // degrees off, where the move's unmeasured components could change
+        // the prediction by 2 sin(7.5 deg) of the move's 3-sd size (10 mm),
+        // 2.7 mm. Down its normal to 1.5 mm of the model's clearance, which
+        // a 2 mm move along F1's normal would take to -0.4 mm: not known.
+        let n = Vector3::new(-(15f64.to_radians().sin()), 0.0, 15f64.to_radians().cos());
+        let on_ramp = Point3::new(0.075, -0.05, 0.025 * 15f64.to_radians().tan());
+        let end = on_ramp + n * (GRIPPER_RADIUS + 0.0015);
+        assert!((scene.distance(&end) - GRIPPER_RADIUS - 0.0015).abs() < 1e-9);
+        assert!(!path_collides(&scene, &e, &(end + n * 0.01), &-n, 0.01, 1e-3));
+    }
+
+    #[test]
+    fn a_path_shorter_than_a_step_is_looked_at_at_its_end() {
+        let scene = u_channel();
+        let e = measured();
+        // 2.5 mm of the model's clearance, 0.8 mm down: 1.7 mm left, the
+        // wall 2 mm up (helper-16's case).
+        let from = over_right_wall(0.1, 0.0525);
+        assert!(path_collides(&scene, &e, &from, &-Vector3::z(), 0.0008, 1e-3));
     }
 
     #[test]

@@ -150,9 +150,12 @@ impl Trial<'_, '_> {
 
     /// After the start moved: what the start's links did from the old one
     /// (a recovery's blame, a search's ban) says nothing of the new one,
-    /// so they are back in the policy.
+    /// so they are back in the policy, and where the gripper stood at the
+    /// nodes reached from the old one is forgotten.
     pub(super) fn new_start(&self, s: &mut Drive) {
         let net = self.nav.net;
+        // Where the gripper stood at the nodes was reached from the old one.
+        s.stood.clear();
         for (l, banned) in net.links.iter().zip(s.banned.iter_mut()) {
             if l.source == net.start {
                 *banned = false;
