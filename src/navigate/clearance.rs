@@ -58,7 +58,7 @@ use crate::sim::{Environment, Proximity};
 /// docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Encroachment {
-    /// The nearest surface's normal where the gripper met the environment
+    /// The normal of the surface the gripper met
     /// (pointing out of the environment, toward the gripper).
     pub normal: Unit<Vector3<f64>>,
     /// How far the environment came along `normal`, m (negative: it is
