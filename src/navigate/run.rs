@@ -25,10 +25,11 @@
 //!   did not reach by a guarded move. A world whose end rests on the face
 //!   (or lies against a wall) moves the start off it (`Trial::start`),
 //!   for the rest of the trial.
-//! - A link whose gripper met the environment measures how far the piece
-//!   it met has come ([`super::clearance`]): the links whose gripper would
-//!   meet it too are left out of the policy, when the collision is seen
-//!   and again when the policy chooses one from where the gripper is.
+//! - A link whose gripper met the environment measures how far the
+//!   surface it met has come ([`super::clearance`]): the links whose
+//!   gripper would meet the environment so moved are left out of the
+//!   policy, when the collision is seen and again when the policy chooses
+//!   one from where the gripper is.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first

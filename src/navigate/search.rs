@@ -51,11 +51,12 @@ pub const PASSED_SD: f64 = 3.0;
 /// What the start check ([`Trial::start_on_face`]) found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum StartCheck {
-    /// No plain downward approach from the start that ran its reach.
+    /// No plain approach from the start that met nothing (its reach run,
+    /// or its gripper met the environment).
     NotApplicable,
     /// The end was free: the robot is back where the attempt began.
     Free,
-    /// The end lay on the face: the start moved up.
+    /// The end lay on the face: the start moved off it.
     Moved,
     /// The approach missed again from a moved start: the move is undone
     /// and the approach left out.
@@ -279,7 +280,7 @@ impl Trial<'_, '_> {
             self.start_shift -= moved;
             self.ban_approach(s, l);
             let motion = format!(
-                "start check: the approach missed again from the start {:.0} mm up: the start is back",
+                "start check: the approach missed again from the start moved {:.0} mm: the start is back",
                 moved.norm() * 1e3
             );
             self.record_at_rest("start_check", motion, "undone".into(), 0.0, &s.belief);
