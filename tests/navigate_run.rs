@@ -65,16 +65,29 @@ fn runs_to_an_end_deterministically() {
                     + st["outside"].as_f64().unwrap();
                 assert!(total <= 1.0 + 1e-9, "{st}");
                 assert!(belief.iter().all(|b| b["situation"].is_string() && b["node"].is_u64()));
-                assert_eq!(st["observed_situation"].is_null(), observer == "off");
+                // The calibration at the start reads the wrench only.
+                let reads_observer = st["kind"] != "calibrate";
+                assert_eq!(st["observed_situation"].is_null(), observer == "off" || !reads_observer, "{st}");
             }
             if let Some(f) = a["failure"].as_str() {
                 assert!(f.chars().all(|c| c.is_ascii_lowercase() || c == '_'), "{f}");
             }
             let kinds: Vec<&str> = steps.iter().map(|st| st["kind"].as_str().expect("kind")).collect();
+            // At level 1 the robot first calibrates the cable in its hand,
+            // and only then.
+            assert_eq!(kinds[0], "calibrate", "{kinds:?}");
+            assert!(!kinds[1..].contains(&"calibrate"), "{kinds:?}");
             assert!(
-                kinds
-                    .iter()
-                    .all(|k| ["link", "search", "recovery", "return", "seat", "expansion"].contains(k)),
+                kinds.iter().all(|k| [
+                    "link",
+                    "search",
+                    "recovery",
+                    "return",
+                    "seat",
+                    "expansion",
+                    "calibrate"
+                ]
+                .contains(k)),
                 "{kinds:?}"
             );
             // A trial that opened seated the end first: a push along bore A's

@@ -60,7 +60,19 @@ fn check_searches(net_file: &str, tag: &str) -> (usize, usize) {
     for seed in 1..=16 {
         let trace = dir.join(format!("{seed}.jsonl"));
         ok(&dlonet(
-            &["run", "scenes/u_channel", net_file, "--seed", &seed.to_string(), "--trace", s(&trace)],
+            // In the model's own terms: the search's shifts are checked
+            // against the net's homes, which a calibration would move.
+            &[
+                "run",
+                "scenes/u_channel",
+                net_file,
+                "--seed",
+                &seed.to_string(),
+                "--calibrate",
+                "off",
+                "--trace",
+                s(&trace),
+            ],
             None,
         ));
         let text = std::fs::read_to_string(&trace).expect("trace");

@@ -91,7 +91,12 @@ fn run_net(net_file: &str, seed: &str, level: &str, trace: &std::path::Path) -> 
         .filter(|l| l["step"].is_u64())
         .collect();
     assert_eq!(lines.len(), steps.len(), "one trace line per step");
-    (steps, lines)
+    // These worlds' ends lie on a face from the start: the in-hand
+    // calibration reads a cable that does not hang free and corrects
+    // nothing, so the start is the task's.
+    assert_eq!(steps[0]["kind"], "calibrate", "{}", steps[0]);
+    assert_eq!(steps[0]["status"], "rejected", "{}", steps[0]);
+    (steps[1..].to_vec(), lines[1..].to_vec())
 }
 
 /// [`run_net`] on B's net.

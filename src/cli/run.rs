@@ -34,6 +34,15 @@ pub enum Recovery {
     Expand,
 }
 
+/// Whether the robot calibrates the held cable at the start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Calibrate {
+    /// Read the hanging wrench at the start and correct every pose by it.
+    On,
+    /// Act on the model's cable as it is.
+    Off,
+}
+
 /// Arguments of `dlonet run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -62,6 +71,9 @@ pub struct RunArgs {
     /// How to recover.
     #[arg(long, value_enum, default_value_t = Recovery::Retreat)]
     pub recovery: Recovery,
+    /// The in-hand calibration at the start (`navigate::hand`).
+    #[arg(long, value_enum, default_value_t = Calibrate::On)]
+    pub calibrate: Calibrate,
     /// Print JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -142,6 +154,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         max_steps: args.max_steps,
         max_recoveries: args.max_recoveries,
         expand: args.recovery == Recovery::Expand,
+        calibrate: args.calibrate == Calibrate::On,
         ..RunOptions::default()
     };
     let nav = Navigator::new(&net, opts.horizon);

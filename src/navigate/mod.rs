@@ -13,6 +13,8 @@
 //!   closed-loop entry point.
 //! - [`clearance`]: what a gripper collision tells of the world, and the
 //!   links it leaves out.
+//! - [`hand`]: the in-hand calibration, where the held cable's end is
+//!   from the wrench it hangs with at the start.
 //! - [`recover`]: what the loop does when the world has left the net.
 //! - [`search`]: a touch-down search when an approach from a free node
 //!   met nothing.
@@ -21,6 +23,7 @@
 pub mod belief;
 pub mod clearance;
 pub mod expand;
+pub mod hand;
 pub mod policy;
 pub mod recover;
 pub mod report;

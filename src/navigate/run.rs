@@ -11,6 +11,18 @@
 //! - The observer reports the true situation (the guiding part of the
 //!   manipulated end, as node keys write it), and with probability 0.1 another
 //!   situation of the net, uniformly.
+//! - At the start the robot calibrates the cable in its hand
+//!   ([`super::hand`]): it reads its wrench at rest for half a second,
+//!   estimates from the hanging cable's weight and moment where the end
+//!   hangs, and from then on commands every pose `P` of its model as
+//!   `P·D`, the correction that puts the estimated end where the model's
+//!   end is (the start, the free nodes' homes, the orientations links turn
+//!   to). A `calibrate` step of the trace; a reading no free hanging cable
+//!   gives (the end on a face) corrects nothing. On the shipped nets, 200
+//!   trials at level 1 (sweep seed 1): B 175 to 193 successes, u_channel
+//!   180 to 186, A 161 to 159 (the rest curvature that bends B's end, held
+//!   0.12 m from it, 14 mm and 14 degrees at one sd, bends A's a quarter
+//!   as far). The dwell counts in the robot time.
 //! - Before a link from a free node in open space (the manipulated part
 //!   touches nothing but the gripper) the robot moves in free space to
 //!   where that node's particles were, if it is farther from there than
@@ -71,6 +83,7 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
 use super::belief::{Belief, NetIndex, Observation, SensorModel};
+use super::hand::HandModel;
 use super::policy::{default_horizon, Policy};
 use super::recover::{home_of, LastLink, StillStep};
 pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
@@ -90,6 +103,8 @@ use crate::sweep::{TrialError, TrialResult};
 pub const SENSOR_STREAM: u64 = 0x7365_6e73; // "sens"
 /// The ChaCha stream of the situation observer's errors.
 pub const OBSERVER_STREAM: u64 = 0x6f62_7376; // "obsv"
+/// The ChaCha stream of the in-hand calibration's wrench noise.
+pub const CALIBRATION_STREAM: u64 = 0x6361_6c69; // "cali"
 
 /// How a trial runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -121,6 +136,9 @@ pub struct RunOptions {
     /// is below this (None: never; the sweep's `explore` strategy sets
     /// [`crate::explore::EXPLORE_BELOW`]).
     pub explore_below: Option<f64>,
+    /// Whether the robot calibrates the held cable at the start
+    /// ([`super::hand`]) and commands its poses corrected by it.
+    pub calibrate: bool,
 }
 
 impl Default for RunOptions {
@@ -135,6 +153,7 @@ impl Default for RunOptions {
             goal_confidence: 0.5,
             expand: false,
             explore_below: None,
+            calibrate: true,
         }
     }
 }
@@ -253,6 +272,11 @@ pub(super) struct Trial<'n, 'a> {
     /// The start's last move, m, while it stands (`Trial::start_on_face`
     /// undoes it when a checked approach misses again from there).
     pub(super) start_moved: Option<Vector3<f64>>,
+    /// The in-hand calibration's gripper-frame correction ([`super::hand`]):
+    /// the robot commands `P·hand` where its model says `P`.
+    pub(super) hand: Isometry3<f64>,
+    /// Time held still reading the sensor, s.
+    pub(super) dwell_s: f64,
 }
 
 impl Trial<'_, '_> {
@@ -285,9 +309,65 @@ impl Trial<'_, '_> {
         Ok(())
     }
 
+    /// The in-hand calibration ([`super::hand`]): the robot holds still at
+    /// the start, reads its averaged wrench, estimates the held cable and
+    /// moves to the corrected start. A `calibrate` step of the trace.
+    /// Err(cause) when the simulator cannot go on.
+    fn calibrate(&mut self) -> Result<Result<(), &'static str>, NavigateError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.pw.perturbation.seed);
+        rng.set_stream(CALIBRATION_STREAM);
+        let Some(reading) = super::hand::read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng)? else {
+            return Ok(Err("start_failed"));
+        };
+        self.dwell_s += super::hand::DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
+        let model = HandModel::new(self.source, self.task.grip, self.start(), self.level, &self.opts.sensors);
+        let Some(c) = model.calibrate(&reading)? else {
+            return Ok(Err("start_failed"));
+        };
+        let before = self.motion;
+        self.hand = c.correction;
+        let (offset, angle) = c.offset();
+        let motion = if c.accepted {
+            format!(
+                "calibrate: the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
+                offset * 1e3,
+                angle
+            )
+        } else {
+            format!("calibrate: the hanging wrench is not a free cable's (chi2 {:.0}); no correction", c.chi2)
+        };
+        if let Err(cause) = self.go_via(&[self.start()]) {
+            return Ok(Err(cause));
+        }
+        // The step reads the averaged wrench, drawing nothing from the
+        // loop's sensor and observer streams.
+        let true_wrench = wrench_of(&self.pw.settle()?);
+        let (true_situation, true_node) = self.truth(&true_wrench);
+        let belief = Belief::at(self.nav.net.nodes.len(), self.nav.net.start);
+        let record = StepRecord {
+            index: self.steps.len(),
+            kind: "calibrate",
+            link: None,
+            motion,
+            score: 0.0,
+            status: if c.accepted { "corrected" } else { "rejected" }.into(),
+            distance_m: 0.0,
+            travel_m: self.motion - before,
+            wrench: reading,
+            observed_situation: None,
+            true_node,
+            true_situation,
+            belief: self.nav.belief_entries(&belief, self.opts.top),
+            outside: belief.outside,
+            entropy_bits: belief.entropy(),
+        };
+        self.record(record, &belief, &true_wrench);
+        Ok(Ok(()))
+    }
+
     /// The start's pose in this world: the task's, moved by the start check.
     pub(super) fn start(&self) -> Isometry3<f64> {
-        Translation3::from(self.start_shift) * self.task.start
+        Translation3::from(self.start_shift) * self.task.start * self.hand
     }
 
     /// Free node `node`'s home (`Navigator::home`) in this world: the
@@ -295,13 +375,17 @@ impl Trial<'_, '_> {
     pub(super) fn home(&self, node: usize) -> Option<(Isometry3<f64>, f64)> {
         let (home, reach) = self.nav.home[node]?;
         let shift = if node == self.nav.net.start { self.start_shift } else { Vector3::zeros() };
-        Some((Translation3::from(shift) * home, reach))
+        Some((Translation3::from(shift) * home * self.hand, reach))
     }
 
     /// The true key's situation and node now, the world feeling `wrench`.
     pub(super) fn truth(&self, wrench: &[f64; 6]) -> (String, Option<usize>) {
         let s = observe(&self.pw, &self.guard);
-        let key = key_of(&self.pw, &self.task, &s, wrench);
+        let mut key = key_of(&self.pw, &self.task, &s, wrench);
+        // The turn the robot's model commanded: the in-hand correction is
+        // not a turn of the net's.
+        let commanded = self.pw.gripper_pose() * self.hand.inverse();
+        key.turn = crate::net::key::turn_of(&self.task.start.rotation, &commanded.rotation);
         let node = self.nav.keys.get(&key).copied();
         (key.situation, node)
     }
@@ -407,6 +491,8 @@ pub fn run_trial(
         trace: trace.as_ref().map(|_| Vec::new()),
         start_shift: Vector3::zeros(),
         start_moved: None,
+        hand: Isometry3::identity(),
+        dwell_s: 0.0,
     };
     let failure = drive(&mut t)?;
     let task_name = t.task.name.clone();
@@ -418,10 +504,7 @@ pub fn run_trial(
     };
     let situation = observe(&t.pw, &t.guard);
     let last_wrench = t.pw.settle().map(|r| wrench_of(&r)).unwrap_or_default();
-    let final_node = {
-        let key = key_of(&t.pw, &t.task, &situation, &last_wrench);
-        nav.keys.get(&key).copied()
-    };
+    let final_node = t.truth(&last_wrench).1;
     if let (Some(out), Some(lines)) = (trace, t.trace.take()) {
         *out = lines;
     }
@@ -438,7 +521,7 @@ pub fn run_trial(
         recoveries: t.steps.iter().filter(|s| s.kind == "recovery").count(),
         steps: t.steps,
         motion_length_m: t.motion,
-        robot_time_s: t.motion / ROBOT_SPEED,
+        robot_time_s: t.motion / ROBOT_SPEED + t.dwell_s,
         counts: t.counts,
         wall_seconds: clock.elapsed().as_secs_f64(),
         fit_error: t.explored.as_ref().and_then(|e| e.1),
@@ -495,6 +578,11 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
         encroachments: Vec::new(),
         stood: BTreeMap::new(),
     };
+    if t.opts.calibrate && t.level > 0.0 {
+        if let Err(failure) = t.calibrate()? {
+            return Ok(Some(failure.into()));
+        }
+    }
     loop {
         let policy = s.replanned.as_ref().unwrap_or(&nav.policy);
         let choice = policy.choose(&s.belief);
@@ -657,6 +745,18 @@ pub(super) struct Seen {
 }
 
 impl Trial<'_, '_> {
+    /// `step` as the robot commands it: an orientation it turns the
+    /// gripper to is corrected by the in-hand calibration, as every pose.
+    fn in_hand(&self, step: &crate::pbd::ProgramStep) -> crate::pbd::ProgramStep {
+        let mut step = step.clone();
+        if let Some([w, x, y, z]) = step.orientation {
+            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            let c = (q * self.hand.rotation).into_inner();
+            step.orientation = Some([c.w, c.i, c.j, c.k]);
+        }
+        step
+    }
+
     /// Runs a motion in the world and reads the sensors.
     pub(super) fn motion_of(
         &mut self,
@@ -664,10 +764,12 @@ impl Trial<'_, '_> {
         press: Option<&crate::pbd::ProgramStep>,
         aim: Option<&str>,
     ) -> Result<Seen, NavigateError> {
+        let step = &self.in_hand(step);
+        let press = press.map(|p| self.in_hand(p));
         let mut travel = 0.0;
         let mut counts = SimCounts::default();
         let mut guard_wrench = [0.0; 6];
-        let result = run_motion(&mut self.pw, step, press, aim, &self.guard, &mut |o, _, _| {
+        let result = run_motion(&mut self.pw, step, press.as_ref(), aim, &self.guard, &mut |o, _, _| {
             if let Some(w) = o.wrench_trace.last() {
                 let (f, t) = (w.wrench.force, w.wrench.torque);
                 guard_wrench = [f.x, f.y, f.z, t.x, t.y, t.z];

@@ -1,0 +1,334 @@
+//! In-hand calibration: where the held cable's end is, read from the
+//! wrench the cable hangs with at the start.
+//!
+//! The uncertainty model (DESIGN §6) perturbs the held cable: its rest
+//! curvature, its bending stiffness, where along it and at what angle it is
+//! held. On paper_block B (held 0.12 m from V_E) a rest curvature of one
+//! standard deviation, 2 1/m, alone bends the end 14 mm and 14 degrees
+//! away from where the robot's model has it. The net's links were built
+//! over that spread, but a world far out in it falls out of the net.
+//!
+//! - The robot holds still at the start for [`DWELL_SAMPLES`] samples of
+//!   its wrench sensor and averages them (each component's noise over
+//!   `sqrt(500)`). Nothing touches the cable there, so the wrench is the
+//!   hanging cable's weight and its moment about the grip: the force's
+//!   direction in the sensor frame shows how the cable is tilted in the
+//!   hand, the moment where its weight hangs.
+//! - The robot's model of that reading: the nominal cable with six
+//!   unknowns, `θ` = (rest curvature offset, 2 components, 1/m; grip tilt
+//!   about the gripper's y and z, rad; ln of the bending stiffness factor;
+//!   grip point offset along the cable, m), hanging at the start in free
+//!   space, simulated by the rod solver. Their prior is the uncertainty
+//!   model at the trial's level: a magnitude N(0, s) in a uniform direction
+//!   is N(0, s²/2) per component.
+//! - The estimate is the maximum a posteriori `θ` (Gauss-Newton on the
+//!   whitened residuals and the prior, Jacobians by central differences of
+//!   the simulation), and from it the end's pose in the gripper frame.
+//! - The correction: a gripper-frame transform `D` such that the gripper at
+//!   `P·D` holds the estimated cable with its end where the nominal cable's
+//!   end is with the gripper at `P` (position and outward tangent), found
+//!   by a few fixed-point steps through the simulation (the hanging shape
+//!   changes as the hand turns). The robot then commands `P·D` wherever
+//!   its model says `P`: the net's links, built on the nominal cable's end,
+//!   start from where they were built.
+//! - A reading the hanging model cannot explain (its whitened residual
+//!   plus prior beyond the chi-square 0.999 quantile for six degrees, e.g.
+//!   the end resting on a face at the start) gives no correction.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::rngs::ChaCha8Rng;
+
+use crate::dlo::Grip;
+use crate::exec::{Perturbation, PerturbedWorld, SceneSource};
+use crate::sim::{RodModel, RodState, StepOptions, StepStatus, Workspace};
+
+use super::belief::SensorModel;
+use super::run::{standard_normal, wrench_of};
+use super::NavigateError;
+
+/// Samples of the wrench sensor averaged at the start: half a second at
+/// 1 kHz, as exploration reads it at rest
+/// ([`crate::explore::probe`]'s dwell).
+pub const DWELL_SAMPLES: usize = crate::explore::robot::DWELL_SAMPLES;
+/// The chi-square 0.999 quantile for six degrees of freedom: a reading
+/// beyond it is not a cable hanging free as modelled.
+pub const CHI2_999_6: f64 = 22.458;
+/// Unknowns of the hanging cable.
+const N: usize = 6;
+/// Gauss-Newton iterations at most.
+const MAX_ITERATIONS: usize = 6;
+/// Fixed-point steps for the correction.
+const CORRECTION_STEPS: usize = 3;
+
+/// The six unknowns of the held cable, in the units of
+/// [`crate::exec::Perturbation`] (ln of the stiffness factor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeldCable(pub [f64; N]);
+
+impl HeldCable {
+    fn perturbation(&self, friction: f64) -> Perturbation {
+        let t = &self.0;
+        Perturbation {
+            rest_curvature_offset: [t[0], t[1]],
+            grip_tilt: [0.0, t[2], t[3]],
+            bending_stiffness_factor: t[4].exp(),
+            grip_distance_offset: t[5],
+            ..Perturbation::nominal(friction, 0)
+        }
+    }
+}
+
+/// What the calibration found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// The estimated unknowns.
+    pub cable: HeldCable,
+    /// Their posterior standard deviations.
+    pub sd: [f64; N],
+    /// The whitened residual plus prior at the estimate (chi-square like).
+    pub chi2: f64,
+    /// The estimated end in the gripper frame, m, and its outward tangent.
+    pub end: (Point3<f64>, Vector3<f64>),
+    /// The nominal cable's end in the gripper frame, m, and its tangent.
+    pub nominal_end: (Point3<f64>, Vector3<f64>),
+    /// The gripper-frame correction `D` (identity when rejected).
+    pub correction: Isometry3<f64>,
+    /// Whether the reading was explained (`chi2` below [`CHI2_999_6`])
+    /// and the correction found.
+    pub accepted: bool,
+}
+
+impl Calibration {
+    /// The estimated end's offset from the nominal end, m, and the angle
+    /// between their tangents, degrees.
+    pub fn offset(&self) -> (f64, f64) {
+        let (e, t) = &self.end;
+        let (e0, t0) = &self.nominal_end;
+        ((e - e0).norm(), t.angle(t0).to_degrees())
+    }
+}
+
+/// The robot's model of its hanging cable at one gripper pose.
+pub struct HandModel<'a> {
+    source: &'a SceneSource,
+    grip: Grip,
+    at: Isometry3<f64>,
+    prior_sd: [f64; N],
+    noise_sd: [f64; 6],
+}
+
+/// A minimum of the whitened objective: `u` (θ over its prior sd), the
+/// residuals there and their Jacobian in the free unknowns.
+type Minimum = ([f64; N], DVector<f64>, DMatrix<f64>);
+
+/// What the model predicts for one `θ`: the sensor's reading and the end.
+struct Hanging {
+    wrench: [f64; 6],
+    end: (Point3<f64>, Vector3<f64>),
+}
+
+impl<'a> HandModel<'a> {
+    /// The model of the cable held as `grip` by a gripper at `at`, at
+    /// uncertainty `level`, read by `sensors` averaged over
+    /// [`DWELL_SAMPLES`].
+    pub fn new(
+        source: &'a SceneSource,
+        grip: Grip,
+        at: Isometry3<f64>,
+        level: f64,
+        sensors: &SensorModel,
+    ) -> Self {
+        let u = source.nominal().uncertainty();
+        let half = std::f64::consts::FRAC_1_SQRT_2;
+        let kappa = level * u.rest_curvature_sd * half;
+        let tilt = level * u.grip_angle_sd_deg.to_radians() * half;
+        let prior_sd =
+            [kappa, kappa, tilt, tilt, level * u.bending_stiffness_log_sigma, level * u.grip_distance_sd];
+        let k = (DWELL_SAMPLES as f64).sqrt();
+        let (f, t) = (sensors.force_sd / k, sensors.torque_sd / k);
+        HandModel { source, grip, at, prior_sd, noise_sd: [f, f, f, t, t, t] }
+    }
+
+    /// The cable `cable` hanging from a gripper at `at` in free space;
+    /// None where the simulator finds no equilibrium.
+    fn hang(&self, cable: &HeldCable, at: &Isometry3<f64>) -> Result<Option<Hanging>, NavigateError> {
+        let nominal = self.source.nominal().cable();
+        let p = cable.perturbation(nominal.friction);
+        let model = RodModel::new(&p.cable(nominal), p.grip(self.grip, nominal.length))?;
+        let clamp = at * p.hold();
+        let (state, r) =
+            RodState::new_hanging(&model, &clamp, &mut Workspace::new(), &StepOptions::default())?;
+        if r.status != StepStatus::Converged {
+            return Ok(None);
+        }
+        let i = model.end_node(self.grip.end);
+        let j = if i == 0 { 1 } else { i - 1 };
+        let (tip, next) = (state.nodes[i], state.nodes[j]);
+        let end = (at.inverse() * Point3::from(tip), at.inverse_transform_vector(&(tip - next).normalize()));
+        Ok(Some(Hanging { wrench: wrench_of(&r), end }))
+    }
+
+    /// The whitened residuals of `reading` under `u` (θ over its prior
+    /// sd), then the prior's: 12 numbers whose squares sum to the MAP's
+    /// objective.
+    fn residuals(&self, reading: &[f64; 6], u: &[f64; N]) -> Result<Option<DVector<f64>>, NavigateError> {
+        let theta = HeldCable(std::array::from_fn(|i| u[i] * self.prior_sd[i]));
+        let Some(h) = self.hang(&theta, &self.at)? else { return Ok(None) };
+        Ok(Some(DVector::from_iterator(
+            6 + N,
+            (0..6).map(|i| (reading[i] - h.wrench[i]) / self.noise_sd[i]).chain(u.iter().copied()),
+        )))
+    }
+
+    /// Gauss-Newton on the whitened objective from `u` (θ over its prior
+    /// sd) on the unknowns `free`: the minimum found, its residuals and
+    /// their Jacobian there. None when the simulator finds no equilibrium
+    /// at `u`.
+    fn descend(
+        &self,
+        reading: &[f64; 6],
+        mut u: [f64; N],
+        free: &[usize],
+    ) -> Result<Option<Minimum>, NavigateError> {
+        let Some(mut r) = self.residuals(reading, &u)? else { return Ok(None) };
+        let mut jac = DMatrix::zeros(6 + N, free.len());
+        let iterations = if free.is_empty() { 0 } else { MAX_ITERATIONS };
+        'iterations: for _ in 0..iterations {
+            // Central differences a tenth of a prior sd wide.
+            const H: f64 = 0.1;
+            for (c, &i) in free.iter().enumerate() {
+                let (mut up, mut down) = (u, u);
+                up[i] += H;
+                down[i] -= H;
+                let (Some(a), Some(b)) = (self.residuals(reading, &up)?, self.residuals(reading, &down)?)
+                else {
+                    break 'iterations;
+                };
+                jac.set_column(c, &((a - b) / (2.0 * H)));
+            }
+            let jt = jac.transpose();
+            let Some(step) = (&jt * &jac).cholesky().map(|c| c.solve(&(-(&jt * &r)))) else { break };
+            // Halve the step until the objective falls (at most 5 times).
+            let mut scale = 1.0;
+            let mut moved = false;
+            for _ in 0..5 {
+                let mut next = u;
+                free.iter().enumerate().for_each(|(c, &i)| next[i] += scale * step[c]);
+                match self.residuals(reading, &next)? {
+                    Some(rn) if rn.norm_squared() < r.norm_squared() => {
+                        (u, r, moved) = (next, rn, true);
+                        break;
+                    }
+                    _ => scale *= 0.5,
+                }
+            }
+            // Converged to a hundredth of a prior sd, or stuck.
+            if !moved || scale * step.amax() < 1e-2 {
+                break;
+            }
+        }
+        Ok(Some((u, r, jac)))
+    }
+
+    /// The MAP estimate from an averaged `reading` (the sensor frame, N
+    /// and N m, as [`wrench_of`] reports it), and the correction. None
+    /// when the simulator finds no equilibrium for the nominal cable.
+    ///
+    /// The descent starts at the prior's mean; a minimum that does not
+    /// explain the reading is tried again from two prior sd out along each
+    /// rest curvature component (the hanging shape is far from linear in
+    /// curvature), and the best kept.
+    pub fn calibrate(&self, reading: &[f64; 6]) -> Result<Option<Calibration>, NavigateError> {
+        // Unknowns without spread (level 0) are known: kept at zero.
+        let free: Vec<usize> = (0..N).filter(|&i| self.prior_sd[i] > 0.0).collect();
+        let Some(mut best) = self.descend(reading, [0.0; N], &free)? else { return Ok(None) };
+        let starts = [(0, 2.0), (0, -2.0), (1, 2.0), (1, -2.0)];
+        for (i, x) in starts.into_iter().filter(|(i, _)| free.contains(i)) {
+            if best.1.norm_squared() < CHI2_999_6 {
+                break;
+            }
+            let mut u = [0.0; N];
+            u[i] = x;
+            if let Some(found) = self.descend(reading, u, &free)? {
+                if found.1.norm_squared() < best.1.norm_squared() {
+                    best = found;
+                }
+            }
+        }
+        let (u, r, jac) = best;
+        let mut sd = [0.0; N];
+        if let Some(inv) = (jac.transpose() * &jac).try_inverse() {
+            free.iter()
+                .enumerate()
+                .for_each(|(c, &i)| sd[i] = inv[(c, c)].max(0.0).sqrt() * self.prior_sd[i]);
+        }
+        let cable = HeldCable(std::array::from_fn(|i| u[i] * self.prior_sd[i]));
+        let chi2 = r.norm_squared();
+        let Some(nominal) = self.hang(&HeldCable([0.0; N]), &self.at)? else { return Ok(None) };
+        let estimated = self.hang(&cable, &self.at)?;
+        let correction = match (chi2 < CHI2_999_6, &estimated) {
+            (true, Some(_)) => self.correction(&cable, &nominal.end)?,
+            _ => None,
+        };
+        Ok(Some(Calibration {
+            cable,
+            sd,
+            chi2,
+            end: estimated.map_or(nominal.end, |h| h.end),
+            nominal_end: nominal.end,
+            accepted: correction.is_some(),
+            correction: correction.unwrap_or_else(Isometry3::identity),
+        }))
+    }
+
+    /// The gripper-frame `D` that puts `cable`'s end at `target` (gripper
+    /// frame of the model's pose): the rigid motion about the end that
+    /// brings its pose onto the target's, repeated as the hanging shape
+    /// follows the turned hand.
+    /// None where the simulator finds no equilibrium on the way.
+    fn correction(
+        &self,
+        cable: &HeldCable,
+        target: &(Point3<f64>, Vector3<f64>),
+    ) -> Result<Option<Isometry3<f64>>, NavigateError> {
+        let mut d = Isometry3::identity();
+        for _ in 0..CORRECTION_STEPS {
+            let Some(Hanging { end: (e, t), .. }) = self.hang(cable, &(self.at * d))? else {
+                return Ok(None);
+            };
+            // In the frame of the model's gripper pose `at`: the end is at
+            // d·e, pointing d·t; turn and shift it onto the target.
+            let (e, t) = (d * e, d * t);
+            let turn =
+                UnitQuaternion::rotation_between(&t, &target.1).unwrap_or_else(UnitQuaternion::identity);
+            let fix = Isometry3::from_parts(Translation3::from(target.0.coords - turn * e.coords), turn);
+            d = fix * d;
+        }
+        Ok(Some(d))
+    }
+}
+
+/// The averaged reading of `pw`'s sensor at rest (the sensor frame), with
+/// `sensors`' noise over [`DWELL_SAMPLES`] drawn from `rng`.
+pub fn read_at_rest(
+    pw: &mut PerturbedWorld,
+    sensors: &SensorModel,
+    rng: &mut ChaCha8Rng,
+) -> Result<Option<[f64; 6]>, NavigateError> {
+    let r = pw.settle()?;
+    if r.status != StepStatus::Converged {
+        return Ok(None);
+    }
+    let k = (DWELL_SAMPLES as f64).sqrt();
+    let w = wrench_of(&r);
+    Ok(Some(std::array::from_fn(|i| {
+        w[i] + standard_normal(rng) * if i < 3 { sensors.force_sd } else { sensors.torque_sd } / k
+    })))
+}
+
+/// The true end's pose in `pw`'s gripper frame (for tests and reports).
+pub fn true_end(pw: &PerturbedWorld, grip: Grip) -> (Point3<f64>, Vector3<f64>) {
+    let (tip, tangent) = pw.end_point(grip.end);
+    let g = pw.gripper_pose();
+    (g.inverse() * tip, g.inverse_transform_vector(&tangent))
+}
