@@ -231,7 +231,7 @@ impl<'a> HandModel<'a> {
     }
 
     /// The MAP estimate from an averaged `reading` (the sensor frame, N
-    /// and N m, as [`wrench_of`] reports it), and the correction. None
+    /// and N m, as the simulator reports it), and the correction. None
     /// when the simulator finds no equilibrium for the nominal cable.
     ///
     /// The descent starts at the prior's mean; a minimum that does not
