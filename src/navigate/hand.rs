@@ -37,13 +37,16 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::rngs::ChaCha8Rng;
+use rand::SeedableRng;
 
 use crate::dlo::Grip;
 use crate::exec::{Perturbation, PerturbedWorld, SceneSource};
 use crate::sim::{RodModel, RodState, StepOptions, StepStatus, Workspace};
 
-use super::belief::SensorModel;
+use super::belief::{Belief, SensorModel};
+use super::report::StepRecord;
 use super::run::{standard_normal, wrench_of};
+use super::run::{Trial, CALIBRATION_STREAM};
 use super::NavigateError;
 
 /// Samples of the wrench sensor averaged at the start: half a second at
@@ -331,4 +334,62 @@ pub fn true_end(pw: &PerturbedWorld, grip: Grip) -> (Point3<f64>, Vector3<f64>) 
     let (tip, tangent) = pw.end_point(grip.end);
     let g = pw.gripper_pose();
     (g.inverse() * tip, g.inverse_transform_vector(&tangent))
+}
+
+impl Trial<'_, '_> {
+    /// The in-hand calibration (this module's): the robot holds still at
+    /// the start, reads its averaged wrench, estimates the held cable and
+    /// moves to the corrected start. A `calibrate` step of the trace.
+    /// Err(cause) when the simulator cannot go on.
+    pub(super) fn calibrate(&mut self) -> Result<Result<(), &'static str>, NavigateError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.pw.perturbation.seed);
+        rng.set_stream(CALIBRATION_STREAM);
+        let Some(reading) = super::hand::read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng)? else {
+            return Ok(Err("start_failed"));
+        };
+        self.dwell_s += super::hand::DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
+        let model = HandModel::new(self.source, self.task.grip, self.start(), self.level, &self.opts.sensors);
+        let Some(c) = model.calibrate(&reading)? else {
+            return Ok(Err("start_failed"));
+        };
+        let before = self.motion;
+        self.hand = c.correction;
+        let (offset, angle) = c.offset();
+        let motion = if c.accepted {
+            format!(
+                "calibrate: the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
+                offset * 1e3,
+                angle
+            )
+        } else {
+            format!("calibrate: the hanging wrench is not a free cable's (chi2 {:.0}); no correction", c.chi2)
+        };
+        if let Err(cause) = self.go_via(&[self.start()]) {
+            return Ok(Err(cause));
+        }
+        // The step reads the averaged wrench, drawing nothing from the
+        // loop's sensor and observer streams.
+        let true_wrench = wrench_of(&self.pw.settle()?);
+        let (true_situation, true_node) = self.truth(&true_wrench);
+        let belief = Belief::at(self.nav.net.nodes.len(), self.nav.net.start);
+        let record = StepRecord {
+            index: self.steps.len(),
+            kind: "calibrate",
+            link: None,
+            motion,
+            score: 0.0,
+            status: if c.accepted { "corrected" } else { "rejected" }.into(),
+            distance_m: 0.0,
+            travel_m: self.motion - before,
+            wrench: reading,
+            observed_situation: None,
+            true_node,
+            true_situation,
+            belief: self.nav.belief_entries(&belief, self.opts.top),
+            outside: belief.outside,
+            entropy_bits: belief.entropy(),
+        };
+        self.record(record, &belief, &true_wrench);
+        Ok(Ok(()))
+    }
 }

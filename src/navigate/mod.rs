@@ -18,6 +18,8 @@
 //! - [`recover`]: what the loop does when the world has left the net.
 //! - [`search`]: a touch-down search when an approach from a free node
 //!   met nothing.
+//! - [`seat`]: the push that seats the end before the robot opens on a
+//!   hole goal, and what it says of the belief.
 //! - [`report`]: what a trial reports, step by step.
 
 pub mod belief;
@@ -29,6 +31,7 @@ pub mod recover;
 pub mod report;
 pub mod run;
 pub mod search;
+pub mod seat;
 
 pub use belief::{Belief, NetIndex, Observation, SensorModel};
 pub use policy::{default_horizon, Policy};

@@ -60,12 +60,9 @@
 //!   again from where the robot is (no retreat, no recovery counted). A
 //!   heavy-tailed belief without this rule ran out of steps in 24 of 200
 //!   trials of paper_block A, going back and forth between two nodes.
-//! - Before it opens on a hole goal, the robot seats the end: a guarded
-//!   push along the hole's axis by [`crate::scene::Hole::seating_push`].
-//!   A net's goal nodes are contact situations, and an end at a bore's
-//!   side edge touches it at any depth: without the push, 17 of A's and 20
-//!   of B's 200 level-1 trials opened with the end short of the goal's
-//!   depth. The push is a `seat` step of the trace.
+//! - Before it opens on a hole goal, the robot seats the end
+//!   ([`super::seat`]): a guarded push along the hole's axis. A `seat`
+//!   step of the trace.
 //! - The trial ends with success when, after a link, the belief puts more
 //!   than half its mass on goal nodes ([`RunOptions::goal_confidence`]), the robot opens the gripper and the
 //!   goal holds; otherwise with a failure cause: `goal_not_reached` (it
@@ -83,9 +80,8 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 
 use super::belief::{Belief, NetIndex, Observation, SensorModel};
-use super::hand::HandModel;
 use super::policy::{default_horizon, Policy};
-use super::recover::{home_of, LastLink, StillStep};
+use super::recover::{home_of, LastLink};
 pub use super::report::{localisation, BeliefEntry, RunReport, StepRecord};
 use super::NavigateError;
 use crate::contact::{StabilityParams, TransitionClass};
@@ -96,7 +92,7 @@ use crate::net::key::{key_of, NodeKey};
 use crate::net::Net;
 use crate::scene::Task;
 use crate::sim::{StepReport, StepStatus};
-use crate::skills::{GuardSettings, MotionPrimitive, MoveStatus, SimCounts};
+use crate::skills::{GuardSettings, MoveStatus, SimCounts};
 use crate::sweep::{TrialError, TrialResult};
 
 /// The ChaCha stream of the wrench sensor's noise.
@@ -280,91 +276,6 @@ pub(super) struct Trial<'n, 'a> {
 }
 
 impl Trial<'_, '_> {
-    /// Before it opens on a hole goal, the robot pushes the end on along
-    /// the hole's axis (the nominal model's), guarded, by the hole's
-    /// seating push: an end that met the goal's contact at the hole's mouth
-    /// goes in (the net's goal nodes are contact situations, and an end at
-    /// a bore's side edge can touch it at any depth), one already deep
-    /// stops at the guard. A `seat` step of the trace.
-    fn seat(&mut self, belief: &Belief) -> Result<(), NavigateError> {
-        let crate::scene::Goal::InHole { hole, min_depth, .. } = self.task.goal else {
-            return Ok(());
-        };
-        let h = &self.source.nominal().holes()[hole];
-        let distance = h.seating_push(min_depth);
-        let push = MotionPrimitive::transfer(h.axis.into_inner(), distance);
-        let o = self.pw.guarded_move(&push, &self.guard)?;
-        self.motion += o.distance;
-        self.counts += o.counts;
-        let w = crate::exec::motion::wrench_of(&o);
-        let status = serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string));
-        let step = StillStep {
-            kind: "seat",
-            motion: format!("seat: push along hole {}'s axis, {:.0} mm at most", h.name, distance * 1e3),
-            status: status.unwrap_or_default(),
-            distance: o.distance,
-            travel: o.distance,
-        };
-        self.record_still(step, &w, belief);
-        Ok(())
-    }
-
-    /// The in-hand calibration ([`super::hand`]): the robot holds still at
-    /// the start, reads its averaged wrench, estimates the held cable and
-    /// moves to the corrected start. A `calibrate` step of the trace.
-    /// Err(cause) when the simulator cannot go on.
-    fn calibrate(&mut self) -> Result<Result<(), &'static str>, NavigateError> {
-        let mut rng = ChaCha8Rng::seed_from_u64(self.pw.perturbation.seed);
-        rng.set_stream(CALIBRATION_STREAM);
-        let Some(reading) = super::hand::read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng)? else {
-            return Ok(Err("start_failed"));
-        };
-        self.dwell_s += super::hand::DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
-        let model = HandModel::new(self.source, self.task.grip, self.start(), self.level, &self.opts.sensors);
-        let Some(c) = model.calibrate(&reading)? else {
-            return Ok(Err("start_failed"));
-        };
-        let before = self.motion;
-        self.hand = c.correction;
-        let (offset, angle) = c.offset();
-        let motion = if c.accepted {
-            format!(
-                "calibrate: the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
-                offset * 1e3,
-                angle
-            )
-        } else {
-            format!("calibrate: the hanging wrench is not a free cable's (chi2 {:.0}); no correction", c.chi2)
-        };
-        if let Err(cause) = self.go_via(&[self.start()]) {
-            return Ok(Err(cause));
-        }
-        // The step reads the averaged wrench, drawing nothing from the
-        // loop's sensor and observer streams.
-        let true_wrench = wrench_of(&self.pw.settle()?);
-        let (true_situation, true_node) = self.truth(&true_wrench);
-        let belief = Belief::at(self.nav.net.nodes.len(), self.nav.net.start);
-        let record = StepRecord {
-            index: self.steps.len(),
-            kind: "calibrate",
-            link: None,
-            motion,
-            score: 0.0,
-            status: if c.accepted { "corrected" } else { "rejected" }.into(),
-            distance_m: 0.0,
-            travel_m: self.motion - before,
-            wrench: reading,
-            observed_situation: None,
-            true_node,
-            true_situation,
-            belief: self.nav.belief_entries(&belief, self.opts.top),
-            outside: belief.outside,
-            entropy_bits: belief.entropy(),
-        };
-        self.record(record, &belief, &true_wrench);
-        Ok(Ok(()))
-    }
-
     /// The start's pose in this world: the task's, moved by the start check.
     pub(super) fn start(&self) -> Isometry3<f64> {
         Translation3::from(self.start_shift) * self.task.start * self.hand

@@ -1,0 +1,48 @@
+//! Seating the end before the robot opens on a hole goal: a guarded push
+//! along the hole's axis (the nominal model's) by
+//! [`crate::scene::Hole::seating_push`]. The net's goal nodes are contact
+//! situations, and an end at a bore's side edge touches it at any depth:
+//! an end that met the goal's contact at the mouth goes in, one already
+//! deep stops at the guard. Without it, 17 of A's and 20 of B's 200
+//! level-1 trials opened with the end short of the goal's depth.
+//!
+//! Where the push stops says little of whether the goal holds: an end
+//! jammed 8 mm deep (paper_block A's goal is 10 mm) stops after 1-3 mm,
+//! and so do most ends that are deep enough, pressed on the bore's edge.
+//! Refusing to open on a stop short of where the goal node's particles
+//! had room to go (their depth in their own build worlds) cost A 58 of
+//! 160 level-1 successes (200 trials, sweep seed 1), so the robot opens
+//! whatever the push did.
+
+use super::recover::StillStep;
+use super::run::Trial;
+use super::NavigateError;
+use crate::scene::Goal;
+use crate::skills::MotionPrimitive;
+
+impl Trial<'_, '_> {
+    /// The seating push before the robot opens (see the module docs). A
+    /// `seat` step of the trace.
+    pub(super) fn seat(&mut self, belief: &super::Belief) -> Result<(), NavigateError> {
+        let Goal::InHole { hole, min_depth, .. } = self.task.goal else {
+            return Ok(());
+        };
+        let h = &self.source.nominal().holes()[hole];
+        let distance = h.seating_push(min_depth);
+        let push = MotionPrimitive::transfer(h.axis.into_inner(), distance);
+        let o = self.pw.guarded_move(&push, &self.guard)?;
+        self.motion += o.distance;
+        self.counts += o.counts;
+        let w = crate::exec::motion::wrench_of(&o);
+        let status = serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string));
+        let step = StillStep {
+            kind: "seat",
+            motion: format!("seat: push along hole {}'s axis, {:.0} mm at most", h.name, distance * 1e3),
+            status: status.unwrap_or_default(),
+            distance: o.distance,
+            travel: o.distance,
+        };
+        self.record_still(step, &w, belief);
+        Ok(())
+    }
+}
