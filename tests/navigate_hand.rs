@@ -143,3 +143,46 @@ fn at_level_zero_the_model_is_the_world_and_nothing_is_corrected() {
     let (m, d) = apart(&c.nominal_end, &true_end(&pw, task.grip));
     assert!(m < 1e-6 && d < 1e-3, "{m} m {d} deg");
 }
+
+mod binary;
+
+/// `dlonet run` on the shipped B net: with the calibration (the default)
+/// the trial opens with a `calibrate` step, and the gripper stands where
+/// the correction puts it, not at the task's start; without it, the first
+/// step is a link.
+#[test]
+fn a_trial_calibrates_first_and_stands_at_the_corrected_start() {
+    let dir = binary::temp("hand", "run");
+    let start = Vector3::new(-0.06, -0.06, 0.104853);
+    let position = |l: &serde_json::Value| {
+        let p = l["gripper"]["position"].as_array().expect("a position");
+        Vector3::from_fn(|i, _| p[i].as_f64().expect("a number"))
+    };
+    for (calibrate, first) in [("on", "calibrate"), ("off", "link")] {
+        let trace = dir.join(format!("{calibrate}.jsonl"));
+        let args = [
+            "run",
+            "scenes/paper_block",
+            "nets/paper_block-B.net.json",
+            "--seed",
+            "5",
+            "--calibrate",
+            calibrate,
+        ];
+        binary::ok(&binary::dlonet(&[&args[..], &["--trace", binary::s(&trace)]].concat(), None));
+        let text = std::fs::read_to_string(&trace).expect("trace");
+        let lines: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("a JSON line"))
+            .filter(|l| l["step"].is_u64())
+            .collect();
+        assert_eq!(lines[0]["kind"], first, "{}", lines[0]);
+        if calibrate == "on" {
+            // World seed 5's end hangs 9 mm and 5 degrees from the model's:
+            // the corrected start is millimetres from the task's.
+            assert_eq!(lines[0]["status"], "corrected", "{}", lines[0]);
+            let moved = (position(&lines[0]) - start).norm();
+            assert!((0.001..0.05).contains(&moved), "moved {moved} m");
+        }
+    }
+}
