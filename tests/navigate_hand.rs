@@ -48,7 +48,9 @@ fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 3]>, u
     for seed in 700_000..700_000 + worlds {
         let mut pw = src.perturbed_world(task.grip, &task.start, 1.0, seed).expect("a world");
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let reading = read_at_rest(&mut pw, &sensors, &mut rng).expect("settles").expect("converges");
+        let reading = read_at_rest(&mut pw, &sensors, &mut rng, &mut Default::default())
+            .expect("settles")
+            .expect("converges");
         let truth = true_end(&pw, task.grip);
         let c = model.calibrate(&reading).expect("runs").expect("the nominal cable hangs");
         if !c.accepted {
@@ -113,7 +115,9 @@ fn an_end_resting_on_the_face_is_not_read_as_a_free_cable() {
     let sensors = SensorModel::default();
     let mut pw = src.perturbed_world(task.grip, &low, 0.0, 1).expect("the nominal world");
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let reading = read_at_rest(&mut pw, &sensors, &mut rng).expect("settles").expect("converges");
+    let reading = read_at_rest(&mut pw, &sensors, &mut rng, &mut Default::default())
+        .expect("settles")
+        .expect("converges");
     assert!(!pw.world.state.contacts.is_empty(), "the end should rest on F1 40 mm below the start");
     let c = HandModel::new(&src, task.grip, low, 1.0, &sensors)
         .calibrate(&reading)
@@ -131,7 +135,9 @@ fn at_level_zero_the_model_is_the_world_and_nothing_is_corrected() {
     let sensors = SensorModel::default();
     let mut pw = src.perturbed_world(task.grip, &task.start, 0.0, 3).expect("the nominal world");
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let reading = read_at_rest(&mut pw, &sensors, &mut rng).expect("settles").expect("converges");
+    let reading = read_at_rest(&mut pw, &sensors, &mut rng, &mut Default::default())
+        .expect("settles")
+        .expect("converges");
     let c = HandModel::new(&src, task.grip, task.start, 0.0, &sensors)
         .calibrate(&reading)
         .expect("runs")

@@ -11,9 +11,9 @@
 //! - The robot holds still at the start for [`DWELL_SAMPLES`] samples of
 //!   its wrench sensor and averages them (each component's noise over
 //!   `sqrt(500)`). Nothing touches the cable there, so the wrench is the
-//!   hanging cable's weight and its moment about the grip: the force's
-//!   direction in the sensor frame shows how the cable is tilted in the
-//!   hand, the moment where its weight hangs.
+//!   hanging cable's weight and its moment about the grip, which says
+//!   where the weight hangs: how the cable bends and how it is tilted in
+//!   the hand.
 //! - The robot's model of that reading: the nominal cable with six
 //!   unknowns, `θ` = (rest curvature offset, 2 components, 1/m; grip tilt
 //!   about the gripper's y and z, rad; ln of the bending stiffness factor;
@@ -31,9 +31,22 @@
 //!   changes as the hand turns). The robot then commands `P·D` wherever
 //!   its model says `P`: the net's links, built on the nominal cable's end,
 //!   start from where they were built.
-//! - A reading the hanging model cannot explain (its whitened residual
-//!   plus prior beyond the chi-square 0.999 quantile for six degrees, e.g.
-//!   the end resting on a face at the start) gives no correction.
+//! - The reading is in the gripper's frame, as a wrist sensor reads it:
+//!   the cable's tilt in the hand turns the force's direction there (the
+//!   closed loop's link readings, like the net's signatures, are in the
+//!   clamped section's frame, which turns with the tilt; the calibration
+//!   does not lean on that).
+//! - A reading the hanging model cannot explain (its whitened residual,
+//!   the prior's terms left out, beyond the chi-square 0.999 quantile for
+//!   six degrees, e.g. the end resting on a face at the start) gives no
+//!   correction. The prior's terms measure how far out in the spread the
+//!   world is, which is what the correction is for: a world 3 sd out in
+//!   rest curvature alone sums to 18 (helper-17's review). A cable that
+//!   only lightly touches something may pass.
+//! - The prior is Gaussian per component, while a magnitude N(0, s) in a
+//!   uniform direction has heavier tails (P(|κ| > 3 s) is 0.27 % against
+//!   0.011 %): worlds far out are pulled toward the nominal, and their
+//!   posterior sd is local.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::rngs::ChaCha8Rng;
@@ -42,6 +55,7 @@ use rand::SeedableRng;
 use crate::dlo::Grip;
 use crate::exec::{Perturbation, PerturbedWorld, SceneSource};
 use crate::sim::{RodModel, RodState, StepOptions, StepStatus, Workspace};
+use crate::skills::SimCounts;
 
 use super::belief::{Belief, SensorModel};
 use super::report::StepRecord;
@@ -88,7 +102,8 @@ pub struct Calibration {
     pub cable: HeldCable,
     /// Their posterior standard deviations.
     pub sd: [f64; N],
-    /// The whitened residual plus prior at the estimate (chi-square like).
+    /// The whitened residual of the reading at the estimate, squared and
+    /// summed (chi-square like, at most six degrees of freedom).
     pub chi2: f64,
     /// The estimated end in the gripper frame, m, and its outward tangent.
     pub end: (Point3<f64>, Vector3<f64>),
@@ -147,20 +162,25 @@ impl<'a> HandModel<'a> {
         let tilt = level * u.grip_angle_sd_deg.to_radians() * half;
         let prior_sd =
             [kappa, kappa, tilt, tilt, level * u.bending_stiffness_log_sigma, level * u.grip_distance_sd];
-        let k = (DWELL_SAMPLES as f64).sqrt();
-        let (f, t) = (sensors.force_sd / k, sensors.torque_sd / k);
+        let (f, t) = averaged_sd(sensors);
         HandModel { source, grip, at, prior_sd, noise_sd: [f, f, f, t, t, t] }
     }
 
     /// The cable `cable` hanging from a gripper at `at` in free space;
-    /// None where the simulator finds no equilibrium.
+    /// None where the simulator finds no equilibrium or refuses the
+    /// cable (a hypothesis, not the robot's input).
     fn hang(&self, cable: &HeldCable, at: &Isometry3<f64>) -> Result<Option<Hanging>, NavigateError> {
         let nominal = self.source.nominal().cable();
         let p = cable.perturbation(nominal.friction);
-        let model = RodModel::new(&p.cable(nominal), p.grip(self.grip, nominal.length))?;
+        let Ok(model) = RodModel::new(&p.cable(nominal), p.grip(self.grip, nominal.length)) else {
+            return Ok(None);
+        };
         let clamp = at * p.hold();
-        let (state, r) =
-            RodState::new_hanging(&model, &clamp, &mut Workspace::new(), &StepOptions::default())?;
+        let Ok((state, r)) =
+            RodState::new_hanging(&model, &clamp, &mut Workspace::new(), &StepOptions::default())
+        else {
+            return Ok(None);
+        };
         if r.status != StepStatus::Converged {
             return Ok(None);
         }
@@ -168,7 +188,7 @@ impl<'a> HandModel<'a> {
         let j = if i == 0 { 1 } else { i - 1 };
         let (tip, next) = (state.nodes[i], state.nodes[j]);
         let end = (at.inverse() * Point3::from(tip), at.inverse_transform_vector(&(tip - next).normalize()));
-        Ok(Some(Hanging { wrench: wrench_of(&r), end }))
+        Ok(Some(Hanging { wrench: in_gripper_frame(&p.hold(), &wrench_of(&r)), end }))
     }
 
     /// The whitened residuals of `reading` under `u` (θ over its prior
@@ -234,8 +254,8 @@ impl<'a> HandModel<'a> {
     }
 
     /// The MAP estimate from an averaged `reading` (the sensor frame, N
-    /// and N m, as the simulator reports it), and the correction. None
-    /// when the simulator finds no equilibrium for the nominal cable.
+    /// and N m, in the gripper's frame), and the correction. None when the
+    /// simulator finds no equilibrium for the nominal cable.
     ///
     /// The descent starts at the prior's mean; a minimum that does not
     /// explain the reading is tried again from two prior sd out along each
@@ -259,14 +279,16 @@ impl<'a> HandModel<'a> {
             }
         }
         let (u, r, jac) = best;
-        let mut sd = [0.0; N];
+        // Without a Jacobian (the first differences failed) nothing was
+        // learnt: the prior's sd.
+        let mut sd = self.prior_sd;
         if let Some(inv) = (jac.transpose() * &jac).try_inverse() {
             free.iter()
                 .enumerate()
                 .for_each(|(c, &i)| sd[i] = inv[(c, c)].max(0.0).sqrt() * self.prior_sd[i]);
         }
         let cable = HeldCable(std::array::from_fn(|i| u[i] * self.prior_sd[i]));
-        let chi2 = r.norm_squared();
+        let chi2 = r.rows(0, 6).norm_squared();
         let Some(nominal) = self.hang(&HeldCable([0.0; N]), &self.at)? else { return Ok(None) };
         let estimated = self.hang(&cable, &self.at)?;
         let correction = match (chi2 < CHI2_999_6, &estimated) {
@@ -311,22 +333,40 @@ impl<'a> HandModel<'a> {
     }
 }
 
-/// The averaged reading of `pw`'s sensor at rest (the sensor frame), with
-/// `sensors`' noise over [`DWELL_SAMPLES`] drawn from `rng`.
+/// The standard deviations of a force and of a torque component read by
+/// `sensors` averaged over [`DWELL_SAMPLES`], N and N m.
+fn averaged_sd(sensors: &SensorModel) -> (f64, f64) {
+    let k = (DWELL_SAMPLES as f64).sqrt();
+    (sensors.force_sd / k, sensors.torque_sd / k)
+}
+
+/// A wrench `w` of the clamped section's frame (as the simulator reports
+/// it) in the gripper's frame, the cable held turned by `hold` in it.
+fn in_gripper_frame(hold: &UnitQuaternion<f64>, w: &[f64; 6]) -> [f64; 6] {
+    let f = hold * Vector3::new(w[0], w[1], w[2]);
+    let t = hold * Vector3::new(w[3], w[4], w[5]);
+    [f.x, f.y, f.z, t.x, t.y, t.z]
+}
+
+/// The averaged reading of `pw`'s wrist sensor at rest (the gripper's
+/// frame), with `sensors`' noise over [`DWELL_SAMPLES`] drawn from `rng`;
+/// the settle's work is added to `counts`.
 pub fn read_at_rest(
     pw: &mut PerturbedWorld,
     sensors: &SensorModel,
     rng: &mut ChaCha8Rng,
+    counts: &mut SimCounts,
 ) -> Result<Option<[f64; 6]>, NavigateError> {
     let r = pw.settle()?;
+    counts.add_report(&r);
     if r.status != StepStatus::Converged {
         return Ok(None);
     }
-    let k = (DWELL_SAMPLES as f64).sqrt();
-    let w = wrench_of(&r);
-    Ok(Some(std::array::from_fn(|i| {
-        w[i] + standard_normal(rng) * if i < 3 { sensors.force_sd } else { sensors.torque_sd } / k
-    })))
+    // The world's own hold turns the reading: that is the sensor, not the
+    // robot's knowledge.
+    let w = in_gripper_frame(&pw.hold, &wrench_of(&r));
+    let (f, t) = averaged_sd(sensors);
+    Ok(Some(std::array::from_fn(|i| w[i] + standard_normal(rng) * if i < 3 { f } else { t })))
 }
 
 /// The true end's pose in `pw`'s gripper frame (for tests and reports).
@@ -344,32 +384,41 @@ impl Trial<'_, '_> {
     pub(super) fn calibrate(&mut self) -> Result<Result<(), &'static str>, NavigateError> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.pw.perturbation.seed);
         rng.set_stream(CALIBRATION_STREAM);
-        let Some(reading) = super::hand::read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng)? else {
+        let Some(reading) = read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng, &mut self.counts)?
+        else {
             return Ok(Err("start_failed"));
         };
-        self.dwell_s += super::hand::DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
+        self.dwell_s += DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
         let model = HandModel::new(self.source, self.task.grip, self.start(), self.level, &self.opts.sensors);
-        let Some(c) = model.calibrate(&reading)? else {
-            return Ok(Err("start_failed"));
-        };
+        let c = model.calibrate(&reading)?;
         let before = self.motion;
-        self.hand = c.correction;
-        let (offset, angle) = c.offset();
-        let motion = if c.accepted {
-            format!(
-                "calibrate: the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
-                offset * 1e3,
-                angle
-            )
-        } else {
-            format!("calibrate: the hanging wrench is not a free cable's (chi2 {:.0}); no correction", c.chi2)
+        let accepted = c.as_ref().is_some_and(|c| c.accepted);
+        let motion = match &c {
+            Some(c) if c.accepted => {
+                let (offset, angle) = c.offset();
+                self.hand = c.correction;
+                format!(
+                    "calibrate: the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
+                    offset * 1e3,
+                    angle
+                )
+            }
+            Some(c) => {
+                format!(
+                    "calibrate: the hanging wrench is not a free cable's (chi2 {:.0}); no correction",
+                    c.chi2
+                )
+            }
+            None => "calibrate: the model's cable finds no equilibrium; no correction".to_string(),
         };
         if let Err(cause) = self.go_via(&[self.start()]) {
             return Ok(Err(cause));
         }
         // The step reads the averaged wrench, drawing nothing from the
         // loop's sensor and observer streams.
-        let true_wrench = wrench_of(&self.pw.settle()?);
+        let r = self.pw.settle()?;
+        self.counts.add_report(&r);
+        let true_wrench = wrench_of(&r);
         let (true_situation, true_node) = self.truth(&true_wrench);
         let belief = Belief::at(self.nav.net.nodes.len(), self.nav.net.start);
         let record = StepRecord {
@@ -378,7 +427,7 @@ impl Trial<'_, '_> {
             link: None,
             motion,
             score: 0.0,
-            status: if c.accepted { "corrected" } else { "rejected" }.into(),
+            status: if accepted { "corrected" } else { "rejected" }.into(),
             distance_m: 0.0,
             travel_m: self.motion - before,
             wrench: reading,
