@@ -19,8 +19,8 @@
 //!   end is (the start, the free nodes' homes, the orientations links turn
 //!   to). A `calibrate` step of the trace; a reading no free hanging cable
 //!   gives (the end on a face) corrects nothing. On the shipped nets, 200
-//!   trials at level 1 (sweep seed 1): B 175 to 193 successes, u_channel
-//!   180 to 186, A 161 to 159 (the rest curvature that bends B's end, held
+//!   trials at level 1 (sweep seed 1): B 175 to 191 successes, u_channel
+//!   180 to 186, A 161 to 161 (the rest curvature that bends B's end, held
 //!   0.12 m from it, 14 mm and 14 degrees at one sd, bends A's a quarter
 //!   as far). The dwell counts in the robot time.
 //! - Before a link from a free node in open space (the manipulated part
