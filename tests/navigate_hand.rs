@@ -12,7 +12,7 @@
 //!   the hand, which no free hanging cable does.
 
 use dlonet::exec::SceneSource;
-use dlonet::navigate::hand::{read_at_rest, true_end, HandModel, CHI2_999_6};
+use dlonet::navigate::hand::{chi2_999, read_at_rest, true_end, HandModel, ROLL};
 use dlonet::navigate::SensorModel;
 use nalgebra::{Point3, Translation3, Vector3};
 use rand::rngs::ChaCha8Rng;
@@ -37,8 +37,10 @@ fn apart(a: &End, b: &End) -> (f64, f64) {
 /// Per world of `task`: (estimated end against the true one, the model's
 /// end against the true one, the true end at the corrected start against
 /// the model's end), each (m, deg); worlds whose reading was rejected are
-/// left out, and counted.
-fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 3]>, usize) {
+/// left out, and counted; last, the end estimated from the first reading
+/// alone against the true one. As a trial does: a reading at the start,
+/// one with the hand rolled by `ROLL`, both together or else the first.
+fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 4]>, usize) {
     let src = scene(scene_name);
     let task = src.nominal().task(task).expect("the task").clone();
     let sensors = SensorModel::default();
@@ -52,7 +54,17 @@ fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 3]>, u
             .expect("settles")
             .expect("converges");
         let truth = true_end(&pw, task.grip);
-        let c = model.calibrate(&reading).expect("runs").expect("the nominal cable hangs");
+        let rolled = task.start * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), ROLL);
+        pw.move_gripper(&rolled).expect("rolls");
+        let second = read_at_rest(&mut pw, &sensors, &mut rng, &mut Default::default())
+            .expect("settles")
+            .expect("converges");
+        let both = [(task.start, reading), (rolled, second)];
+        let first = model.calibrate(&both[..1]).expect("runs").expect("the nominal cable hangs");
+        let mut c = model.calibrate(&both).expect("runs").expect("the nominal cable hangs");
+        if !c.accepted {
+            c = first.clone();
+        }
         if !c.accepted {
             rejected += 1;
             continue;
@@ -64,7 +76,12 @@ fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 3]>, u
         let commanded = task.start;
         let (tip, tangent) = moved.end_point(task.grip.end);
         let corrected = (commanded.inverse() * tip, commanded.inverse_transform_vector(&tangent));
-        out.push([apart(&c.end, &truth), apart(&c.nominal_end, &truth), apart(&corrected, &c.nominal_end)]);
+        out.push([
+            apart(&c.end, &truth),
+            apart(&c.nominal_end, &truth),
+            apart(&corrected, &c.nominal_end),
+            apart(&first.end, &truth),
+        ]);
     }
     (out, rejected)
 }
@@ -74,9 +91,14 @@ fn the_calibrated_end_is_nearer_the_true_end_than_the_model_s_and_the_correction
     // B holds the cable 0.12 m from its end, A 0.06 m: a rest curvature
     // bends B's end four times as far, so the model's error is larger
     // there and the reading's share of it too.
-    for (scene_name, task, factor) in
-        [("paper_block", "B", 0.5), ("paper_block", "A", 1.0), ("unguided_hole", "insert", 1.0)]
-    {
+    // The last: whether the cable is held inclined. Held straight down
+    // (unguided_hole), the rolled hand turns it about the vertical, and
+    // the second reading tells nothing new.
+    for (scene_name, task, factor, inclined) in [
+        ("paper_block", "B", 0.5, true),
+        ("paper_block", "A", 1.0, true),
+        ("unguided_hole", "insert", 1.0, false),
+    ] {
         let (e, rejected) = errors(scene_name, task, 30);
         assert!(rejected <= 3, "{scene_name} {task}: {rejected} of 30 readings rejected");
         let est_mm = median(e.iter().map(|x| x[0].0).collect());
@@ -85,6 +107,8 @@ fn the_calibrated_end_is_nearer_the_true_end_than_the_model_s_and_the_correction
         let nom_deg = median(e.iter().map(|x| x[1].1).collect());
         let corrected_mm = median(e.iter().map(|x| x[2].0).collect());
         let corrected_deg = median(e.iter().map(|x| x[2].1).collect());
+        let one_mm = median(e.iter().map(|x| x[3].0).collect());
+        let one_deg = median(e.iter().map(|x| x[3].1).collect());
         let msg = format!(
             "{scene_name} {task}: estimated {:.1} mm {:.1} deg, model {:.1} mm {:.1} deg, corrected {:.1} mm {:.1} deg",
             est_mm * 1e3,
@@ -94,7 +118,10 @@ fn the_calibrated_end_is_nearer_the_true_end_than_the_model_s_and_the_correction
             corrected_mm * 1e3,
             corrected_deg
         );
-        eprintln!("{msg}; {rejected} rejected");
+        eprintln!("{msg}; one reading {:.1} mm {:.1} deg; {rejected} rejected", one_mm * 1e3, one_deg);
+        // The rolled hand's reading tells the curvature from the sag.
+        let (mm_bound, deg_bound) = if inclined { (one_mm, one_deg) } else { (one_mm + 2e-4, one_deg + 0.2) };
+        assert!(est_mm < mm_bound && est_deg < deg_bound, "{msg}: one reading {one_mm} m {one_deg} deg");
         assert!(est_mm < factor * nom_mm && est_deg < factor * nom_deg, "{msg}");
         // The correction moves the true end as far toward the model's as
         // the estimate knows it: to within the estimate's own error (the
@@ -120,10 +147,10 @@ fn an_end_resting_on_the_face_is_not_read_as_a_free_cable() {
         .expect("converges");
     assert!(!pw.world.state.contacts.is_empty(), "the end should rest on F1 40 mm below the start");
     let c = HandModel::new(&src, task.grip, low, 1.0, &sensors)
-        .calibrate(&reading)
+        .calibrate(&[(low, reading)])
         .expect("runs")
         .expect("hangs");
-    assert!(c.chi2 > CHI2_999_6, "chi2 {:.1}", c.chi2);
+    assert!(c.chi2 > chi2_999(6), "chi2 {:.1}", c.chi2);
     assert!(!c.accepted);
     assert_eq!(c.correction, nalgebra::Isometry3::identity());
 }
@@ -139,7 +166,7 @@ fn at_level_zero_the_model_is_the_world_and_nothing_is_corrected() {
         .expect("settles")
         .expect("converges");
     let c = HandModel::new(&src, task.grip, task.start, 0.0, &sensors)
-        .calibrate(&reading)
+        .calibrate(&[(task.start, reading)])
         .expect("runs")
         .expect("hangs");
     assert_eq!(c.cable.0, [0.0; 6]);

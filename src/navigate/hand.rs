@@ -67,9 +67,24 @@ use super::NavigateError;
 /// 1 kHz, as exploration reads it at rest
 /// ([`crate::explore::probe`]'s dwell).
 pub const DWELL_SAMPLES: usize = crate::explore::robot::DWELL_SAMPLES;
-/// The chi-square 0.999 quantile for six degrees of freedom: a reading
-/// beyond it is not a cable hanging free as modelled.
-pub const CHI2_999_6: f64 = 22.458;
+/// The chi-square 0.999 quantile for `dof` degrees of freedom
+/// (Wilson-Hilferty; 22.68 for 6, the exact 22.46): readings beyond it are
+/// not a cable hanging free as modelled.
+pub fn chi2_999(dof: usize) -> f64 {
+    let k = dof.max(1) as f64;
+    let z = 3.0902; // the normal's 0.999 quantile
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+/// How far the hand rolls about the cable's axis at the grip for the
+/// second reading, rad: the rest curvature's two components and the sag
+/// load the two moments differently in the rolled hand (on paper_block A
+/// and B at level 1, 60 worlds, 30 degrees brings the estimated end's
+/// median error from 2.4 to 1.5 mm and from 4.5 to 3.2 mm).
+pub const ROLL: f64 = 30.0 * std::f64::consts::PI / 180.0;
+/// One averaged reading: where the gripper was, and the wrench (the
+/// gripper's frame, N and N m).
+pub type Reading = (Isometry3<f64>, [f64; 6]);
 /// Unknowns of the hanging cable.
 const N: usize = 6;
 /// Gauss-Newton iterations at most.
@@ -102,8 +117,8 @@ pub struct Calibration {
     pub cable: HeldCable,
     /// Their posterior standard deviations.
     pub sd: [f64; N],
-    /// The whitened residual of the reading at the estimate, squared and
-    /// summed (chi-square like, at most six degrees of freedom).
+    /// The whitened residual of the readings at the estimate, squared and
+    /// summed (chi-square like, at most six degrees of freedom a reading).
     pub chi2: f64,
     /// The estimated end in the gripper frame, m, and its outward tangent.
     pub end: (Point3<f64>, Vector3<f64>),
@@ -111,8 +126,8 @@ pub struct Calibration {
     pub nominal_end: (Point3<f64>, Vector3<f64>),
     /// The gripper-frame correction `D` (identity when rejected).
     pub correction: Isometry3<f64>,
-    /// Whether the reading was explained (`chi2` below [`CHI2_999_6`])
-    /// and the correction found.
+    /// Whether the readings were explained (`chi2` below [`chi2_999`] of
+    /// their count) and the correction found.
     pub accepted: bool,
 }
 
@@ -126,7 +141,8 @@ impl Calibration {
     }
 }
 
-/// The robot's model of its hanging cable at one gripper pose.
+/// The robot's model of its hanging cable, and the gripper pose its
+/// correction is of.
 pub struct HandModel<'a> {
     source: &'a SceneSource,
     grip: Grip,
@@ -191,16 +207,18 @@ impl<'a> HandModel<'a> {
         Ok(Some(Hanging { wrench: in_gripper_frame(&p.hold(), &wrench_of(&r)), end }))
     }
 
-    /// The whitened residuals of `reading` under `u` (θ over its prior
-    /// sd), then the prior's: 12 numbers whose squares sum to the MAP's
-    /// objective.
-    fn residuals(&self, reading: &[f64; 6], u: &[f64; N]) -> Result<Option<DVector<f64>>, NavigateError> {
+    /// The whitened residuals of `readings` under `u` (θ over its prior
+    /// sd), six a reading, then the prior's six: their squares sum to the
+    /// MAP's objective.
+    fn residuals(&self, readings: &[Reading], u: &[f64; N]) -> Result<Option<DVector<f64>>, NavigateError> {
         let theta = HeldCable(std::array::from_fn(|i| u[i] * self.prior_sd[i]));
-        let Some(h) = self.hang(&theta, &self.at)? else { return Ok(None) };
-        Ok(Some(DVector::from_iterator(
-            6 + N,
-            (0..6).map(|i| (reading[i] - h.wrench[i]) / self.noise_sd[i]).chain(u.iter().copied()),
-        )))
+        let mut v = Vec::with_capacity(6 * readings.len() + N);
+        for (at, wrench) in readings {
+            let Some(h) = self.hang(&theta, at)? else { return Ok(None) };
+            v.extend((0..6).map(|i| (wrench[i] - h.wrench[i]) / self.noise_sd[i]));
+        }
+        v.extend(u.iter().copied());
+        Ok(Some(DVector::from_vec(v)))
     }
 
     /// Gauss-Newton on the whitened objective from `u` (θ over its prior
@@ -209,12 +227,12 @@ impl<'a> HandModel<'a> {
     /// at `u`.
     fn descend(
         &self,
-        reading: &[f64; 6],
+        readings: &[Reading],
         mut u: [f64; N],
         free: &[usize],
     ) -> Result<Option<Minimum>, NavigateError> {
-        let Some(mut r) = self.residuals(reading, &u)? else { return Ok(None) };
-        let mut jac = DMatrix::zeros(6 + N, free.len());
+        let Some(mut r) = self.residuals(readings, &u)? else { return Ok(None) };
+        let mut jac = DMatrix::zeros(r.len(), free.len());
         let iterations = if free.is_empty() { 0 } else { MAX_ITERATIONS };
         'iterations: for _ in 0..iterations {
             // Central differences a tenth of a prior sd wide.
@@ -223,7 +241,7 @@ impl<'a> HandModel<'a> {
                 let (mut up, mut down) = (u, u);
                 up[i] += H;
                 down[i] -= H;
-                let (Some(a), Some(b)) = (self.residuals(reading, &up)?, self.residuals(reading, &down)?)
+                let (Some(a), Some(b)) = (self.residuals(readings, &up)?, self.residuals(readings, &down)?)
                 else {
                     break 'iterations;
                 };
@@ -237,7 +255,7 @@ impl<'a> HandModel<'a> {
             for _ in 0..5 {
                 let mut next = u;
                 free.iter().enumerate().for_each(|(c, &i)| next[i] += scale * step[c]);
-                match self.residuals(reading, &next)? {
+                match self.residuals(readings, &next)? {
                     Some(rn) if rn.norm_squared() < r.norm_squared() => {
                         (u, r, moved) = (next, rn, true);
                         break;
@@ -253,26 +271,27 @@ impl<'a> HandModel<'a> {
         Ok(Some((u, r, jac)))
     }
 
-    /// The MAP estimate from an averaged `reading` (the sensor frame, N
-    /// and N m, in the gripper's frame), and the correction. None when the
-    /// simulator finds no equilibrium for the nominal cable.
+    /// The MAP estimate from averaged `readings`, and the correction of
+    /// the model's pose. None when the simulator finds no equilibrium for
+    /// the nominal cable.
     ///
     /// The descent starts at the prior's mean; a minimum that does not
     /// explain the reading is tried again from two prior sd out along each
     /// rest curvature component (the hanging shape is far from linear in
     /// curvature), and the best kept.
-    pub fn calibrate(&self, reading: &[f64; 6]) -> Result<Option<Calibration>, NavigateError> {
+    pub fn calibrate(&self, readings: &[Reading]) -> Result<Option<Calibration>, NavigateError> {
         // Unknowns without spread (level 0) are known: kept at zero.
         let free: Vec<usize> = (0..N).filter(|&i| self.prior_sd[i] > 0.0).collect();
-        let Some(mut best) = self.descend(reading, [0.0; N], &free)? else { return Ok(None) };
+        let measured = 6 * readings.len();
+        let Some(mut best) = self.descend(readings, [0.0; N], &free)? else { return Ok(None) };
         let starts = [(0, 2.0), (0, -2.0), (1, 2.0), (1, -2.0)];
         for (i, x) in starts.into_iter().filter(|(i, _)| free.contains(i)) {
-            if best.1.norm_squared() < CHI2_999_6 {
+            if best.1.norm_squared() < chi2_999(measured) {
                 break;
             }
             let mut u = [0.0; N];
             u[i] = x;
-            if let Some(found) = self.descend(reading, u, &free)? {
+            if let Some(found) = self.descend(readings, u, &free)? {
                 if found.1.norm_squared() < best.1.norm_squared() {
                     best = found;
                 }
@@ -288,10 +307,10 @@ impl<'a> HandModel<'a> {
                 .for_each(|(c, &i)| sd[i] = inv[(c, c)].max(0.0).sqrt() * self.prior_sd[i]);
         }
         let cable = HeldCable(std::array::from_fn(|i| u[i] * self.prior_sd[i]));
-        let chi2 = r.rows(0, 6).norm_squared();
+        let chi2 = r.rows(0, measured).norm_squared();
         let Some(nominal) = self.hang(&HeldCable([0.0; N]), &self.at)? else { return Ok(None) };
         let estimated = self.hang(&cable, &self.at)?;
-        let correction = match (chi2 < CHI2_999_6, &estimated) {
+        let correction = match (chi2 < chi2_999(measured), &estimated) {
             (true, Some(_)) => self.correction(&cable, &nominal.end)?,
             _ => None,
         };
@@ -378,19 +397,36 @@ pub fn true_end(pw: &PerturbedWorld, grip: Grip) -> (Point3<f64>, Vector3<f64>) 
 
 impl Trial<'_, '_> {
     /// The in-hand calibration (this module's): the robot holds still at
-    /// the start, reads its averaged wrench, estimates the held cable and
-    /// moves to the corrected start. A `calibrate` step of the trace.
-    /// Err(cause) when the simulator cannot go on.
+    /// the start and reads its averaged wrench, rolls the hand by [`ROLL`]
+    /// about the cable's axis and reads again, rolls back, estimates the
+    /// held cable from both readings (from the first alone if the two
+    /// are not explained together: the rolled cable may touch the
+    /// environment) and moves to the corrected start. A `calibrate` step
+    /// of the trace. Err(cause) when the simulator cannot go on.
     pub(super) fn calibrate(&mut self) -> Result<Result<(), &'static str>, NavigateError> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.pw.perturbation.seed);
         rng.set_stream(CALIBRATION_STREAM);
-        let Some(reading) = read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng, &mut self.counts)?
-        else {
-            return Ok(Err("start_failed"));
-        };
-        self.dwell_s += DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
-        let model = HandModel::new(self.source, self.task.grip, self.start(), self.level, &self.opts.sensors);
-        let c = model.calibrate(&reading)?;
+        let start = self.start();
+        let rolled = start * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), ROLL);
+        let mut readings = Vec::new();
+        for at in [start, rolled] {
+            if let Err(cause) = self.go_via(&[at]) {
+                return Ok(Err(cause));
+            }
+            let Some(w) = read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng, &mut self.counts)? else {
+                return Ok(Err("start_failed"));
+            };
+            self.dwell_s += DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
+            readings.push((at, w));
+        }
+        let model = HandModel::new(self.source, self.task.grip, start, self.level, &self.opts.sensors);
+        let mut c = model.calibrate(&readings)?;
+        let mut used = "two readings";
+        if !c.as_ref().is_some_and(|c| c.accepted) {
+            c = model.calibrate(&readings[..1])?;
+            used = "the first reading (the rolled one is not a free cable's)";
+        }
+        let reading = readings[0].1;
         let before = self.motion;
         let accepted = c.as_ref().is_some_and(|c| c.accepted);
         let motion = match &c {
@@ -398,7 +434,7 @@ impl Trial<'_, '_> {
                 let (offset, angle) = c.offset();
                 self.hand = c.correction;
                 format!(
-                    "calibrate: the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
+                    "calibrate: from {used}, the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
                     offset * 1e3,
                     angle
                 )
