@@ -13,7 +13,11 @@
 //!   `sqrt(500)`). Nothing touches the cable there, so the wrench is the
 //!   hanging cable's weight and its moment about the grip, which says
 //!   where the weight hangs: how the cable bends and how it is tilted in
-//!   the hand.
+//!   the hand. It then rolls the hand by [`ROLL`] about the cable's axis
+//!   at the grip and reads again: in one orientation the two moments are
+//!   two numbers for six unknowns, and the roll turns the rest curvature
+//!   against the sag. Where the two readings are not explained together
+//!   (the rolled cable touches something), the first is used alone.
 //! - The robot's model of that reading: the nominal cable with six
 //!   unknowns, `θ` = (rest curvature offset, 2 components, 1/m; grip tilt
 //!   about the gripper's y and z, rad; ln of the bending stiffness factor;
@@ -31,15 +35,14 @@
 //!   changes as the hand turns). The robot then commands `P·D` wherever
 //!   its model says `P`: the net's links, built on the nominal cable's end,
 //!   start from where they were built.
-//! - The reading is in the gripper's frame, as a wrist sensor reads it:
-//!   the cable's tilt in the hand turns the force's direction there (the
-//!   closed loop's link readings, like the net's signatures, are in the
-//!   clamped section's frame, which turns with the tilt; the calibration
-//!   does not lean on that).
-//! - A reading the hanging model cannot explain (its whitened residual,
+//! - The readings are in the gripper's frame, as a wrist sensor reads
+//!   them (the closed loop's link readings, like the net's signatures, are
+//!   in the clamped section's frame, which turns with the cable's tilt in
+//!   the hand; the calibration does not lean on that).
+//! - Readings the hanging model cannot explain (their whitened residual,
 //!   the prior's terms left out, beyond the chi-square 0.999 quantile for
-//!   six degrees, e.g. the end resting on a face at the start) gives no
-//!   correction. The prior's terms measure how far out in the spread the
+//!   six degrees a reading, e.g. the end resting on a face at the start)
+//!   give no correction. The prior's terms measure how far out in the spread the
 //!   world is, which is what the correction is for: a world 3 sd out in
 //!   rest curvature alone sums to 18 (helper-17's review). A cable that
 //!   only lightly touches something may pass.
