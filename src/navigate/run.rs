@@ -13,16 +13,17 @@
 //!   situation of the net, uniformly.
 //! - At the start the robot calibrates the cable in its hand
 //!   ([`super::hand`]): it reads its wrench at rest for half a second,
-//!   estimates from the hanging cable's weight and moment where the end
-//!   hangs, and from then on commands every pose `P` of its model as
-//!   `P·D`, the correction that puts the estimated end where the model's
-//!   end is (the start, the free nodes' homes, the orientations links turn
-//!   to). A `calibrate` step of the trace; a reading no free hanging cable
-//!   gives (the end on a face) corrects nothing. On the shipped nets, 200
-//!   trials at level 1 (sweep seed 1): B 175 to 191 successes, u_channel
-//!   180 to 186, A 161 to 161 (the rest curvature that bends B's end, held
-//!   0.12 m from it, 14 mm and 14 degrees at one sd, bends A's a quarter
-//!   as far). The dwell counts in the robot time.
+//!   again with the hand rolled about the cable's axis, estimates from the
+//!   hanging cable's weight and moments where the end hangs, and from then
+//!   on commands every pose `P` of its model as `P·D`, the correction that
+//!   puts the estimated end where the model's end is (the start, the free
+//!   nodes' homes, the orientations links turn to). A `calibrate` step of
+//!   the trace; readings no free hanging cable gives (the end on a face)
+//!   correct nothing. On the shipped nets, 200 trials at level 1 (sweep
+//!   seed 1): B 175 to 195 successes, u_channel 180 to 190, A 161 to 161
+//!   (the rest curvature that bends B's end, held 0.12 m from it, 14 mm
+//!   and 14 degrees at one sd, bends A's a quarter as far). The dwells
+//!   count in the robot time.
 //! - Before a link from a free node in open space (the manipulated part
 //!   touches nothing but the gripper) the robot moves in free space to
 //!   where that node's particles were, if it is farther from there than
