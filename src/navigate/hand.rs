@@ -83,7 +83,7 @@ pub fn chi2_999(dof: usize) -> f64 {
 /// second reading, rad: the rest curvature's two components and the sag
 /// load the two moments differently in the rolled hand (on paper_block A
 /// and B at level 1, 60 worlds, 30 degrees brings the estimated end's
-/// median error from 2.4 to 1.5 mm and from 4.5 to 3.2 mm).
+/// median error from 2.3 to 1.5 mm and from 4.5 to 3.2 mm).
 pub const ROLL: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// One averaged reading: where the gripper was, and the wrench (the
 /// gripper's frame, N and N m).
