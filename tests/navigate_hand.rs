@@ -39,7 +39,8 @@ fn apart(a: &End, b: &End) -> (f64, f64) {
 /// the model's end), each (m, deg); worlds whose reading was rejected are
 /// left out, and counted; last, the end estimated from the first reading
 /// alone against the true one. As a trial does: a reading at the start,
-/// one with the hand rolled by `ROLL`, both together or else the first.
+/// if it is explained one with the hand rolled by `ROLL`, both together
+/// or else the first.
 fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 4]>, usize) {
     let src = scene(scene_name);
     let task = src.nominal().task(task).expect("the task").clone();
@@ -62,7 +63,7 @@ fn errors(scene_name: &str, task: &str, worlds: u64) -> (Vec<[(f64, f64); 4]>, u
         let both = [(task.start, reading), (rolled, second)];
         let first = model.calibrate(&both[..1]).expect("runs").expect("the nominal cable hangs");
         let mut c = model.calibrate(&both).expect("runs").expect("the nominal cable hangs");
-        if !c.accepted {
+        if !c.accepted || !first.accepted {
             c = first.clone();
         }
         if !c.accepted {

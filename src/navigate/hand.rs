@@ -13,11 +13,14 @@
 //!   `sqrt(500)`). Nothing touches the cable there, so the wrench is the
 //!   hanging cable's weight and its moment about the grip, which says
 //!   where the weight hangs: how the cable bends and how it is tilted in
-//!   the hand. It then rolls the hand by [`ROLL`] about the cable's axis
-//!   at the grip and reads again: in one orientation the two moments are
-//!   two numbers for six unknowns, and the roll turns the rest curvature
-//!   against the sag. Where the two readings are not explained together
-//!   (the rolled cable touches something), the first is used alone.
+//!   the hand. If the model explains that reading, the robot rolls the
+//!   hand by [`ROLL`] about the cable's axis at the grip and reads again:
+//!   in one orientation the two moments are two numbers for six unknowns,
+//!   and the roll turns the rest curvature against the sag. Where the two
+//!   readings are not explained together (the rolled cable touches
+//!   something), the first is used alone; a first reading the model does
+//!   not explain (the cable rests on something) is not rolled, which would
+//!   drag it.
 //! - The robot's model of that reading: the nominal cable with six
 //!   unknowns, `θ` = (rest curvature offset, 2 components, 1/m; grip tilt
 //!   about the gripper's y and z, rad; ln of the bending stiffness factor;
@@ -400,36 +403,44 @@ pub fn true_end(pw: &PerturbedWorld, grip: Grip) -> (Point3<f64>, Vector3<f64>) 
 
 impl Trial<'_, '_> {
     /// The in-hand calibration (this module's): the robot holds still at
-    /// the start and reads its averaged wrench, rolls the hand by [`ROLL`]
-    /// about the cable's axis and reads again, rolls back, estimates the
-    /// held cable from both readings (from the first alone if the two
-    /// are not explained together: the rolled cable may touch the
-    /// environment) and moves to the corrected start. A `calibrate` step
-    /// of the trace. Err(cause) when the simulator cannot go on.
+    /// the start and reads its averaged wrench; if that is a free hanging
+    /// cable's, it rolls the hand by [`ROLL`] about the cable's axis and
+    /// reads again, and estimates the held cable from both readings (from
+    /// the first alone if the two are not explained together: the rolled
+    /// cable may touch the environment); then it moves to the corrected
+    /// start. A `calibrate` step of the trace. Err(cause) when the
+    /// simulator cannot go on.
     pub(super) fn calibrate(&mut self) -> Result<Result<(), &'static str>, NavigateError> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.pw.perturbation.seed);
         rng.set_stream(CALIBRATION_STREAM);
         let start = self.start();
-        let rolled = start * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), ROLL);
-        let mut readings = Vec::new();
-        for at in [start, rolled] {
-            if let Err(cause) = self.go_via(&[at]) {
+        let model = HandModel::new(self.source, self.task.grip, start, self.level, &self.opts.sensors);
+        let Some(reading) = read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng, &mut self.counts)?
+        else {
+            return Ok(Err("start_failed"));
+        };
+        self.dwell_s += DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
+        let mut c = model.calibrate(&[(start, reading)])?;
+        let mut used = "one reading";
+        // A cable that does not hang free is not rolled: the roll would
+        // drag what touches, and a second reading cannot mend the first.
+        if c.as_ref().is_some_and(|c| c.accepted) {
+            let rolled = start * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), ROLL);
+            if let Err(cause) = self.go_via(&[rolled]) {
                 return Ok(Err(cause));
             }
-            let Some(w) = read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng, &mut self.counts)? else {
+            let Some(second) = read_at_rest(&mut self.pw, &self.opts.sensors, &mut rng, &mut self.counts)?
+            else {
                 return Ok(Err("start_failed"));
             };
             self.dwell_s += DWELL_SAMPLES as f64 / crate::explore::robot::SENSOR_RATE_HZ;
-            readings.push((at, w));
+            let both = model.calibrate(&[(start, reading), (rolled, second)])?;
+            if both.as_ref().is_some_and(|c| c.accepted) {
+                (c, used) = (both, "two readings");
+            } else {
+                used = "the first reading (the rolled one is not a free cable's)";
+            }
         }
-        let model = HandModel::new(self.source, self.task.grip, start, self.level, &self.opts.sensors);
-        let mut c = model.calibrate(&readings)?;
-        let mut used = "two readings";
-        if !c.as_ref().is_some_and(|c| c.accepted) {
-            c = model.calibrate(&readings[..1])?;
-            used = "the first reading (the rolled one is not a free cable's)";
-        }
-        let reading = readings[0].1;
         let before = self.motion;
         let accepted = c.as_ref().is_some_and(|c| c.accepted);
         let motion = match &c {
