@@ -20,7 +20,7 @@
 //!   nodes' homes, the orientations links turn to). A `calibrate` step of
 //!   the trace; readings no free hanging cable gives (the end on a face)
 //!   correct nothing. On the shipped nets, 200 trials at level 1 (sweep
-//!   seed 1): B 175 to 195 successes, u_channel 180 to 190, A 161 to 161
+//!   seed 1): B 175 to 195 successes, u_channel 180 to 188, A 161 to 167
 //!   (the rest curvature that bends B's end, held 0.12 m from it, 14 mm
 //!   and 14 degrees at one sd, bends A's a quarter as far). The dwells
 //!   count in the robot time.
