@@ -34,7 +34,7 @@
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
@@ -366,13 +366,7 @@ impl PerturbedWorld {
 
     /// The position and outward unit tangent of a cable end, m (world).
     pub fn end_point(&self, end: CableEnd) -> (Point3<f64>, Vector3<f64>) {
-        let nodes = &self.world.state.nodes;
-        let n = self.world.model.segments();
-        let (tip, next) = match end {
-            CableEnd::Start => (nodes[0], nodes[1]),
-            CableEnd::End => (nodes[n], nodes[n - 1]),
-        };
-        (Point3::from(tip), Unit::new_normalize(tip - next).into_inner())
+        self.world.state.end_point(&self.world.model, end)
     }
 
     /// Whether the goal of task `task` holds in this world (None: no such task).

@@ -206,10 +206,8 @@ impl<'a> HandModel<'a> {
         if r.status != StepStatus::Converged {
             return Ok(None);
         }
-        let i = model.end_node(self.grip.end);
-        let j = if i == 0 { 1 } else { i - 1 };
-        let (tip, next) = (state.nodes[i], state.nodes[j]);
-        let end = (at.inverse() * Point3::from(tip), at.inverse_transform_vector(&(tip - next).normalize()));
+        let (tip, tangent) = state.end_point(&model, self.grip.end);
+        let end = (at.inverse() * tip, at.inverse_transform_vector(&tangent));
         Ok(Some(Hanging { wrench: in_gripper_frame(&p.hold(), &wrench_of(&r)), end }))
     }
 

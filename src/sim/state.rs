@@ -189,6 +189,15 @@ impl RodState {
         self.nodes[model.end_node(end)]
     }
 
+    /// A cable end's position, m, and its outward unit tangent (along the
+    /// end segment).
+    pub fn end_point(&self, model: &RodModel, end: crate::dlo::CableEnd) -> (Point3<f64>, Vector3<f64>) {
+        let i = model.end_node(end);
+        let next = if i == 0 { 1 } else { i - 1 };
+        let tip = self.nodes[i];
+        (Point3::from(tip), (tip - self.nodes[next]).normalize())
+    }
+
     /// Largest relative deviation of a segment length from its rest length.
     pub fn max_strain(&self, model: &RodModel) -> f64 {
         model
