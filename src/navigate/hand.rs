@@ -37,7 +37,11 @@
 //!   by a few fixed-point steps through the simulation (the hanging shape
 //!   changes as the hand turns). The robot then commands `P·D` wherever
 //!   its model says `P`: the net's links, built on the nominal cable's end,
-//!   start from where they were built.
+//!   start from where they were built. A link that turns the gripper turns
+//!   it about the model's origin, `D⁻¹`'s in the real gripper frame, set as
+//!   the guarded moves' tool centre point (`skills::GuardSettings::tcp`):
+//!   about the real gripper's origin, a 45 degree turn would land the
+//!   gripper `|(R1 - R0) t_D|`, about 6 mm, from `P1·D` (`tests/skills_tcp.rs`).
 //! - The readings are in the gripper's frame, as a wrist sensor reads
 //!   them (the closed loop's link readings, like the net's signatures, are
 //!   in the clamped section's frame, which turns with the cable's tilt in
@@ -445,6 +449,8 @@ impl Trial<'_, '_> {
             Some(c) if c.accepted => {
                 let (offset, angle) = c.offset();
                 self.hand = c.correction;
+                // The model's gripper origin, where its turns turn about.
+                self.guard.tcp = Some(c.correction.inverse().translation.vector);
                 format!(
                     "calibrate: from {used}, the end hangs {:.1} mm and {:.1} deg from the model's; the start corrected",
                     offset * 1e3,

@@ -156,11 +156,19 @@ pub struct GuardSettings {
     /// takes them from the simulated cable. A robot's observer knows only the
     /// nominal cable, so a perturbed world should pass the nominal ones.
     pub stability: Option<StabilityParams>,
+    /// The tool centre point, in the gripper's frame, m: the point a
+    /// motion's direction moves and its turn turns about (the gripper's
+    /// origin when None, or zero). A robot whose in-hand calibration says
+    /// its model's gripper frame sits at `D⁻¹` in the real one sets it to
+    /// `D⁻¹`'s origin, so that a turn of the model's is turned about the
+    /// model's origin.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tcp: Option<Vector3<f64>>,
 }
 
 impl Default for GuardSettings {
     fn default() -> Self {
-        GuardSettings { increment: 1e-3, force_limit: 5.0, stability: None }
+        GuardSettings { increment: 1e-3, force_limit: 5.0, stability: None, tcp: None }
     }
 }
 
@@ -363,11 +371,14 @@ pub fn guarded_move(
             Some(q) => q0.slerp(&q, (next / reorient_over).min(1.0)),
             None => q0,
         };
-        let target = Isometry3::from_parts(Translation3::from(p0 + dir * next), rotation);
+        // The tool centre point c moves along the direction: the origin
+        // is at p0 + R0 c + dir s - R(s) c.
+        let lever = settings.tcp.map_or(Vector3::zeros(), |c| q0 * c - rotation * c);
+        let target = Isometry3::from_parts(Translation3::from(p0 + dir * next + lever), rotation);
         let report = world.move_to(&target)?;
         outcome.counts.add_report(&report);
         outcome.sim_status = report.status;
-        let done = (world.state.pose.translation.vector - p0).dot(&dir);
+        let done = (world.state.pose.translation.vector - lever - p0).dot(&dir);
         outcome.distance = done;
         outcome.wrench_trace.push(WrenchSample {
             distance: done,
