@@ -20,6 +20,8 @@
 //!   met nothing.
 //! - [`seat`]: the push that seats the end before the robot opens on a
 //!   hole goal, and what it says of the belief.
+//! - [`sense`]: what the robot senses of one motion (the noisy wrench,
+//!   the observer's report), and the truth beside it for the trace.
 //! - [`report`]: what a trial reports, step by step.
 
 pub mod belief;
@@ -32,6 +34,7 @@ pub mod report;
 pub mod run;
 pub mod search;
 pub mod seat;
+pub mod sense;
 
 pub use belief::{Belief, NetIndex, Observation, SensorModel};
 pub use policy::{default_horizon, Policy};

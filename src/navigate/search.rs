@@ -34,7 +34,8 @@ use nalgebra::{Isometry3, Matrix3, Point3, SymmetricEigen, Translation3, UnitQua
 use super::belief::DISTANCE_RESOLUTION;
 use super::policy::Policy;
 use super::recover::{end_free, end_touches_nothing, StillStep, RETREAT_UP};
-use super::run::{words, wrench_of, Drive, Seen, Trial};
+use super::run::{words, wrench_of, Drive, Trial};
+use super::sense::Seen;
 use super::NavigateError;
 use crate::dlo::CableEnd;
 use crate::exec::motion::Risk;
