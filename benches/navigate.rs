@@ -51,6 +51,7 @@ fn synthetic() -> Net {
                         wrench_covariance: cov,
                         distance_mean: 0.01 + 0.005 * j as f64,
                         distance_sd: 0.002,
+                        gripper: None,
                     }
                 })
                 .collect();
@@ -97,7 +98,12 @@ fn bench(c: &mut Criterion) {
     belief.nodes[at] = 0.6;
     belief.nodes[at + 1] = 0.3;
     belief.nodes[at + 2] = 0.1;
-    let obs = Observation { wrench: [0.05, 0.0, 1.2, 0.0, 0.01, 0.0], distance: 0.012, situation: None };
+    let obs = Observation {
+        wrench: [0.05, 0.0, 1.2, 0.0, 0.01, 0.0],
+        distance: 0.012,
+        situation: None,
+        gripper: None,
+    };
     let (link, _) = policy.choose(&belief).expect("a link");
     c.bench_function("navigate step (update + top + entropy + QMDP), 10k nodes", |b| {
         b.iter(|| {

@@ -29,6 +29,7 @@ fn outcome(target: usize, count: usize, fz: f64, d: f64) -> Outcome {
         wrench_covariance: vec![0.0; 36],
         distance_mean: d,
         distance_sd: 0.0,
+        gripper: None,
     }
 }
 
@@ -150,19 +151,33 @@ fn bayes_update_matches_hand_computed_posteriors() {
     let sensors = SensorModel::default();
     let start = Belief::at(3, 0);
     for (fz, d) in [(1.1, 0.012), (1.6, 0.015), (1.9, 0.020), (0.0, 0.049)] {
-        let obs = Observation { wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0], distance: d, situation: None };
+        let obs = Observation {
+            wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
+            distance: d,
+            situation: None,
+            gripper: None,
+        };
         let b = start.update(&net, &index, 0, &obs, &sensors);
         check(&b, hand_posterior(fz, d, None));
         assert!((b.nodes.iter().sum::<f64>() + b.outside - 1.0).abs() < 1e-12);
     }
     // The observer's report weighs in: a wrench between the outcomes, the
     // observer says C.
-    let obs =
-        Observation { wrench: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0], distance: 0.015, situation: Some("C".into()) };
+    let obs = Observation {
+        wrench: [0.0, 0.0, 1.5, 0.0, 0.0, 0.0],
+        distance: 0.015,
+        situation: Some("C".into()),
+        gripper: None,
+    };
     let b = start.update(&net, &index, 0, &obs, &sensors);
     check(&b, hand_posterior(1.5, 0.015, Some("C")));
     // Far from both outcomes: outside the net.
-    let obs = Observation { wrench: [3.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
+    let obs = Observation {
+        wrench: [3.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        distance: 0.01,
+        situation: None,
+        gripper: None,
+    };
     assert!(start.update(&net, &index, 0, &obs, &sensors).outside > 0.99);
 }
 
@@ -171,7 +186,12 @@ fn mass_on_a_node_without_the_motion_goes_outside() {
     let net = three_nodes();
     let index = NetIndex::new(&net);
     let b = Belief { nodes: vec![0.5, 0.5, 0.0], outside: 0.0 };
-    let obs = Observation { wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
+    let obs = Observation {
+        wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        distance: 0.01,
+        situation: None,
+        gripper: None,
+    };
     let post = b.update(&net, &index, 0, &obs, &SensorModel::default());
     // Prior: B 0.5 * 7/13, C 0.5 * 3/13, outside 0.5 + 0.5 * 3/13.
     let h = hand_posterior(1.0, 0.01, None);
@@ -278,7 +298,12 @@ fn few_particles_borrow_the_pooled_spread() {
         let w2 = 3.0 / 13.0 * sig(2.0, 2.0, v2, 0.020);
         let wo = 3.0 / 13.0 * (1.0 / 10.0_f64).powi(3) * (1.0 / 0.5_f64).powi(3) / 0.05;
         let z = w1 + w2 + wo;
-        let obs = Observation { wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0], distance: d, situation: None };
+        let obs = Observation {
+            wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
+            distance: d,
+            situation: None,
+            gripper: None,
+        };
         let b = Belief::at(3, 0).update(&net, &index, 0, &obs, &sensors);
         check(&b, [0.0, w1 / z, w2 / z, wo / z]);
         // A detour moving as link 0 does, from where the robot is, predicts
@@ -307,4 +332,33 @@ fn press_variants_share_an_approach() {
     for l in 2..5 {
         assert_eq!(index.same_approach(l), &[l]);
     }
+}
+
+/// The gripper's stance gate (`navigate::stance`): outcome C's particles
+/// stood 0.1 m from where B's did. With the robot's gripper where B's
+/// stood, C's posterior mass (the hand computation's) goes outside, and B
+/// keeps its own; with the gripper where C's stood, the reverse; with no
+/// gripper reading, the hand posterior is unchanged.
+#[test]
+fn a_hypothesis_whose_particles_stood_elsewhere_goes_outside() {
+    use dlonet::net::Stand;
+    let mut net = three_nodes();
+    let v = 0.004f64.powi(2);
+    let cov = [v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v];
+    net.links[0].outcomes[0].gripper = Some(Stand { mean: [0.0, 0.0, 0.1], covariance: cov });
+    net.links[0].outcomes[1].gripper = Some(Stand { mean: [0.0, 0.0, 0.0], covariance: cov });
+    let index = NetIndex::new(&net);
+    let sensors = SensorModel::default();
+    let (fz, d) = (1.6, 0.015);
+    let read = |gripper| Observation {
+        wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
+        distance: d,
+        situation: None,
+        gripper,
+    };
+    let [a, b, c, out] = hand_posterior(fz, d, None);
+    let start = Belief::at(3, 0);
+    check(&start.update(&net, &index, 0, &read(None), &sensors), [a, b, c, out]);
+    check(&start.update(&net, &index, 0, &read(Some([0.001, -0.002, 0.1])), &sensors), [a, b, 0.0, out + c]);
+    check(&start.update(&net, &index, 0, &read(Some([0.0, 0.003, 0.001])), &sensors), [a, 0.0, c, out + b]);
 }

@@ -74,6 +74,7 @@ fn net(scene: &Scene) -> Net {
                 wrench_covariance: cov,
                 distance_mean: 0.021,
                 distance_sd: 0.002,
+                gripper: None,
             }],
             risks: Risks { force_limit: 1, ..Risks::default() },
             successes: 2,

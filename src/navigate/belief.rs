@@ -60,7 +60,7 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector6};
 
 use crate::net::{Link, Net, Outcome};
 
@@ -113,6 +113,9 @@ pub struct Observation {
     pub distance: f64,
     /// The situation observer's report, when it is on.
     pub situation: Option<String>,
+    /// Where the gripper is, in the model's frame (the pose the robot's
+    /// model commanded), m; None: not weighed ([`super::stance`]).
+    pub gripper: Option<[f64; 3]>,
 }
 
 /// The belief: a probability per node and one for "outside the net".
@@ -165,14 +168,18 @@ pub struct Spread {
     pub distance_var: f64,
     /// Its degrees of freedom: the sum of (count - 1) over the outcomes.
     pub dof: f64,
+    /// Pooled covariance of the gripper's position at the stop, m^2
+    /// ([`super::stance`]; zero where the net recorded none).
+    pub gripper: Matrix3<f64>,
 }
 
 impl Spread {
     /// The pooled within-outcome spread of `outcomes`.
     pub fn pooled<'a>(outcomes: impl Iterator<Item = &'a Outcome>) -> Spread {
+        let outcomes: Vec<&Outcome> = outcomes.collect();
         let mut wrench = Matrix6::zeros();
         let (mut distance_var, mut dof) = (0.0, 0.0);
-        for o in outcomes.filter(|o| o.count >= 2 && o.wrench_covariance.len() == 36) {
+        for o in outcomes.iter().filter(|o| o.count >= 2 && o.wrench_covariance.len() == 36) {
             let k = (o.count - 1) as f64;
             if o.wrench_covariance.iter().chain([&o.distance_sd]).any(|v| !v.is_finite()) {
                 continue;
@@ -185,7 +192,8 @@ impl Spread {
             wrench /= dof;
             distance_var /= dof;
         }
-        Spread { wrench, distance_var, dof }
+        let (gripper, _) = super::stance::pooled(outcomes.iter().copied());
+        Spread { wrench, distance_var, dof, gripper }
     }
 }
 
@@ -425,11 +433,17 @@ fn correct(
         out.outside = 1.0;
         return out;
     }
+    // A hypothesis whose particles stood far from the gripper joins the
+    // outside ([`super::stance`]).
+    let gated = |o: Option<(&Outcome, &Spread)>| match (o, &obs.gripper) {
+        (Some((o, prior)), Some(at)) => super::stance::beyond(o, &prior.gripper, at, sensors),
+        _ => false,
+    };
     let mut total = 0.0;
-    for (&(node, _, _), &lg) in hyp.iter().zip(&logs) {
+    for (&(node, _, o), &lg) in hyp.iter().zip(&logs) {
         let w = (lg - top).exp();
         total += w;
-        match node {
+        match node.filter(|_| !gated(o)) {
             Some(n) => out.nodes[n] += w,
             None => out.outside += w,
         }
@@ -560,6 +574,7 @@ mod tests {
             wrench_covariance: vec![0.0; 36],
             distance_mean: d,
             distance_sd: 0.0,
+            gripper: None,
         }
     }
 
@@ -581,7 +596,12 @@ mod tests {
     #[test]
     fn likelihood_prefers_the_nearer_outcome_and_beats_outside_near_it() {
         let s = SensorModel::default();
-        let obs = Observation { wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], distance: 0.01, situation: None };
+        let obs = Observation {
+            wrench: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            distance: 0.01,
+            situation: None,
+            gripper: None,
+        };
         let near = log_likelihood_outcome(&outcome(1, 1, 1.02, 0.01), None, &obs, &s);
         let far = log_likelihood_outcome(&outcome(2, 1, 2.0, 0.01), None, &obs, &s);
         assert!(near > far);
@@ -600,7 +620,12 @@ mod tests {
         for i in 3..6 {
             o.wrench_covariance[7 * i] = 1e-6;
         }
-        let obs = Observation { wrench: [0.3, 0.0, 0.0, 0.0, 0.0, 0.0], distance: 0.013, situation: None };
+        let obs = Observation {
+            wrench: [0.3, 0.0, 0.0, 0.0, 0.0, 0.0],
+            distance: 0.013,
+            situation: None,
+            gripper: None,
+        };
         let normal = |x: f64| {
             let (f, t) =
                 (x * x * 0.04 + 0.05f64.powi(2), (x * x * 1e-6 + 0.002f64.powi(2)).max(0.004f64.powi(2)));
@@ -670,9 +695,19 @@ mod tests {
         // the sensor noise; the 6-D Student's t written by hand beside it.
         let s = SensorModel::default();
         let v = 0.04;
-        let prior = Spread { wrench: Matrix6::identity() * v, distance_var: 1e-6, dof: 20.0 };
+        let prior = Spread {
+            wrench: Matrix6::identity() * v,
+            distance_var: 1e-6,
+            dof: 20.0,
+            gripper: Matrix3::zeros(),
+        };
         let o = outcome(0, 1, 0.0, 0.01);
-        let obs = Observation { wrench: [0.1, 0.0, 0.3, 0.0, 0.0, 0.0], distance: 0.0105, situation: None };
+        let obs = Observation {
+            wrench: [0.1, 0.0, 0.3, 0.0, 0.0, 0.0],
+            distance: 0.0105,
+            situation: None,
+            gripper: None,
+        };
         let got = log_likelihood_outcome(&o, Some(&prior), &obs, &s);
         // Student's t of 0 + 7 degrees of freedom, scale var (7 - 2) / 7:
         // Γ(6.5) / Γ(3.5) = 5.5 4.5 3.5 (6-D) and Γ(4) / Γ(3.5) (1-D).

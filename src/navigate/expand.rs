@@ -197,6 +197,7 @@ fn explains(
                 wrench_covariance: vec![0.0; 36],
                 distance_mean: *distance,
                 distance_sd: 0.0,
+                gripper: None,
             };
             let lik = log_likelihood_outcome(&one, Some(pooled), obs, sensors);
             (lik > log_likelihood_outside(sensors, max_distance)).then_some(lik)
@@ -334,6 +335,7 @@ pub fn expand(
                     wrench_covariance,
                     distance_mean,
                     distance_sd,
+                    gripper: None,
                 }
             })
             .collect();

@@ -35,6 +35,7 @@ pub mod run;
 pub mod search;
 pub mod seat;
 pub mod sense;
+pub mod stance;
 
 pub use belief::{Belief, NetIndex, Observation, SensorModel};
 pub use policy::{default_horizon, Policy};

@@ -40,6 +40,17 @@ impl Trial<'_, '_> {
         (key.situation, node)
     }
 
+    /// Where the gripper is in the model's frame: the robot commands
+    /// `P·hand` where its model says `P`. None while the start check has
+    /// moved the start (the links from there run shifted from where their
+    /// particles stood), and when the stance is switched off.
+    pub(super) fn model_gripper(&self) -> Option<[f64; 3]> {
+        if std::env::var("NOSTANCE").is_ok() || self.start_shift != nalgebra::Vector3::zeros() {
+            return None;
+        }
+        Some((self.pw.gripper_pose() * self.hand.inverse()).translation.vector.into())
+    }
+
     pub(super) fn noisy(&mut self, w: &[f64; 6]) -> [f64; 6] {
         let s = self.opts.sensors;
         std::array::from_fn(|i| {
@@ -133,7 +144,7 @@ impl Trial<'_, '_> {
             true_wrench,
             true_situation,
             true_node,
-            obs: Observation { wrench, distance, situation },
+            obs: Observation { wrench, distance, situation, gripper: self.model_gripper() },
         })
     }
 

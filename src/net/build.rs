@@ -31,7 +31,7 @@ use super::candidates::{candidates_for, Candidate};
 use super::file::{cable_fingerprint, scene_fingerprint};
 use super::key::{key_of, NodeKey};
 use super::recognition::recognition;
-use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Region, Risks, NET_FORMAT};
+use super::{BuildParams, Link, Net, NetHeader, Node, Outcome, Particle, Region, Risks, Stand, NET_FORMAT};
 use crate::contact::{ContactSituation, EnvPrimitive, StabilityParams, TransitionClass};
 use crate::dlo::CableEnd;
 use crate::exec::motion::{observe, press_on, run_motion, Arrival, MotionResult, Risk};
@@ -101,8 +101,8 @@ pub fn particle_seed(seed: u64, k: usize) -> u64 {
 }
 
 /// The particles of one link that reached one node: how many, their
-/// wrenches at the stop and their distances travelled.
-type Reached = (usize, Vec<[f64; 6]>, Vec<f64>);
+/// wrenches at the stop, their distances travelled and their gripper positions.
+type Reached = (usize, Vec<[f64; 6]>, Vec<f64>, Vec<[f64; 3]>);
 
 /// A particle during the build: its world's index and its cable state.
 #[derive(Clone)]
@@ -598,10 +598,11 @@ pub fn build_with(
                     JobOutcome::Lost(risk) => risks.count(risk),
                     JobOutcome::Reached { key, state, wrench, distance, aimed, .. } => {
                         let t = node_of(&mut nodes, &mut keys, key);
-                        let e = by_target.entry(t).or_insert((0, Vec::new(), Vec::new()));
+                        let e = by_target.entry(t).or_insert((0, Vec::new(), Vec::new(), Vec::new()));
                         e.0 += 1;
                         e.1.push(wrench);
                         e.2.push(distance);
+                        e.3.push(state.pose.translation.vector.into());
                         if aimed && t != src {
                             *on_aim.entry(t).or_default() += 1;
                         }
@@ -612,7 +613,7 @@ pub fn build_with(
             let trials = lives.len();
             let outcomes: Vec<Outcome> = by_target
                 .iter()
-                .map(|(&target, (count, ws, ds))| {
+                .map(|(&target, (count, ws, ds, gs))| {
                     let (wrench_mean, wrench_covariance) = moments(ws);
                     let (distance_mean, distance_sd) = mean_sd(ds);
                     Outcome {
@@ -622,6 +623,7 @@ pub fn build_with(
                         wrench_covariance,
                         distance_mean,
                         distance_sd,
+                        gripper: Some(Stand::of(gs)),
                     }
                 })
                 .collect();

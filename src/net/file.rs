@@ -258,6 +258,11 @@ fn validate(net: &Net, file: &str) -> Result<(), NetError> {
             }
             finite(format!("{at}.distance_mean"), o.distance_mean)?;
             finite(format!("{at}.distance_sd"), o.distance_sd)?;
+            if let Some(g) = &o.gripper {
+                for v in g.mean.iter().chain(&g.covariance) {
+                    finite(format!("{at}.gripper"), *v)?;
+                }
+            }
         }
         let r = &l.risks;
         let lost = r.force_limit + r.gripper_collision + r.cable_lost + r.simulation_failed;

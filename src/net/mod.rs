@@ -120,6 +120,41 @@ pub struct Outcome {
     pub distance_mean: f64,
     /// Its standard deviation, m.
     pub distance_sd: f64,
+    /// Where the gripper stood at the stop (None in nets built before it
+    /// was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper: Option<Stand>,
+}
+
+/// Where the particles of an outcome had the gripper at the stop: the
+/// mean of their gripper positions (world frame of the nominal scene, as
+/// every pose of the net) and its covariance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stand {
+    /// Mean position, m.
+    pub mean: [f64; 3],
+    /// Its covariance (row-major 3 x 3), m^2.
+    pub covariance: [f64; 9],
+}
+
+impl Stand {
+    /// The mean and covariance of `at` (m).
+    pub fn of(at: &[[f64; 3]]) -> Stand {
+        let n = at.len().max(1) as f64;
+        let mut mean = [0.0; 3];
+        at.iter().for_each(|a| (0..3).for_each(|i| mean[i] += a[i] / n));
+        let mut covariance = [0.0; 9];
+        if at.len() > 1 {
+            for a in at {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        covariance[3 * i + j] += (a[i] - mean[i]) * (a[j] - mean[j]) / (n - 1.0);
+                    }
+                }
+            }
+        }
+        Stand { mean, covariance }
+    }
 }
 
 /// Particles a link lost to each risk.

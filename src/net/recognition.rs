@@ -122,6 +122,7 @@ mod tests {
             wrench_covariance: cov,
             distance_mean: distance,
             distance_sd: 0.0,
+            gripper: None,
         }
     }
 
