@@ -186,3 +186,16 @@ fn exploration_inserts_in_the_turned_rectangular_variant() {
         assert!(r.success, "seed {seed}: {:?}", r.failure);
     }
 }
+
+/// With the world at (or near) the nominal one the end meets nothing on
+/// its way down: it is in the hole, and the spiral's search pushes it on
+/// to the goal's depth (it used to stop 5 mm in, short of the 10 mm goal,
+/// and failed every trial below level 0.3).
+#[test]
+fn the_spiral_pushes_in_an_end_that_met_nothing_on_its_way_down() {
+    let source = SceneSource::load(Path::new("scenes/unguided_hole")).unwrap();
+    for (level, seed) in [(0.0, 0), (0.1, 5)] {
+        let r = search_trial(&source, "insert", level, seed, Search::Spiral).unwrap();
+        assert!(r.success, "level {level}, seed {seed}: {:?}", r.failure);
+    }
+}

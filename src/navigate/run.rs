@@ -567,7 +567,10 @@ fn drive(t: &mut Trial<'_, '_>) -> Result<Option<String>, NavigateError> {
             _ => seen,
         };
         if seen.lost == Some(Risk::SimulationFailed) {
-            // The state the simulator left is no equilibrium to go on from.
+            // The state the simulator left is no equilibrium to go on from;
+            // the link that got there is the trace's last step.
+            let step = t.step_record("link", Some(l), words(net, l), score, &seen, &s.belief);
+            t.record(step, &s.belief, &seen.true_wrench);
             return Ok(Some("simulation_failed".into()));
         }
         if seen.lost == Some(Risk::GripperCollision) {

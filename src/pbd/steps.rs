@@ -141,6 +141,8 @@ pub fn direction_of(c: &Vector3<f64>) -> Vector3<f64> {
 /// A unit vector in Fig. 7's words ("positive X, negative Z"), components
 /// of at least 0.2, largest first.
 pub fn words_axis(v: &Vector3<f64>) -> String {
+    // Of the direction, whatever the vector's length.
+    let v = v.try_normalize(0.0).unwrap_or(*v);
     let names = ["X", "Y", "Z"];
     let mut parts: Vec<(f64, String)> = (0..3)
         .filter(|&k| v[k].abs() >= 0.2)
@@ -544,4 +546,19 @@ pub fn steps(
     open.situation = String::new();
     drafter.drafts.push(Draft { step: open, press: false, expect: None });
     Steps { drafts: drafter.drafts }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_direction_in_words_whatever_its_length() {
+        // A pivoted push's whole travel, 0.165 m, mostly along +x: every
+        // component is under 0.2 m, but the direction is not.
+        let travel = Vector3::new(0.16, 0.0, 0.04);
+        assert_eq!(words_axis(&travel), "positive X, positive Z");
+        assert_eq!(words_axis(&travel.normalize()), "positive X, positive Z");
+        assert_eq!(words_axis(&Vector3::new(0.0, -3.0, 0.5)), "negative Y");
+    }
 }

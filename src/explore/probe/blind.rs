@@ -11,8 +11,16 @@ use crate::explore::spiral::spiral_points;
 use crate::explore::ExploreError;
 use crate::skills::{GuardSettings, MotionPrimitive, MoveStatus};
 
+/// The most a spiral moves along the face before it gives up, m: a cell's
+/// cycle-time guard of 60 s at [`crate::exec::ROBOT_SPEED`]. The path to
+/// radius `R` is about `pi R^2 / pitch`, and the pitch is half the
+/// clearance: a cable 0.2 mm narrower than its hole would otherwise spiral
+/// for tens of metres. On the shipped scenes the whole spiral is shorter.
+pub const SPIRAL_MAX_TRAVEL: f64 = 60.0 * crate::exec::ROBOT_SPEED;
+
 /// A spiral of the end, pressed on the face, about where it is, out to
-/// `radius` (m): whether the end went in (see the module docs).
+/// `radius` (m) or [`SPIRAL_MAX_TRAVEL`]: whether the end went in (see the
+/// module docs).
 pub(super) fn spiral_in(
     ex: &Explorer,
     robot: &mut Robot<'_>,
@@ -22,7 +30,11 @@ pub(super) fn spiral_in(
     let plane = ex.face.plane;
     let centre = robot.position();
     let points = spiral_points(ex.clearance_pitch, radius, SPIRAL_STEP);
+    let mut travel = 0.0;
     for w in points.windows(2) {
+        if travel > SPIRAL_MAX_TRAVEL {
+            break;
+        }
         let here = robot.position();
         let to = centre + plane.vector(w[1]);
         let d = to - here;
@@ -31,6 +43,7 @@ pub(super) fn spiral_in(
             continue;
         }
         let o = robot.guarded(&MotionPrimitive::guarded(d, 0.0, d.norm()))?;
+        travel += o.distance;
         if o.status == MoveStatus::SituationChanged || o.status == MoveStatus::WrenchLimit {
             let depth = robot.push_in(axis, ex.push_depth())?;
             if depth >= ex.min_depth + 0.001 {
@@ -77,7 +90,10 @@ pub(super) fn run_spiral(
     let h = plane.coords(&ex.hole_centre);
     robot.move_to(ex.gripper_for(h, ex.start_height(), 0.0))?;
     let Some(_) = robot.press_on(axis, ex.start_height() + margin)? else {
-        // Nothing met: straight into the hole (or past everything).
+        // Nothing met: straight into the hole (or past everything). The
+        // descent stopped `margin` past the face, short of the goal's
+        // depth where the world is near the nominal one: push on in.
+        robot.push_in(axis, ex.push_depth())?;
         return Ok(None);
     };
     let depth = robot.push_in(axis, ex.push_depth())?;
