@@ -227,6 +227,12 @@ fn cases() -> Vec<Case> {
             files: vec![],
             expect: &["tasks.T.start.position", "gripper sphere"],
         },
+        Case {
+            name: "task start whose straight cable runs through a solid",
+            scene: format!("{TABLE}{CABLE}\n[faces]\nF1 = [0.0, 0.0, 0.0]\n[tasks.T]\nstart = {{ position = [0.0, 0.0, 0.1], rpy_deg = [0.0, -90.0, 0.0] }}\ngrip = {{ end = \"start\", distance = 0.06 }}\ngoal = {{ end = \"start\", feature = \"F1\" }}\n"),
+            files: vec![],
+            expect: &["tasks.T.start", "straight along the gripper's x axis", "inside a solid"],
+        },
     ]
 }
 

@@ -20,6 +20,9 @@
 //!   met nothing.
 //! - [`seat`]: the push that seats the end before the robot opens on a
 //!   hole goal, and what it says of the belief.
+//! - [`stance`]: where the gripper stood at each outcome, a gate on the
+//!   belief: hypotheses whose particles stood far from the robot's
+//!   gripper go outside the net.
 //! - [`sense`]: what the robot senses of one motion (the noisy wrench,
 //!   the observer's report), and the truth beside it for the trace.
 //! - [`report`]: what a trial reports, step by step.

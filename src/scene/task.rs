@@ -311,6 +311,26 @@ impl Scene {
                     ),
                 ));
             }
+            // The simulator starts the cable straight along the gripper's x
+            // axis through the grip point: the held end `d` along +x, the
+            // rest along -x. A start whose straight cable runs through a
+            // solid is a state no motion can leave.
+            let x = start.rotation * Vector3::x();
+            let (d, tail) = (grip.distance, self.cable.length - grip.distance);
+            let n = ((d + tail) / self.cable.radius.max(1e-3)).ceil() as usize;
+            for i in 0..=n {
+                let t = -tail + (d + tail) * i as f64 / n as f64;
+                let q = p + x * t;
+                if self.collision.contains(&q) {
+                    return Err(self.invalid(
+                        l,
+                        format!("{f}.start"),
+                        format!(
+                            "a start whose cable, straight along the gripper's x axis ({d} m of it toward +x, {tail:.3} m toward -x), is in free space; {t:+.4} m along x it is inside a solid"
+                        ),
+                    ));
+                }
+            }
             let g = &ts.goal;
             let goal = match (&g.hole, &g.feature) {
                 (Some(h), None) => {
