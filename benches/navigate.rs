@@ -8,7 +8,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dlonet::navigate::{Belief, NetIndex, Observation, Policy, SensorModel};
-use dlonet::net::{BuildParams, Link, Net, NetHeader, Node, Outcome, Region, Risks};
+use dlonet::net::{BuildParams, Link, Net, NetHeader, Node, Outcome, Region, Risks, Stand};
 use dlonet::pbd::{Command, ProgramStep};
 use std::hint::black_box;
 
@@ -51,7 +51,11 @@ fn synthetic() -> Net {
                         wrench_covariance: cov,
                         distance_mean: 0.01 + 0.005 * j as f64,
                         distance_sd: 0.002,
-                        gripper: None,
+                        // Each outcome stood somewhere (1 cm apart), 3 mm sd.
+                        gripper: Some(Stand {
+                            mean: [0.01 * j as f64, 0.0, 0.1],
+                            covariance: [9e-6, 0.0, 0.0, 0.0, 9e-6, 0.0, 0.0, 0.0, 9e-6],
+                        }),
                     }
                 })
                 .collect();
@@ -102,7 +106,7 @@ fn bench(c: &mut Criterion) {
         wrench: [0.05, 0.0, 1.2, 0.0, 0.01, 0.0],
         distance: 0.012,
         situation: None,
-        gripper: None,
+        gripper: Some([0.002, 0.001, 0.1]),
     };
     let (link, _) = policy.choose(&belief).expect("a link");
     c.bench_function("navigate step (update + top + entropy + QMDP), 10k nodes", |b| {
