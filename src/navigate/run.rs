@@ -17,7 +17,8 @@
 //!   hanging cable's weight and moments where the end hangs, and from then
 //!   on commands every pose `P` of its model as `P·D`, the correction that
 //!   puts the estimated end where the model's end is (the start, the free
-//!   nodes' homes, the orientations links turn to). A `calibrate` step of
+//!   nodes' homes, the orientations links turn to, and the turns about
+//!   the model's gripper origin as tool centre point). A `calibrate` step of
 //!   the trace; readings no free hanging cable gives (the end on a face)
 //!   correct nothing. On the shipped nets, 200 trials at level 1 (sweep
 //!   seed 1): B 175 to 195 successes, u_channel 180 to 188, A 161 to 167
@@ -43,6 +44,9 @@
 //!   gripper would meet the environment so moved are left out of the
 //!   policy, when the collision is seen and again when the policy chooses
 //!   one from where the gripper is.
+//! - After every link the belief is gated by where the gripper is
+//!   ([`super::stance`]): a hypothesis whose outcome's particles had the
+//!   gripper elsewhere goes outside the net.
 //! - Recovery, when the world has left the net: [`super::recover`] blames
 //!   the link that led out, leaves it out of the policy, retreats to the
 //!   start and relocalises there (or, with [`RunOptions::expand`], first
