@@ -3,7 +3,7 @@
 //! (gripper pose, the gripper wrench with Gaussian noise, each move's stop
 //! status and distance, and optionally the situation observer), keeps a
 //! [`Belief`], lets the [`Policy`] choose a link by QMDP, runs it with
-//! [`run_motion`] exactly as the net builder did, and updates the belief.
+//! [`run_motion`](crate::exec::motion::run_motion) exactly as the net builder did, and updates the belief.
 //!
 //! - Sensor noise is drawn from a ChaCha8 generator seeded with the trial's
 //!   seed on stream [`SENSOR_STREAM`]; the observer's errors on
@@ -75,7 +75,7 @@
 //!   `recoveries_exhausted`, `retreat_failed`, `simulation_failed`,
 //!   `start_failed`.
 //! - The true node (for reports only) is the world's node key
-//!   ([`key_of`]) looked up among the net's nodes; None is outside the net.
+//!   ([`key_of`](crate::net::key::key_of)) looked up among the net's nodes; None is outside the net.
 
 use std::collections::{BTreeMap, HashMap};
 use std::time::Instant;
