@@ -98,6 +98,13 @@ fn cases() -> Vec<Case> {
         },
         Case { name: "missing cable", scene: s(TABLE), files: vec![], expect: &["missing field `cable`"] },
         Case {
+            // The field's own line, not the [cable] header's (line 7).
+            name: "bad cable field",
+            scene: format!("{TABLE}{}", CABLE.replace("radius = 0.0025", "radius = -0.0025")),
+            files: vec![],
+            expect: &["line 9:", "cable.radius"],
+        },
+        Case {
             name: "missing mesh file",
             scene: mesh_scene("nowhere.obj"),
             files: vec![],

@@ -254,11 +254,9 @@ impl Scene {
             rest_curvature: c.rest_curvature,
         };
         cable.validate().map_err(|e| {
-            invalid(
-                Some(line(spec.cable.span())),
-                format!("cable.{}", e.field),
-                format!("{}, got {}", e.expected, e.value),
-            )
+            let field = format!("cable.{}", e.field);
+            let at = spec::field_line(text, line(spec.cable.span()), &field);
+            invalid(Some(at), field, format!("{}, got {}", e.expected, e.value))
         })?;
 
         let mut scene = Scene {
@@ -279,8 +277,8 @@ impl Scene {
             collision,
         };
         scene.name_features(raw, spec, text)?;
-        scene.build_holes(spec, text)?;
-        scene.build_tasks(spec, text)?;
+        scene.build_holes(spec, text).map_err(|e| spec::at_field_line(e, text))?;
+        scene.build_tasks(spec, text).map_err(|e| spec::at_field_line(e, text))?;
         scene.uncertainty = task::uncertainty(&spec.uncertainty).map_err(|(f, e)| invalid(None, f, e))?;
         Ok(scene)
     }

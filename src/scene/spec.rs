@@ -213,6 +213,41 @@ pub fn line_of(text: &str, pos: usize) -> usize {
     text.as_bytes()[..pos.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
+/// The line of `field` (a dotted path such as `cable.segments` or
+/// `tasks.A.start.position`) in the table that begins on `table_line`:
+/// the first line of that table, before the next table header, that sets
+/// the path's most specific key found (`segments = ...`; for a key inside
+/// an inline table, the line of the inline table's own key). The table's
+/// line where none is found.
+pub fn field_line(text: &str, table_line: usize, field: &str) -> usize {
+    let lines: Vec<&str> = text.lines().collect();
+    let body: Vec<(usize, &str)> = lines
+        .iter()
+        .enumerate()
+        .skip(table_line)
+        .take_while(|(_, l)| !l.trim_start().starts_with('['))
+        .map(|(i, l)| (i + 1, l.trim_start()))
+        .collect();
+    let keys: Vec<&str> = field.split('.').map(|k| k.split('[').next().unwrap_or(k)).collect();
+    for key in keys.iter().rev().filter(|k| !k.is_empty()) {
+        let sets = |l: &str| l.strip_prefix(key).is_some_and(|r| r.trim_start().starts_with('='));
+        if let Some((n, _)) = body.iter().find(|(_, l)| sets(l)) {
+            return *n;
+        }
+    }
+    table_line
+}
+
+/// `e` with its line moved from the table's to the field's ([`field_line`]).
+pub fn at_field_line(e: SceneError, text: &str) -> SceneError {
+    match e {
+        SceneError::Invalid { file, line: Some(l), field, expected } => {
+            SceneError::Invalid { line: Some(field_line(text, l, &field)), file, field, expected }
+        }
+        other => other,
+    }
+}
+
 impl SceneSpec {
     /// Parses scene text; `file` only names the source in errors.
     pub fn parse(text: &str, file: &str) -> Result<SceneSpec, SceneError> {
@@ -228,5 +263,23 @@ impl SceneSpec {
         let text = std::fs::read_to_string(path)
             .map_err(|source| SceneError::Read { file: file.clone(), source })?;
         Ok((SceneSpec::parse(&text, &file)?, text))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::field_line;
+
+    #[test]
+    fn a_field_error_points_at_the_fields_line() {
+        let text = "[cable]\nlength = 0.4\n  segments = 0\n\n[tasks.A]\nstart = { position = [0, 0, 1] }\ngrip = { end = \"start\", distance = 0.06 }\n";
+        assert_eq!(field_line(text, 1, "cable.segments"), 3);
+        assert_eq!(field_line(text, 1, "cable.length"), 2);
+        // Inside an inline table: the inline table's key.
+        assert_eq!(field_line(text, 5, "tasks.A.start.position"), 6);
+        assert_eq!(field_line(text, 5, "tasks.A.grip.distance"), 7);
+        // Not in the table (the next header ends it): the table's line.
+        assert_eq!(field_line(text, 1, "cable.radius"), 1);
+        assert_eq!(field_line(text, 5, "tasks.A"), 5);
     }
 }
