@@ -43,9 +43,9 @@ impl Trial<'_, '_> {
     /// Where the gripper is in the model's frame: the robot commands
     /// `P·hand` where its model says `P`. None while the start check has
     /// moved the start (the links from there run shifted from where their
-    /// particles stood), and when the stance is switched off.
+    /// particles stood).
     pub(super) fn model_gripper(&self) -> Option<[f64; 3]> {
-        if std::env::var("NOSTANCE").is_ok() || self.start_shift != nalgebra::Vector3::zeros() {
+        if self.start_shift != nalgebra::Vector3::zeros() {
             return None;
         }
         Some((self.pw.gripper_pose() * self.hand.inverse()).translation.vector.into())
