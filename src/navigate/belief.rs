@@ -51,7 +51,10 @@
 //! - outside the net: uniform densities over what the sensors can read
 //!   (each force axis in ±force limit, each torque axis in ±force limit x
 //!   [`TORQUE_ARM`], the distance in [0, the motion's maximal distance])
-//!   and `1 / M` for the observer.
+//!   and `1 / M` for the observer;
+//! - the gripper's position, when read: not a likelihood but a gate
+//!   ([`super::stance`]): a hypothesis whose outcome's particles stood
+//!   beyond the chi-square 0.999 quantile from it counts as outside.
 //!
 //! The move's stop status is reported but not weighed: the net records no
 //! status per outcome. Everything is computed in logarithms and normalised
@@ -192,7 +195,7 @@ impl Spread {
             wrench /= dof;
             distance_var /= dof;
         }
-        let (gripper, _) = super::stance::pooled(outcomes.iter().copied());
+        let gripper = super::stance::pooled(outcomes.iter().copied());
         Spread { wrench, distance_var, dof, gripper }
     }
 }

@@ -47,8 +47,8 @@ pub const STANCE_PRIOR_DOF: f64 = 4.0;
 pub const STANCE_FLOOR: f64 = 3e-3;
 
 /// The pooled within-outcome covariance of the gripper's position over
-/// `outcomes`, m², and its degrees of freedom.
-pub fn pooled<'a>(outcomes: impl Iterator<Item = &'a Outcome>) -> (Matrix3<f64>, f64) {
+/// `outcomes`, m² (zero without outcomes of two particles or more).
+pub fn pooled<'a>(outcomes: impl Iterator<Item = &'a Outcome>) -> Matrix3<f64> {
     let (mut cov, mut dof) = (Matrix3::zeros(), 0.0);
     for o in outcomes.filter(|o| o.count >= 2) {
         let Some(g) = &o.gripper else { continue };
@@ -62,7 +62,7 @@ pub fn pooled<'a>(outcomes: impl Iterator<Item = &'a Outcome>) -> (Matrix3<f64>,
     if dof > 0.0 {
         cov /= dof;
     }
-    (cov, dof)
+    cov
 }
 
 /// The squared Mahalanobis distance of the gripper at `at` (model frame,
