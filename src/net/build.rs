@@ -288,20 +288,20 @@ fn press_after(
 
 /// The mean and covariance (row-major 6 x 6) of wrenches (also the
 /// closed loop's online expansion's outcomes).
-pub(crate) fn moments(ws: &[[f64; 6]]) -> ([f64; 6], Vec<f64>) {
+pub(crate) fn moments<const D: usize>(ws: &[[f64; D]]) -> ([f64; D], Vec<f64>) {
     let n = ws.len().max(1) as f64;
-    let mut mean = [0.0; 6];
+    let mut mean = [0.0; D];
     for w in ws {
-        for i in 0..6 {
+        for i in 0..D {
             mean[i] += w[i] / n;
         }
     }
-    let mut cov = vec![0.0; 36];
+    let mut cov = vec![0.0; D * D];
     if ws.len() > 1 {
         for w in ws {
-            for i in 0..6 {
-                for j in 0..6 {
-                    cov[6 * i + j] += (w[i] - mean[i]) * (w[j] - mean[j]) / (n - 1.0);
+            for i in 0..D {
+                for j in 0..D {
+                    cov[D * i + j] += (w[i] - mean[i]) * (w[j] - mean[j]) / (n - 1.0);
                 }
             }
         }

@@ -140,19 +140,9 @@ pub struct Stand {
 impl Stand {
     /// The mean and covariance of `at` (m).
     pub fn of(at: &[[f64; 3]]) -> Stand {
-        let n = at.len().max(1) as f64;
-        let mut mean = [0.0; 3];
-        at.iter().for_each(|a| (0..3).for_each(|i| mean[i] += a[i] / n));
+        let (mean, cov) = build::moments(at);
         let mut covariance = [0.0; 9];
-        if at.len() > 1 {
-            for a in at {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        covariance[3 * i + j] += (a[i] - mean[i]) * (a[j] - mean[j]) / (n - 1.0);
-                    }
-                }
-            }
-        }
+        covariance.copy_from_slice(&cov);
         Stand { mean, covariance }
     }
 }
