@@ -1,6 +1,8 @@
 //! `dlonet run SCENE NET [--seed S] [--level X] [--observer off|situation]
-//! [--recovery retreat|expand] [--trace FILE] [--json]`: one closed-loop trial on a net
-//! ([`crate::navigate`]) in the scene perturbed at level X.
+//! [--recovery retreat|expand] [--explore] [--trace FILE] [--json]`: one
+//! closed-loop trial on a net ([`crate::navigate`]) in the scene perturbed
+//! at level X; with `--explore`, the sweep's `explore` strategy (the
+//! closed loop with its exploration hook, [`crate::explore`]).
 //!
 //! The net is checked against the scene (a net of another scene or cable
 //! is stale: exit 2); a level below 0 or beyond the scene's model is bad
@@ -74,6 +76,10 @@ pub struct RunArgs {
     /// The in-hand calibration at the start (`navigate::hand`).
     #[arg(long, value_enum, default_value_t = Calibrate::On)]
     pub calibrate: Calibrate,
+    /// Explore where the net's probability of reaching the goal from the
+    /// belief is below the exploration threshold (the sweep's `explore`).
+    #[arg(long)]
+    pub explore: bool,
     /// Print JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -155,6 +161,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         max_recoveries: args.max_recoveries,
         expand: args.recovery == Recovery::Expand,
         calibrate: args.calibrate == Calibrate::On,
+        explore_below: args.explore.then_some(crate::explore::EXPLORE_BELOW),
         ..RunOptions::default()
     };
     let nav = Navigator::new(&net, opts.horizon);

@@ -235,9 +235,11 @@ impl<'w> Robot<'w> {
     /// (m) or the end is stuck (a step that moves less than a millimetre):
     /// the gripper travel made.
     pub fn push_in(&mut self, down: Vector3<f64>, depth: f64) -> Result<f64, ExploreError> {
+        // The travel is read as the end's depth: a loaded end is held.
+        let absolute = GuardSettings { unload: false, ..self.guard };
         let mut done = 0.0;
         while done < depth - 1e-9 {
-            let o = self.guarded(&MotionPrimitive::guarded(down, 0.0, depth - done))?;
+            let o = self.guarded_with(&MotionPrimitive::guarded(down, 0.0, depth - done), &absolute)?;
             done += o.distance;
             if o.status == MoveStatus::WrenchLimit || o.distance < 1e-3 {
                 break;

@@ -1,10 +1,17 @@
 //! Seating the end before the robot opens on a hole goal: a guarded push
-//! along the hole's axis (the nominal model's) by
-//! [`crate::scene::Hole::seating_push`]. The net's goal nodes are contact
-//! situations, and an end at a bore's side edge touches it at any depth:
-//! an end that met the goal's contact at the mouth goes in, one already
-//! deep stops at the guard. Without it, 17 of A's and 20 of B's 200
-//! level-1 trials opened with the end short of the goal's depth.
+//! of [`crate::scene::Hole::seating_push`] into the hole, along the held
+//! cable's tangent at the gripper when that points into the bore, else
+//! along the hole's axis (the nominal model's). The net's goal nodes are
+//! contact situations, and an end at a bore's side edge touches it at any
+//! depth: an end that met the goal's contact at the mouth goes in, one
+//! already deep stops at the guard. Without it, 17 of A's and 20 of B's
+//! 200 level-1 trials opened with the end short of the goal's depth.
+//!
+//! On A the gripper holds the cable at 52 degrees to the bore's axis. A
+//! push along the axis stopped at the guard after 1-2 mm (5.5-10 N, the
+//! end pressed onto the bore's side wall) in the 10 of 200 level-1 trials
+//! that then opened short of the goal; along the tangent, 5 did (sweep
+//! seed 1). B and u_channel gained 0-2 trials.
 //!
 //! Where the push stops says little of whether the goal holds: an end
 //! jammed 8 mm deep (paper_block A's goal is 10 mm) stops after 1-3 mm,
@@ -19,6 +26,7 @@ use super::run::Trial;
 use super::NavigateError;
 use crate::scene::Goal;
 use crate::skills::MotionPrimitive;
+use nalgebra::Vector3;
 
 impl Trial<'_, '_> {
     /// The seating push before the robot opens (see the module docs). A
@@ -29,7 +37,14 @@ impl Trial<'_, '_> {
         };
         let h = &self.source.nominal().holes()[hole];
         let distance = h.seating_push(min_depth);
-        let push = MotionPrimitive::transfer(h.axis.into_inner(), distance);
+        // Along the held cable's own tangent (the gripper's x axis) when
+        // that advances the end into the bore: pushed along itself the
+        // cable is loaded as a column, not bent sideways, which presses
+        // the end onto a bore wall it then sticks to.
+        let tangent = self.pw.gripper_pose().rotation * Vector3::x();
+        let axis = h.axis.into_inner();
+        let along = if tangent.dot(&axis) > 0.0 { tangent } else { axis };
+        let push = MotionPrimitive::transfer(along, distance);
         let o = self.pw.guarded_move(&push, &self.guard)?;
         self.motion += o.distance;
         self.counts += o.counts;
@@ -37,7 +52,7 @@ impl Trial<'_, '_> {
         let status = serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string));
         let step = StillStep {
             kind: "seat",
-            motion: format!("seat: push along hole {}'s axis, {:.0} mm at most", h.name, distance * 1e3),
+            motion: format!("seat: push into hole {}, {:.0} mm at most", h.name, distance * 1e3),
             status: status.unwrap_or_default(),
             distance: o.distance,
             travel: o.distance,

@@ -309,6 +309,7 @@ pub fn step<E: Environment + ?Sized>(
             report.residual = inc.residual;
         }
         report.wrench = inc.wrench;
+        state.wrench = Some(inc.wrench);
         report.elastic_energy = inc.energies.bending + inc.energies.stretching;
         report.gravitational_energy = inc.energies.gravity;
     } else {

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::banded::BandedMatrix;
 use super::contacts::{ContactMemory, Pairs};
 use super::model::{RodModel, SimError};
-use super::{step, Environment, FreeSpace, StepOptions, StepReport};
+use super::{step, Environment, FreeSpace, StepOptions, StepReport, Wrench};
 
 /// Whether a contact's friction holds it in place or lets it slide.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -91,6 +91,11 @@ pub struct RodState {
     pub pose: Isometry3<f64>,
     /// Contacts at the last equilibrium.
     pub contacts: Vec<Contact>,
+    /// The gripper wrench at the last equilibrium (what the sensor read when
+    /// the last motion stopped), in the gripper frame, N and N m; None for
+    /// a state that is no solved equilibrium (a straight start, nodes set by
+    /// hand).
+    pub wrench: Option<Wrench>,
     /// The friction memory of those contacts.
     pub(crate) memory: ContactMemory,
     /// How the last accepted increment moved the gripper and the nodes:
@@ -140,6 +145,7 @@ impl RodState {
             nodes,
             pose: *pose,
             contacts: Vec::new(),
+            wrench: None,
             memory: ContactMemory::default(),
             last_step: None,
             at_rest: false,
@@ -158,8 +164,10 @@ impl RodState {
         let mut state = Self::new_straight(model, pose)?;
         let report = step(&FreeSpace, model, &mut state, ws, pose, opts)?;
         // The contact search's memory is of free space; the caller will use
-        // the state in its own environment.
+        // the state in its own environment. The hanging cable's wrench is
+        // its own weight's, wherever it is used.
         state.forget_environment();
+        state.wrench = Some(report.wrench);
         Ok((state, report))
     }
 
@@ -168,6 +176,7 @@ impl RodState {
     /// different environment or after setting its nodes by hand.
     pub fn forget_environment(&mut self) {
         self.at_rest = false;
+        self.wrench = None;
         self.contacts.clear();
         self.memory.clear();
         self.last_step = None;

@@ -150,8 +150,19 @@ impl MotionPrimitive {
 pub struct GuardSettings {
     /// Gripper travel per classified increment, m.
     pub increment: f64,
-    /// Stop when the gripper force exceeds this, N.
+    /// Stop when the gripper force exceeds this, N (and, from a start
+    /// already loaded past it, when the force grows along the move: see
+    /// `unload`).
     pub force_limit: f64,
+    /// Whether a move that starts loaded past the force limit (the last
+    /// motion left the cable wedged) may go on while it unloads the cable,
+    /// stopping only when the force grows past the least it has been. The
+    /// limit stands for what may not be done to the cable, and unloading
+    /// does it no harm; without this, every motion out of a wedge stops at
+    /// its first increment. Off, the limit is absolute: for a push whose
+    /// gripper travel is read as the end's (a loaded end is held, and the
+    /// travel it is pushed on is the cable bending).
+    pub unload: bool,
     /// The stability parameters the situation observer classifies with; None
     /// takes them from the simulated cable. A robot's observer knows only the
     /// nominal cable, so a perturbed world should pass the nominal ones.
@@ -168,7 +179,7 @@ pub struct GuardSettings {
 
 impl Default for GuardSettings {
     fn default() -> Self {
-        GuardSettings { increment: 1e-3, force_limit: 5.0, stability: None, tcp: None }
+        GuardSettings { increment: 1e-3, force_limit: 5.0, unload: true, stability: None, tcp: None }
     }
 }
 
@@ -350,6 +361,11 @@ pub fn guarded_move(
     // preload).
     let push_back = |w: &World<Scene>, f: &Vector3<f64>| -(w.state.pose.rotation * f).dot(&dir);
     let mut least_push_back = f64::INFINITY;
+    // From a start loaded past the limit, the move trips when the force
+    // grows (`GuardSettings::unload`); from an unloaded start this is the
+    // plain limit.
+    let loaded = world.state.wrench.map_or(0.0, |w| w.force.norm());
+    let mut least_force = if settings.unload { loaded } else { 0.0 };
 
     let mut outcome = MoveOutcome {
         status: MoveStatus::MaxDistance,
@@ -398,9 +414,13 @@ pub fn guarded_move(
             break;
         }
         travelled = next;
-        if report.wrench.force.norm() > settings.force_limit {
+        let force = report.wrench.force.norm();
+        if force > settings.force_limit && force > least_force {
             outcome.status = MoveStatus::WrenchLimit;
             break;
+        }
+        if settings.unload {
+            least_force = least_force.min(force);
         }
         if let Some(target) = p.force_target {
             let f = push_back(world, &report.wrench.force);
