@@ -132,6 +132,9 @@ fn bad_rod_input_exits_with_status_2() {
         "rod cantilever --length -0.5 --ei 0.01 --mass-per-length 0.05",
         "rod calibrate --length 0.5 --mass-per-length 0.05 --sag nan",
         "rod calibrate --length 0.5 --mass-per-length 0.05 --sag 0.1 --segments 1",
+        // Past MAX_SEGMENTS: the solve would run out of precision, not fail fast.
+        "rod cantilever --length 0.5 --ei 0.01 --mass-per-length 0.05 --segments 4000",
+        "rod calibrate --length 0.5 --mass-per-length 0.05 --sag 0.1 --segments 100000000",
     ];
     for line in cases {
         let args: Vec<&str> = line.split_whitespace().collect();

@@ -184,6 +184,12 @@ fn cases() -> Vec<Case> {
             expect: &["solids[0].points", "zero volume"],
         },
         Case {
+            name: "too many cable segments",
+            scene: format!("{TABLE}{}segments = 100000\n", CABLE),
+            files: vec![],
+            expect: &["cable.segments", "at most 2000"],
+        },
+        Case {
             name: "negative cable radius",
             scene: format!("{TABLE}{}", CABLE.replace("radius = 0.0025", "radius = -0.0025")),
             files: vec![],
