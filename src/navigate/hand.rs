@@ -101,6 +101,10 @@ const N: usize = 6;
 const MAX_ITERATIONS: usize = 6;
 /// Fixed-point steps for the correction.
 const CORRECTION_STEPS: usize = 3;
+/// The longest Gauss-Newton step, in prior sd (a trust region): a step
+/// past it leaves the range the linearisation was taken over, and takes
+/// the simulated cable to shapes far out in the prior.
+const MAX_STEP: f64 = 2.0;
 
 /// The six unknowns of the held cable, in the units of
 /// [`crate::exec::Perturbation`] (ln of the stiffness factor).
@@ -257,8 +261,9 @@ impl<'a> HandModel<'a> {
             }
             let jt = jac.transpose();
             let Some(step) = (&jt * &jac).cholesky().map(|c| c.solve(&(-(&jt * &r)))) else { break };
-            // Halve the step until the objective falls (at most 5 times).
-            let mut scale = 1.0;
+            // Halve the step until the objective falls (at most 5 times),
+            // from at most MAX_STEP.
+            let mut scale = (MAX_STEP / step.amax()).min(1.0);
             let mut moved = false;
             for _ in 0..5 {
                 let mut next = u;
