@@ -236,7 +236,7 @@ impl<'w> Robot<'w> {
     /// the gripper travel made.
     pub fn push_in(&mut self, down: Vector3<f64>, depth: f64) -> Result<f64, ExploreError> {
         // The travel is read as the end's depth: a loaded end is held.
-        let absolute = GuardSettings { unload: false, ..self.guard };
+        let absolute = GuardSettings { unload: 0.0, ..self.guard };
         let mut done = 0.0;
         while done < depth - 1e-9 {
             let o = self.guarded_with(&MotionPrimitive::guarded(down, 0.0, depth - done), &absolute)?;

@@ -1,7 +1,8 @@
 //! Seating the end before the robot opens on a hole goal: a guarded push
 //! of [`crate::scene::Hole::seating_push`] into the hole, along the held
-//! cable's tangent at the gripper when that points into the bore, else
-//! along the hole's axis (the nominal model's). The net's goal nodes are
+//! cable's tangent at the gripper when that is within 60 degrees of the
+//! hole's axis, else along the axis (the nominal model's); no farther than
+//! the gripper stays clear of the model's scene. The net's goal nodes are
 //! contact situations, and an end at a bore's side edge touches it at any
 //! depth: an end that met the goal's contact at the mouth goes in, one
 //! already deep stops at the guard. Without it, 17 of A's and 20 of B's
@@ -11,7 +12,11 @@
 //! push along the axis stopped at the guard after 1-2 mm (5.5-10 N, the
 //! end pressed onto the bore's side wall) in the 10 of 200 level-1 trials
 //! that then opened short of the goal; along the tangent, 5 did (sweep
-//! seed 1). B and u_channel gained 0-2 trials.
+//! seed 1). B and u_channel gained 0-2 trials. helper-19 measured the
+//! angle at seat time: up to 86 degrees on B, where a tangent push went
+//! 35 mm mostly sideways; within 60 degrees costs no success. Before the
+//! clearance check, the tangent push ended with the gripper on the floor
+//! in 68 of A's 181 seats.
 //!
 //! Where the push stops says little of whether the goal holds: an end
 //! jammed 8 mm deep (paper_block A's goal is 10 mm) stops after 1-3 mm,
@@ -25,8 +30,9 @@ use super::recover::StillStep;
 use super::run::Trial;
 use super::NavigateError;
 use crate::scene::Goal;
+use crate::sim::{gripper_collides, GRIPPER_RADIUS};
 use crate::skills::MotionPrimitive;
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 impl Trial<'_, '_> {
     /// The seating push before the robot opens (see the module docs). A
@@ -36,14 +42,15 @@ impl Trial<'_, '_> {
             return Ok(());
         };
         let h = &self.source.nominal().holes()[hole];
-        let distance = h.seating_push(min_depth);
         // Along the held cable's own tangent (the gripper's x axis) when
-        // that advances the end into the bore: pushed along itself the
-        // cable is loaded as a column, not bent sideways, which presses
-        // the end onto a bore wall it then sticks to.
+        // that is within 60 degrees of the hole's axis: pushed along itself
+        // the cable is loaded as a column, not bent sideways, which presses
+        // the end onto a bore wall it then sticks to. Farther out, the push
+        // would go more sideways than in.
         let tangent = self.pw.gripper_pose().rotation * Vector3::x();
         let axis = h.axis.into_inner();
-        let along = if tangent.dot(&axis) > 0.0 { tangent } else { axis };
+        let along = if tangent.dot(&axis) >= 0.5 { tangent } else { axis };
+        let distance = self.room(&along, h.seating_push(min_depth));
         let push = MotionPrimitive::transfer(along, distance);
         let o = self.pw.guarded_move(&push, &self.guard)?;
         self.motion += o.distance;
@@ -59,5 +66,24 @@ impl Trial<'_, '_> {
         };
         self.record_still(step, &w, belief);
         Ok(())
+    }
+
+    /// How far along unit `along` (up to `most`, m) the gripper can go
+    /// with its clearance sphere off the model's scene, in guard
+    /// increments: a cable held steeply would otherwise drive the gripper
+    /// into the floor.
+    fn room(&self, along: &Vector3<f64>, most: f64) -> f64 {
+        let from = self.pw.gripper_pose().translation.vector;
+        let scene = self.source.nominal();
+        let step = self.guard.increment;
+        let clear = |s: f64| {
+            let at = Isometry3::from_parts(Translation3::from(from + along * s), UnitQuaternion::identity());
+            !gripper_collides(scene, &at, GRIPPER_RADIUS)
+        };
+        let mut s = 0.0;
+        while s < most - 1e-12 && clear((s + step).min(most)) {
+            s = (s + step).min(most);
+        }
+        s
     }
 }

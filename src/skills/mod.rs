@@ -150,19 +150,22 @@ impl MotionPrimitive {
 pub struct GuardSettings {
     /// Gripper travel per classified increment, m.
     pub increment: f64,
-    /// Stop when the gripper force exceeds this, N (and, from a start
-    /// already loaded past it, when the force grows along the move: see
-    /// `unload`).
+    /// Stop when the gripper force exceeds this, N (from a start already
+    /// loaded past it, see `unload`).
     pub force_limit: f64,
-    /// Whether a move that starts loaded past the force limit (the last
-    /// motion left the cable wedged) may go on while it unloads the cable,
-    /// stopping only when the force grows past the least it has been. The
-    /// limit stands for what may not be done to the cable, and unloading
-    /// does it no harm; without this, every motion out of a wedge stops at
-    /// its first increment. Off, the limit is absolute: for a push whose
-    /// gripper travel is read as the end's (a loaded end is held, and the
-    /// travel it is pushed on is the cable bending).
-    pub unload: bool,
+    /// How far a move that starts loaded past the force limit (the last
+    /// motion left the cable wedged) may go on above the limit while the
+    /// force does not grow past the least it has been along the move, m.
+    /// The limit stands for what may not be done to the cable, and
+    /// unloading it does no harm; with 0 every motion out of a wedge stops
+    /// at its first increment. A wedge that a motion unloads comes free
+    /// within a few millimetres (`tests/skills_guard.rs`: a lift from 16 N
+    /// falls below 5 N within 3 mm); a force that stays up longer is the
+    /// end dragged under friction, which the limit is for. 0 makes the
+    /// limit absolute: for a push whose gripper travel is read as the
+    /// end's (a loaded end is held, and the travel it is pushed on is the
+    /// cable bending).
+    pub unload: f64,
     /// The stability parameters the situation observer classifies with; None
     /// takes them from the simulated cable. A robot's observer knows only the
     /// nominal cable, so a perturbed world should pass the nominal ones.
@@ -179,7 +182,7 @@ pub struct GuardSettings {
 
 impl Default for GuardSettings {
     fn default() -> Self {
-        GuardSettings { increment: 1e-3, force_limit: 5.0, unload: true, stability: None, tcp: None }
+        GuardSettings { increment: 1e-3, force_limit: 5.0, unload: 3e-3, stability: None, tcp: None }
     }
 }
 
@@ -319,6 +322,9 @@ pub fn guarded_move(
     if !(settings.force_limit > 0.0) {
         return Err(bad("force_limit", "a positive force"));
     }
+    if !(settings.unload.is_finite() && settings.unload >= 0.0) {
+        return Err(bad("unload", "a finite distance >= 0"));
+    }
     if !(p.min_distance.is_finite() && p.min_distance >= 0.0) {
         return Err(bad("min_distance", "a finite distance >= 0"));
     }
@@ -362,10 +368,11 @@ pub fn guarded_move(
     let push_back = |w: &World<Scene>, f: &Vector3<f64>| -(w.state.pose.rotation * f).dot(&dir);
     let mut least_push_back = f64::INFINITY;
     // From a start loaded past the limit, the move trips when the force
-    // grows (`GuardSettings::unload`); from an unloaded start this is the
-    // plain limit.
+    // grows, or after `GuardSettings::unload` above the limit; from an
+    // unloaded start this is the plain limit.
     let loaded = world.state.wrench.map_or(0.0, |w| w.force.norm());
-    let mut least_force = if settings.unload { loaded } else { 0.0 };
+    let mut least_force = if settings.unload > 0.0 { loaded } else { 0.0 };
+    let mut above_limit = 0.0;
 
     let mut outcome = MoveOutcome {
         status: MoveStatus::MaxDistance,
@@ -413,15 +420,16 @@ pub fn guarded_move(
             outcome.status = MoveStatus::SimulationFailed;
             break;
         }
-        travelled = next;
         let force = report.wrench.force.norm();
-        if force > settings.force_limit && force > least_force {
+        if force > settings.force_limit {
+            above_limit += next - travelled;
+        }
+        travelled = next;
+        if force > settings.force_limit && (force > least_force || above_limit > settings.unload + 1e-12) {
             outcome.status = MoveStatus::WrenchLimit;
             break;
         }
-        if settings.unload {
-            least_force = least_force.min(force);
-        }
+        least_force = least_force.min(force);
         if let Some(target) = p.force_target {
             let f = push_back(world, &report.wrench.force);
             least_push_back = least_push_back.min(f);
