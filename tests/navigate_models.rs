@@ -243,6 +243,32 @@ fn value_iteration_matches_hand_derived_values() {
 }
 
 #[test]
+fn a_stay_at_the_source_goes_on_with_another_link_not_a_retry() {
+    // a: S stays (5/10) or reaches G (5/10), 10 mm; b: G 3/10 (7 lost),
+    // 20 mm. In a fixed world a stay repeats, so after it the robot can only
+    // go on with b: Q(a) = 0.5 + 0.5 * 0.3 = 0.65 at any horizon from 2
+    // (independent retries would give 1 - 0.5^H).
+    let net = net(
+        vec![node("S", false, None), node("G", true, Some(0))],
+        vec![
+            link(0, "a", 10, vec![outcome(0, 5, 0.0, 0.010), outcome(1, 5, 0.0, 0.010)]),
+            link(0, "b", 10, vec![outcome(1, 3, 0.0, 0.020)]),
+        ],
+    );
+    let p = Policy::new(&net, 1);
+    assert!((p.q[0] - 0.5).abs() < 1e-12, "{p:?}");
+    for h in [2, 10] {
+        let p = Policy::new(&net, h);
+        assert!((p.value[0] - 0.65).abs() < 1e-12 && p.best[0] == Some(0), "H = {h}: {p:?}");
+        // Motion: 10 mm, and after a stay b's 0.3 * 20 mm.
+        assert!((p.link_motion[0] - (0.010 + 0.5 * 0.3 * 0.020)).abs() < 1e-12, "{p:?}");
+    }
+    // Without b a stay ends the attempt.
+    let p = Policy::without(&net, 10, &[false, true]);
+    assert!((p.value[0] - 0.5).abs() < 1e-12, "{p:?}");
+}
+
+#[test]
 fn ties_go_to_the_shorter_motion() {
     let net = net(
         vec![node("S", false, None), node("G", true, Some(0))],

@@ -4,9 +4,20 @@
 //! within `H` steps: `V_0(n) = 1` on goal nodes, 0 elsewhere;
 //! `V_k(n) = 1` on goal nodes, else `max_l Σ_o p(o) V_{k-1}(o)` over the
 //! links `l` leaving `n`, with `p(o) = count_o / trials` (the particles a
-//! link lost to its risks reach nothing) and only outcomes that continue
-//! their target's own way in count: an outcome at a goal node, a stay at the
-//! source, or one reaching a node whose `via` is this link. A node's links
+//! link lost to its risks reach nothing).
+//!
+//! A stay at the source is worth the source's best *other* link (its
+//! `Q_{k-1}`), not the source's value: in a trial's fixed world the link
+//! would do again what it did (the run's cycle rule leaves it out when
+//! chosen twice), so retries are not independent draws. Counted as the
+//! source's value, a link that stays half the time was worth `1 - 0.5^H`
+//! of its other half: paper_block A's net of build seed 2 valued its start
+//! at 0.756 on a route through a 16-of-32 stay, and 30 % of 200 trials at
+//! level 1 got through on the first attempt; with the rule, 0.555.
+//!
+//! Only outcomes that continue their target's own way in count in full:
+//! an outcome at a goal node, or one reaching a node whose `via` is this
+//! link. A node's links
 //! were simulated from the particles of its way in (`net::build`); reached
 //! another way, the cable is in another state than they were simulated
 //! from, and what they do there is unknown (the pessimism of QMDP below,
@@ -96,28 +107,45 @@ impl Policy {
                 by_source[l.source].push(i);
             }
         }
-        let backup = |value: &[f64], motion: &[f64]| -> (Vec<f64>, Vec<f64>) {
-            let mut q = vec![0.0; net.links.len()];
-            let mut m = vec![0.0; net.links.len()];
-            for (i, l) in net.links.iter().enumerate() {
-                let trials = l.trials.max(1) as f64;
-                for o in l.outcomes.iter().filter(|o| o.target < n) {
-                    let p = o.count as f64 / trials;
-                    // Only along a node's own way in do its links continue
-                    // the states they were simulated from.
-                    let along = goal[o.target] || net.nodes[o.target].via == Some(i) || o.target == l.source;
-                    let w = if along { 1.0 } else { off_way };
-                    q[i] += w * p * value[o.target];
-                    m[i] += p * (o.distance_mean + motion[o.target]);
+        // A stay at the source continues with the source's best other link
+        // (by the last iteration's Q): in a fixed world the link would do
+        // again what it did.
+        let other_best = |node: usize, link: usize, q: &[f64], m: &[f64]| -> (f64, f64) {
+            let mut b: Option<usize> = None;
+            for &k in by_source[node].iter().filter(|&&k| k != link) {
+                if b.is_none_or(|b| better(q[k], m[k], q[b], m[b])) {
+                    b = Some(k);
                 }
             }
-            (q, m)
+            b.map_or((0.0, 0.0), |b| (q[b], m[b]))
         };
+        let backup =
+            |value: &[f64], motion: &[f64], q_last: &[f64], m_last: &[f64]| -> (Vec<f64>, Vec<f64>) {
+                let mut q = vec![0.0; net.links.len()];
+                let mut m = vec![0.0; net.links.len()];
+                for (i, l) in net.links.iter().enumerate() {
+                    let trials = l.trials.max(1) as f64;
+                    for o in l.outcomes.iter().filter(|o| o.target < n) {
+                        let p = o.count as f64 / trials;
+                        let (v, rest) = if o.target == l.source && !goal[o.target] {
+                            other_best(l.source, i, q_last, m_last)
+                        } else {
+                            // Only along a node's own way in do its links
+                            // continue the states they were simulated from.
+                            let along = goal[o.target] || net.nodes[o.target].via == Some(i);
+                            (if along { 1.0 } else { off_way } * value[o.target], motion[o.target])
+                        };
+                        q[i] += p * v;
+                        m[i] += p * (o.distance_mean + rest);
+                    }
+                }
+                (q, m)
+            };
         let mut best = vec![None; n];
         let (mut q, mut link_motion) = (vec![0.0; net.links.len()], vec![0.0; net.links.len()]);
         for _ in 0..horizon {
             // Q from V_{k-1}; V_k from Q.
-            (q, link_motion) = backup(&value, &motion);
+            (q, link_motion) = backup(&value, &motion, &q, &link_motion);
             for node in 0..n {
                 if goal[node] {
                     continue;
