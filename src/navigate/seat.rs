@@ -50,16 +50,28 @@ impl Trial<'_, '_> {
         let tangent = self.pw.gripper_pose().rotation * Vector3::x();
         let axis = h.axis.into_inner();
         let along = if tangent.dot(&axis) >= 0.5 { tangent } else { axis };
-        let distance = self.room(&along, h.seating_push(min_depth));
+        let wanted = h.seating_push(min_depth);
+        let distance = self.room(&along, wanted);
         let push = MotionPrimitive::transfer(along, distance);
         let o = self.pw.guarded_move(&push, &self.guard)?;
         self.motion += o.distance;
         self.counts += o.counts;
         let w = crate::exec::motion::wrench_of(&o);
-        let status = serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string));
+        let mut motion = format!("seat: push into hole {}, {:.0} mm at most", h.name, distance * 1e3);
+        // A push the gripper's clearance cut short, that went all the way
+        // it was let: its stop is the clearance's, not the transfer's.
+        let cut = distance < wanted - 1e-12;
+        let status = if cut && o.status == crate::skills::MoveStatus::Transferred {
+            Some("gripper_clearance".to_string())
+        } else {
+            serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string))
+        };
+        if cut {
+            motion.push_str(&format!(" (of {:.0} mm: the gripper's clearance)", wanted * 1e3));
+        }
         let step = StillStep {
             kind: "seat",
-            motion: format!("seat: push into hole {}, {:.0} mm at most", h.name, distance * 1e3),
+            motion,
             status: status.unwrap_or_default(),
             distance: o.distance,
             travel: o.distance,

@@ -134,7 +134,8 @@ pub struct StepReport {
     /// Contacts at the end.
     pub contacts: Vec<Contact>,
     /// The simulated force-torque sensor: the wrench the cable exerts on the
-    /// gripper, about the grip point, in the gripper frame (N, N m). The
+    /// gripper, about the grip point, in the frame of the clamped section
+    /// (the state's `pose`; see [`crate::sim::RodState::wrench`]) (N, N m). The
     /// torque about the cable axis is zero in this twist-free model.
     pub wrench: Wrench,
     /// Bending plus axial energy, J.

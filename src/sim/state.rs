@@ -92,7 +92,10 @@ pub struct RodState {
     /// Contacts at the last equilibrium.
     pub contacts: Vec<Contact>,
     /// The gripper wrench at the last equilibrium (what the sensor read when
-    /// the last motion stopped), in the gripper frame, N and N m; None for
+    /// the last motion stopped), in the frame of the clamped section
+    /// (`pose`; a perturbed world's robot gripper holds that section turned
+    /// by `exec::PerturbedWorld::hold`, which keeps its magnitude), N and
+    /// N m; None for
     /// a state that is no solved equilibrium (a straight start, nodes set by
     /// hand).
     pub wrench: Option<Wrench>,
