@@ -19,6 +19,7 @@ use super::CliError;
 use crate::exec::SceneSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use crate::navigate::policy::{default_horizon, Policy};
 use crate::net::build::{build_with, BuildSettings};
 use crate::net::path::{best_path, link_step, to_dot, to_program, BestPath};
 use crate::net::{load, save, Net};
@@ -122,6 +123,7 @@ fn summary(net: &Net, best: Option<&BestPath>) -> serde_json::Value {
         "goal_nodes": net.nodes.iter().filter(|n| n.goal).count(),
         "goal_reachable": best.is_some(),
         "best_path_success": best.map(|b| b.success),
+        "policy_start_value": start_value(net),
         "best_path_interval": best.map(|b| b.interval),
         "best_path": best.map(|b| b.links.iter().zip(&b.nodes[1..]).zip(&b.counts).map(|((&i, &t), &reached)| {
             let l = &net.links[i];
@@ -132,10 +134,26 @@ fn summary(net: &Net, best: Option<&BestPath>) -> serde_json::Value {
     })
 }
 
+/// The closed loop's policy's value at the start: its probability of the
+/// goal within its horizon if it knew the node after every link.
+fn start_value(net: &Net) -> f64 {
+    let policy = Policy::new(net, default_horizon(net));
+    policy.value.get(net.start).copied().unwrap_or(0.0)
+}
+
 fn table(net: &Net, best: Option<&BestPath>) -> String {
     use std::fmt::Write;
     let mut o = String::new();
     let _ = writeln!(o, "{}", net.title());
+    // On paper_block A the first attempts of 200 trials succeeded within
+    // 0.01 of this on two nets, and 0.25 below it on a third (BENCHMARKS,
+    // thirteenth version): a sweep measures the real rate.
+    let _ = writeln!(
+        o,
+        "closed loop: the policy expects the goal on a first attempt with probability {:.2} \
+         (if it knew the node after every link; `dlonet sweep` measures it)",
+        start_value(net)
+    );
     match best {
         None => {
             let _ = writeln!(o, "no path of the net reaches the goal");
