@@ -269,6 +269,27 @@ fn a_stay_at_the_source_goes_on_with_another_link_not_a_retry() {
 }
 
 #[test]
+fn two_links_that_stay_are_no_retries_of_each_other() {
+    // a and b each stay 5 of 10 and reach G 5 of 10. In a fixed world: a;
+    // if it stayed, b; if that stayed too, both are spent. 0.5 + 0.5 * 0.5
+    // = 0.75 at every horizon from 2 (helper-21's case; counting b's own
+    // stay as a way back to a gave 1 - 0.5^H).
+    let net = net(
+        vec![node("S", false, None), node("G", true, Some(0))],
+        vec![
+            link(0, "a", 10, vec![outcome(0, 5, 0.0, 0.010), outcome(1, 5, 0.0, 0.010)]),
+            link(0, "b", 10, vec![outcome(0, 5, 0.0, 0.020), outcome(1, 5, 0.0, 0.020)]),
+        ],
+    );
+    for h in [2, 10] {
+        let p = Policy::new(&net, h);
+        assert!((p.value[0] - 0.75).abs() < 1e-12 && p.best[0] == Some(0), "H = {h}: {p:?}");
+        // a's 10 mm, and after its stay b's 20 mm.
+        assert!((p.link_motion[0] - (0.010 + 0.5 * 0.020)).abs() < 1e-12, "{p:?}");
+    }
+}
+
+#[test]
 fn ties_go_to_the_shorter_motion() {
     let net = net(
         vec![node("S", false, None), node("G", true, Some(0))],

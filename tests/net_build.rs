@@ -87,9 +87,11 @@ fn a_net_is_the_same_file_on_one_and_two_threads_and_its_path_runs() {
         let p = v["best_path_success"].as_f64().expect("success");
         assert!(p > 0.0 && p <= 1.0);
         // Following the most reliable path is one of the policies value
-        // iteration weighs (within its horizon, twice the path's length).
+        // iteration weighs (within its horizon, twice the path's length),
+        // up to a tie (TIE, 1e-9, to the shorter motion) at each step.
         let value = v["policy_start_value"].as_f64().expect("value");
-        assert!(value >= p - 1e-9 && value <= 1.0, "{value} {p}");
+        let slack = path_len as f64 * dlonet::navigate::policy::TIE;
+        assert!(value >= p - slack - 1e-12 && value <= 1.0 + 1e-12, "{value} {p}");
         let program = temp("threads", "path.json");
         let o = net_of_paper_block("program", &one, &["-o", program.to_str().expect("path")]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

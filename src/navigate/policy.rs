@@ -13,11 +13,17 @@
 //! source's value, a link that stays half the time was worth `1 - 0.5^H`
 //! of its other half: paper_block A's net of build seed 2 valued its start
 //! at 0.756 on a route through a 16-of-32 stay, and 30 % of 200 trials at
-//! level 1 got through on the first attempt; with the rule, 0.555.
+//! level 1 got through on the first attempt; with the rule, 0.555. The
+//! other link's own stays are worth nothing there: both have stayed, and
+//! the cycle rule leaves out each when chosen again (exact for two
+//! staying links of a node, conservative for more; helper-21's review
+//! found two links that stay half the time valued `1 - 0.5^H` as
+//! retries of each other). The stay is credited in full, as it was
+//! before the rule: it leaves the cable in the node it began in.
 //!
-//! Only outcomes that continue their target's own way in count in full:
-//! an outcome at a goal node, or one reaching a node whose `via` is this
-//! link. A node's links
+//! Of the other outcomes, only those that continue their target's own way
+//! in count in full: an outcome at a goal node, or one reaching a node
+//! whose `via` is this link. A node's links
 //! were simulated from the particles of its way in (`net::build`); reached
 //! another way, the cable is in another state than they were simulated
 //! from, and what they do there is unknown (the pessimism of QMDP below,
@@ -109,7 +115,12 @@ impl Policy {
         }
         // A stay at the source continues with the source's best other link
         // (by the last iteration's Q): in a fixed world the link would do
-        // again what it did.
+        // again what it did. That other link's own stays are worth nothing
+        // there (`q0`): both links have now stayed, and the run's cycle
+        // rule leaves out each when chosen again, so the continuation may
+        // not go back to the first (it would be valued as a fresh retry,
+        // 1 - 0.5^H for two links that stay half the time). Exact for two
+        // staying links of a node, conservative for more.
         let other_best = |node: usize, link: usize, q: &[f64], m: &[f64]| -> (f64, f64) {
             let mut b: Option<usize> = None;
             for &k in by_source[node].iter().filter(|&&k| k != link) {
@@ -119,33 +130,41 @@ impl Policy {
             }
             b.map_or((0.0, 0.0), |b| (q[b], m[b]))
         };
-        let backup =
-            |value: &[f64], motion: &[f64], q_last: &[f64], m_last: &[f64]| -> (Vec<f64>, Vec<f64>) {
-                let mut q = vec![0.0; net.links.len()];
-                let mut m = vec![0.0; net.links.len()];
-                for (i, l) in net.links.iter().enumerate() {
-                    let trials = l.trials.max(1) as f64;
-                    for o in l.outcomes.iter().filter(|o| o.target < n) {
-                        let p = o.count as f64 / trials;
-                        let (v, rest) = if o.target == l.source && !goal[o.target] {
-                            other_best(l.source, i, q_last, m_last)
-                        } else {
-                            // Only along a node's own way in do its links
-                            // continue the states they were simulated from.
-                            let along = goal[o.target] || net.nodes[o.target].via == Some(i);
-                            (if along { 1.0 } else { off_way } * value[o.target], motion[o.target])
-                        };
+        // (Q, motion) and the same with stays worth nothing (q0, m0).
+        type Backup = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+        let backup = |value: &[f64], motion: &[f64], q0_last: &[f64], m0_last: &[f64]| -> Backup {
+            let nl = net.links.len();
+            let (mut q, mut m, mut q0, mut m0) = (vec![0.0; nl], vec![0.0; nl], vec![0.0; nl], vec![0.0; nl]);
+            for (i, l) in net.links.iter().enumerate() {
+                let trials = l.trials.max(1) as f64;
+                for o in l.outcomes.iter().filter(|o| o.target < n) {
+                    let p = o.count as f64 / trials;
+                    if o.target == l.source && !goal[o.target] {
+                        let (v, rest) = other_best(l.source, i, q0_last, m0_last);
                         q[i] += p * v;
                         m[i] += p * (o.distance_mean + rest);
+                        m0[i] += p * o.distance_mean;
+                    } else {
+                        // Only along a node's own way in do its links
+                        // continue the states they were simulated from.
+                        let along = goal[o.target] || net.nodes[o.target].via == Some(i);
+                        let v = if along { 1.0 } else { off_way } * value[o.target];
+                        let rest = o.distance_mean + motion[o.target];
+                        q[i] += p * v;
+                        m[i] += p * rest;
+                        q0[i] += p * v;
+                        m0[i] += p * rest;
                     }
                 }
-                (q, m)
-            };
+            }
+            (q, m, q0, m0)
+        };
         let mut best = vec![None; n];
         let (mut q, mut link_motion) = (vec![0.0; net.links.len()], vec![0.0; net.links.len()]);
+        let (mut q0, mut m0) = (vec![0.0; net.links.len()], vec![0.0; net.links.len()]);
         for _ in 0..horizon {
             // Q from V_{k-1}; V_k from Q.
-            (q, link_motion) = backup(&value, &motion, &q, &link_motion);
+            (q, link_motion, q0, m0) = backup(&value, &motion, &q0, &m0);
             for node in 0..n {
                 if goal[node] {
                     continue;
