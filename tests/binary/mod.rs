@@ -23,11 +23,37 @@ pub fn dlonet(args: &[&str], threads: Option<&str>) -> Output {
     c.output().expect("dlonet runs")
 }
 
-/// A folder of this test's own (`group` and `test` name it).
+/// A folder of this test's own (`group` and `test` name it), in this
+/// process's folder under `dlonet-tests` in the system's temporary folder.
+/// The first call removes the folders of test processes that are gone
+/// (where `/proc` tells), so runs do not pile up files there; a failed
+/// run's files stay until the next.
 pub fn temp(group: &str, test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlonet-{group}-{}-{test}", std::process::id()));
+    static SWEPT: OnceLock<()> = OnceLock::new();
+    let tests = std::env::temp_dir().join("dlonet-tests");
+    SWEPT.get_or_init(|| sweep_gone(&tests));
+    let dir = tests.join(std::process::id().to_string()).join(format!("{group}-{test}"));
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir
+}
+
+/// Removes the folders under `tests` named after processes that no longer
+/// run (Linux's `/proc`; elsewhere nothing is removed).
+fn sweep_gone(tests: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(tests) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let gone = name
+            .to_str()
+            .and_then(|n| n.parse::<u32>().ok())
+            .is_some_and(|pid| pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists());
+        if gone {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// A path as a command-line argument.
