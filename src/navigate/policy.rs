@@ -113,14 +113,8 @@ impl Policy {
                 by_source[l.source].push(i);
             }
         }
-        // A stay at the source continues with the source's best other link
-        // (by the last iteration's Q): in a fixed world the link would do
-        // again what it did. That other link's own stays are worth nothing
-        // there (`q0`): both links have now stayed, and the run's cycle
-        // rule leaves out each when chosen again, so the continuation may
-        // not go back to the first (it would be valued as a fresh retry,
-        // 1 - 0.5^H for two links that stay half the time). Exact for two
-        // staying links of a node, conservative for more.
+        // A stay continues with the source's best other link, its own stays
+        // worth nothing (`q0` of the last iteration; see the module docs).
         let other_best = |node: usize, link: usize, q: &[f64], m: &[f64]| -> (f64, f64) {
             let mut b: Option<usize> = None;
             for &k in by_source[node].iter().filter(|&&k| k != link) {

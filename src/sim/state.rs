@@ -95,9 +95,8 @@ pub struct RodState {
     /// the last motion stopped), in the frame of the clamped section
     /// (`pose`; a perturbed world's robot gripper holds that section turned
     /// by `exec::PerturbedWorld::hold`, which keeps its magnitude), N and
-    /// N m; None for
-    /// a state that is no solved equilibrium (a straight start, nodes set by
-    /// hand).
+    /// N m; None for a state that is no solved equilibrium (a straight
+    /// start, nodes set by hand).
     pub wrench: Option<Wrench>,
     /// The friction memory of those contacts.
     pub(crate) memory: ContactMemory,
