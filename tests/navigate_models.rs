@@ -242,18 +242,24 @@ fn value_iteration_matches_hand_derived_values() {
     assert!((p.value[0] - 0.5).abs() < 1e-12 && p.best[0] == Some(1));
 }
 
+/// Start S (node 0) and goal G (node 1), links a and b from S with these
+/// outcomes, each of 10 particles.
+fn start_and_goal(a: Vec<Outcome>, b: Vec<Outcome>) -> Net {
+    net(
+        vec![node("S", false, None), node("G", true, Some(0))],
+        vec![link(0, "a", 10, a), link(0, "b", 10, b)],
+    )
+}
+
 #[test]
 fn a_stay_at_the_source_goes_on_with_another_link_not_a_retry() {
     // a: S stays (5/10) or reaches G (5/10), 10 mm; b: G 3/10 (7 lost),
     // 20 mm. In a fixed world a stay repeats, so after it the robot can only
     // go on with b: Q(a) = 0.5 + 0.5 * 0.3 = 0.65 at any horizon from 2
     // (independent retries would give 1 - 0.5^H).
-    let net = net(
-        vec![node("S", false, None), node("G", true, Some(0))],
-        vec![
-            link(0, "a", 10, vec![outcome(0, 5, 0.0, 0.010), outcome(1, 5, 0.0, 0.010)]),
-            link(0, "b", 10, vec![outcome(1, 3, 0.0, 0.020)]),
-        ],
+    let net = start_and_goal(
+        vec![outcome(0, 5, 0.0, 0.010), outcome(1, 5, 0.0, 0.010)],
+        vec![outcome(1, 3, 0.0, 0.020)],
     );
     let p = Policy::new(&net, 1);
     assert!((p.q[0] - 0.5).abs() < 1e-12, "{p:?}");
@@ -274,12 +280,9 @@ fn two_links_that_stay_are_no_retries_of_each_other() {
     // if it stayed, b; if that stayed too, both are spent. 0.5 + 0.5 * 0.5
     // = 0.75 at every horizon from 2 (helper-21's case; counting b's own
     // stay as a way back to a gave 1 - 0.5^H).
-    let net = net(
-        vec![node("S", false, None), node("G", true, Some(0))],
-        vec![
-            link(0, "a", 10, vec![outcome(0, 5, 0.0, 0.010), outcome(1, 5, 0.0, 0.010)]),
-            link(0, "b", 10, vec![outcome(0, 5, 0.0, 0.020), outcome(1, 5, 0.0, 0.020)]),
-        ],
+    let net = start_and_goal(
+        vec![outcome(0, 5, 0.0, 0.010), outcome(1, 5, 0.0, 0.010)],
+        vec![outcome(0, 5, 0.0, 0.020), outcome(1, 5, 0.0, 0.020)],
     );
     for h in [2, 10] {
         let p = Policy::new(&net, h);
